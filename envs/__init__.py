@@ -1,0 +1,1 @@
+"""The simulated urban world and the Gymnasium environment (import name ``pcsg_bench.envs``)."""

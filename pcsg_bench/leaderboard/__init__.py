@@ -1,0 +1,1 @@
+"""CARLA-leaderboard metrics, the evaluator and reports."""
