@@ -1,0 +1,233 @@
+"""LateFusion baseline (TransFuser paper's "Late Fusion"): no cross-modal exchange.
+
+The image (ResNet-34) and LiDAR (ResNet-18, 2 input planes) encoders run independently; their
+512-d pooled features are summed, reduced by an MLP 512 → 256 → 128 → 64 to the GRU state, and a
+GRU decoder with the goal (target point) concatenated to its input, GRUCell(4 → 64), predicts
+T = 4 waypoint deltas that are accumulated from (0, 0). Same input/output conventions as
+``PCSG`` (batch dict in; ``waypoints`` (B, T, 2) out, ego frame). It trains with the L1 waypoint
+loss, optionally plus the P-CSG penalties (:class:`LateFusionLoss`).
+
+The measurements are not used by default (the reference model only sees images, LiDAR and the
+goal); ``use_measurements=True`` adds a learned embedding of them to the fused feature.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import torch
+from torch import nn
+
+from pcsg_bench.agents.backbones import ResNet
+from pcsg_bench.agents.pcsg.config import NUM_MEASUREMENTS
+from pcsg_bench.agents.pcsg.loss import label_tensor, penalty_loss, waypoint_l1_loss
+from pcsg_bench.agents.pcsg.model import (
+    IMAGENET_MEAN,
+    IMAGENET_STD,
+    WaypointGRU,
+    check_inputs,
+    mlp,
+    normalize_rgb,
+)
+from pcsg_bench.agents.pcsg.penalties import PenaltyConfig
+from pcsg_bench.envs.sensors import SensorPreset, get_sensor_preset
+
+
+@dataclass
+class LateFusionConfig:
+    """LateFusion architecture and loss.
+
+    Attributes:
+        sensor_preset: Sensor preset name giving the rgb and lidar_bev sizes.
+        rgb_depth: ResNet depth of the image encoder (18 or 34) [-]; reference 34.
+        lidar_depth: ResNet depth of the LiDAR encoder (18 or 34) [-]; reference 18.
+        width: Width multiplier of both ResNets [-]; the summed features need equal widths.
+        join_hidden: Hidden sizes of the MLP from the summed feature to the GRU state.
+        gru_hidden: GRU state size [-]; reference 64.
+        num_waypoints: Predicted waypoints T [-].
+        gru_input: "concat" = [waypoint, goal] (reference, GRUCell(4→H)) or "sum".
+        use_measurements: Add an embedding of the 4 measurements to the fused feature [bool].
+        w_waypoints: Weight of the L1 waypoint loss [-].
+        waypoint_l1: "mean" absolute error or the paper-style per-frame "sum".
+        lambda_red: Red-light penalty weight [1/m]; 0 = pure imitation (default).
+        lambda_speed: Speed penalty weight [s/m]; default 0.
+        lambda_stop: Stop-sign penalty weight [s/m]; default 0.
+        penalty: Penalty parameters (shared with P-CSG).
+    """
+
+    sensor_preset: str = "paper"
+    rgb_depth: int = 34
+    lidar_depth: int = 18
+    width: float = 1.0
+    join_hidden: tuple[int, ...] = (256, 128)
+    gru_hidden: int = 64
+    num_waypoints: int = 4
+    gru_input: str = "concat"
+    use_measurements: bool = False
+    w_waypoints: float = 1.0
+    waypoint_l1: str = "mean"
+    lambda_red: float = 0.0
+    lambda_speed: float = 0.0
+    lambda_stop: float = 0.0
+    penalty: PenaltyConfig = field(default_factory=PenaltyConfig)
+
+    def __post_init__(self) -> None:
+        self.join_hidden = tuple(int(h) for h in self.join_hidden)
+        if isinstance(self.penalty, Mapping):
+            self.penalty = PenaltyConfig.from_dict(self.penalty)
+        if not isinstance(self.penalty, PenaltyConfig):
+            raise ValueError(f"LateFusionConfig.penalty must be a PenaltyConfig: {self.penalty!r}")
+        self.sensors  # noqa: B018 - validates the preset name
+        for name in ("rgb_depth", "lidar_depth"):
+            if getattr(self, name) not in (18, 34):
+                raise ValueError(f"LateFusionConfig.{name} must be 18 or 34")
+        if not (math.isfinite(self.width) and self.width > 0):
+            raise ValueError(f"LateFusionConfig.width must be > 0, got {self.width}")
+        if any(h < 1 for h in self.join_hidden):
+            raise ValueError(f"LateFusionConfig.join_hidden sizes must be >= 1: {self.join_hidden}")
+        if self.gru_hidden < 1 or self.num_waypoints < 1:
+            raise ValueError("LateFusionConfig.gru_hidden and num_waypoints must be >= 1")
+        if self.gru_input not in ("sum", "concat"):
+            raise ValueError("LateFusionConfig.gru_input must be 'sum' or 'concat'")
+        if self.waypoint_l1 not in ("mean", "sum"):
+            raise ValueError("LateFusionConfig.waypoint_l1 must be 'mean' or 'sum'")
+        for name in ("w_waypoints", "lambda_red", "lambda_speed", "lambda_stop"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"LateFusionConfig.{name} must be finite and >= 0, got {v}")
+        if len(self.penalty.red_light_weights) != self.num_waypoints:
+            raise ValueError(
+                f"penalty.red_light_weights has {len(self.penalty.red_light_weights)} entries, "
+                f"need one per waypoint ({self.num_waypoints})"
+            )
+
+    @property
+    def sensors(self) -> SensorPreset:
+        """The sensor preset."""
+        return get_sensor_preset(self.sensor_preset)
+
+    @classmethod
+    def paper(cls, **overrides: Any) -> LateFusionConfig:
+        """Reference sizes at the ``paper`` sensors (≈ 32.6 M parameters)."""
+        return cls(**overrides)
+
+    @classmethod
+    def small(cls, **overrides: Any) -> LateFusionConfig:
+        """Quarter width at the ``small`` sensors (join MLP 128 → 64 → 64)."""
+        base: dict[str, Any] = dict(sensor_preset="small", width=0.25, join_hidden=(64,))
+        base.update(overrides)
+        return cls(**base)
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable dict of every field."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> LateFusionConfig:
+        """Build from :meth:`to_dict` output; unknown keys raise ValueError."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown LateFusionConfig fields {unknown}; valid: {sorted(known)}")
+        return cls(**dict(data))
+
+
+class LateFusion(nn.Module):
+    """LateFusion network (see the module docstring).
+
+    Args:
+        config: Architecture and sizes.
+    """
+
+    def __init__(self, config: LateFusionConfig) -> None:
+        super().__init__()
+        self.config = config
+        s = config.sensors
+        self.rgb_hw = (s.rgb_height, s.rgb_width)
+        self.bev_shape = s.lidar_bev_shape
+        self.register_buffer(
+            "rgb_mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False
+        )
+        self.register_buffer(
+            "rgb_std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False
+        )
+        self.rgb_encoder = ResNet(config.rgb_depth, in_channels=3, width=config.width)
+        self.lidar_encoder = ResNet(
+            config.lidar_depth, in_channels=self.bev_shape[0], width=config.width
+        )
+        c = self.rgb_encoder.out_channels
+        self.measurement_embedding = (
+            nn.Linear(NUM_MEASUREMENTS, c) if config.use_measurements else None
+        )
+        self.join = mlp([c, *config.join_hidden, config.gru_hidden], final_activation=True)
+        self.decoder = WaypointGRU(config.gru_hidden, config.num_waypoints, config.gru_input)
+        self.to(memory_format=torch.channels_last)  # oneDNN kernels on CPU (see PCSG)
+
+    def forward(self, batch: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """``rgb``, ``lidar_bev``, ``measurements``, ``target_point`` → ``{"waypoints"}``.
+
+        Args:
+            batch: Observation tensors as for ``PCSG.forward``.
+
+        Returns:
+            ``{"waypoints": (B, T, 2)}`` [m], ego frame.
+        """
+        check_inputs(batch, self.rgb_hw, self.bev_shape)
+        dev = self.rgb_mean.device
+        cl = torch.channels_last
+        rgb = normalize_rgb(batch["rgb"].to(dev), self.rgb_mean, self.rgb_std)
+        lidar = batch["lidar_bev"].to(dev, torch.float32).contiguous(memory_format=cl)
+        fused = self.rgb_encoder.features(rgb.contiguous(memory_format=cl))
+        fused = fused + self.lidar_encoder.features(lidar)
+        if self.measurement_embedding is not None:
+            fused = fused + self.measurement_embedding(batch["measurements"].to(dev, torch.float32))
+        target = batch["target_point"].to(dev, torch.float32)
+        return {"waypoints": self.decoder(self.join(fused), target)}
+
+
+class LateFusionLoss:
+    """L1 waypoint loss plus the optional penalties: ``(outputs, labels) -> (total, terms)``.
+
+    Args:
+        config: Weights and penalty parameters.
+    """
+
+    def __init__(self, config: LateFusionConfig) -> None:
+        self.config = config
+
+    def __call__(
+        self, outputs: Mapping[str, torch.Tensor], labels: Mapping[str, Any]
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """Compute the loss.
+
+        Args:
+            outputs: ``LateFusion.forward`` output.
+            labels: ``waypoints`` (B, T, 2) and, for the penalties, ``traffic_light``,
+                ``stop_sign``, ``stop_line``.
+
+        Returns:
+            ``(total, terms)`` with ``waypoint_l1`` (mean absolute error [m]), the three
+            ``penalty_*`` values when their labels are present, and ``total``.
+        """
+        cfg = self.config
+        pred = outputs["waypoints"]
+        target = label_tensor(labels, "waypoints", pred.device)
+        total = cfg.w_waypoints * waypoint_l1_loss(pred, target, cfg.waypoint_l1)
+        terms = {"waypoint_l1": float((pred - target).abs().mean().detach())}
+        have_penalty_labels = all(k in labels for k in ("traffic_light", "stop_sign", "stop_line"))
+        lambdas = (cfg.lambda_red, cfg.lambda_speed, cfg.lambda_stop)
+        if any(v > 0 for v in lambdas) and not have_penalty_labels:
+            raise KeyError(
+                "penalties are on but labels lack traffic_light/stop_sign/stop_line; "
+                f"labels have {sorted(labels)}"
+            )
+        if have_penalty_labels:
+            pen, pen_terms = penalty_loss(pred, labels, cfg.penalty, *lambdas)
+            total = total + pen
+            terms.update(pen_terms)
+        terms["total"] = float(total.detach())
+        return total, terms

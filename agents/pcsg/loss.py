@@ -1,0 +1,206 @@
+r"""P-CSG training objective (paper eqs. "new-designed objective" and the Lagrangian).
+
+.. math::
+    \mathcal{L} = \omega_{wp} L_1(w, w^{gt}) + \omega_f CE_f + \omega_{td} CE_{td} + \omega_l CE_l
+      + \omega_s CE_s + \omega_a L_2(f^{rgb}_{sh}, f^{lidar}_{sh})
+      + \lambda_1 P_{tl} + \lambda_2 P_{sp} + \lambda_3 P_{ss}
+
+λ numbering as in the paper's ablation table: λ1 red light, λ2 speed, λ3 stop sign (the
+Lagrangian's text lists them in another order; the config names them ``lambda_red``,
+``lambda_speed``, ``lambda_stop`` to avoid the ambiguity). With ``csg`` off the segmentation and
+alignment terms do not exist. Penalties are always reported (useful to compare ablations); a
+penalty with λ = 0 is computed without gradient and not added to the total.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from pcsg_bench.agents.pcsg.config import PCSGConfig
+from pcsg_bench.agents.pcsg.penalties import PenaltyConfig, compute_penalties, red_light_penalty
+
+#: Names of the reported terms (``total`` is the weighted sum actually optimised).
+TERM_NAMES = (
+    "waypoint_l1",
+    "seg_front",
+    "seg_topdown",
+    "traffic_light",
+    "stop_sign",
+    "align",
+    "penalty_red_light",
+    "penalty_stop_sign",
+    "penalty_speed",
+    "total",
+)
+
+
+def label_tensor(labels: Mapping[str, Any], key: str, device: torch.device) -> torch.Tensor:
+    """``labels[key]`` as a tensor on ``device`` (numpy accepted); KeyError naming a missing key."""
+    if key not in labels:
+        raise KeyError(f"loss needs label {key!r}; labels have {sorted(labels)}")
+    v = labels[key]
+    if isinstance(v, np.ndarray):
+        v = torch.from_numpy(v)
+    return torch.as_tensor(v).to(device)
+
+
+def waypoint_l1_loss(
+    pred: torch.Tensor, target: torch.Tensor, reduction: str = "mean"
+) -> torch.Tensor:
+    r"""L1 waypoint loss.
+
+    Args:
+        pred: (B, T, 2) predicted waypoints [m].
+        target: (B, T, 2) expert waypoints [m].
+        reduction: "mean" = mean absolute error over all elements; "sum" = the paper's
+            :math:`\sum_t \lVert w_t - w_t^{gt} \rVert_1` per frame, averaged over the batch.
+
+    Returns:
+        Scalar loss [m].
+    """
+    if pred.shape != target.shape:
+        raise ValueError(
+            f"waypoint label shape {tuple(target.shape)} != prediction {tuple(pred.shape)}"
+        )
+    err = (pred - target.to(pred.dtype)).abs()
+    if reduction == "mean":
+        return err.mean()
+    if reduction == "sum":
+        return err.sum(dim=(1, 2)).mean()
+    raise ValueError(f"waypoint L1 reduction must be 'mean' or 'sum', got {reduction!r}")
+
+
+def stand_still_targets(
+    target: torch.Tensor, labels: Mapping[str, Any], penalty: PenaltyConfig
+) -> torch.Tensor:
+    """Release option: replace the waypoint target by (0, 0)s on red-light frames where the
+    expert's own waypoints cross the stop line (the expert ran the light)."""
+    dev = target.device
+    gt_pen = red_light_penalty(
+        target,
+        label_tensor(labels, "traffic_light", dev),
+        label_tensor(labels, "stop_line", dev),
+        weights=penalty.red_light_weights,
+        penalised_states=penalty.red_light_states,
+        offset=penalty.red_light_offset,
+        reduction="none",
+    )
+    ran_light = (gt_pen > 0)[:, None, None]
+    return torch.where(ran_light, torch.zeros_like(target), target)
+
+
+def penalty_loss(
+    waypoints: torch.Tensor,
+    labels: Mapping[str, Any],
+    penalty: PenaltyConfig,
+    lambda_red: float,
+    lambda_speed: float,
+    lambda_stop: float,
+) -> tuple[torch.Tensor, dict[str, float]]:
+    """Weighted sum of the three penalties and their (unweighted) values.
+
+    Penalties whose λ is 0 are evaluated without gradient, for reporting only.
+
+    Returns:
+        ``(weighted_sum, {"penalty_red_light", "penalty_stop_sign", "penalty_speed"})``.
+    """
+    dev = waypoints.device
+    keys = ("traffic_light", "stop_line", "stop_sign", "waypoints")
+    lab = {k: label_tensor(labels, k, dev) for k in keys if k in labels or k != "waypoints"}
+    lambdas = {"red_light": lambda_red, "speed": lambda_speed, "stop_sign": lambda_stop}
+    if any(v > 0 for v in lambdas.values()):
+        pens = compute_penalties(waypoints, lab, penalty)
+    else:
+        with torch.no_grad():
+            pens = compute_penalties(waypoints, lab, penalty)
+    total = waypoints.new_zeros(())
+    for name, value in pens.items():
+        if lambdas[name] > 0:
+            total = total + lambdas[name] * value
+    return total, {f"penalty_{k}": float(v.detach()) for k, v in pens.items()}
+
+
+class PCSGLoss:
+    """The full P-CSG loss as a callable ``(outputs, labels) -> (total, terms)``.
+
+    Args:
+        config: Loss weights, class weights and penalty parameters (``PCSGConfig``).
+    """
+
+    def __init__(self, config: PCSGConfig) -> None:
+        self.config = config
+
+    def _seg_ce(self, logits: torch.Tensor, target: torch.Tensor, name: str) -> torch.Tensor:
+        if target.shape != (logits.shape[0], *logits.shape[2:]):
+            raise ValueError(
+                f"label {name!r} must have shape {(logits.shape[0], *logits.shape[2:])}, "
+                f"got {tuple(target.shape)}"
+            )
+        w = torch.tensor(self.config.seg_class_weights, dtype=logits.dtype, device=logits.device)
+        return F.cross_entropy(logits, target.long(), weight=w)
+
+    def __call__(
+        self, outputs: Mapping[str, torch.Tensor], labels: Mapping[str, Any]
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """Compute the loss.
+
+        Args:
+            outputs: ``PCSG.forward`` output.
+            labels: DESIGN.md labels batched: ``waypoints`` (B, T, 2), ``traffic_light`` (B,),
+                ``stop_sign`` (B,), ``stop_line`` (B, 2, 2) (NaN rows when none) and, with csg,
+                ``seg_front`` (B, H, W), ``seg_topdown`` (B, Hb, Wb). Tensors or numpy arrays.
+
+        Returns:
+            ``(total, terms)``: the scalar to back-propagate and a dict of named float terms
+            (unweighted; ``waypoint_l1`` is always the mean absolute error in metres).
+
+        Raises:
+            KeyError: A needed output or label is missing (named).
+            ValueError: A label's shape does not match the prediction.
+        """
+        cfg = self.config
+        if "waypoints" not in outputs:
+            raise KeyError(f"outputs need 'waypoints'; got {sorted(outputs)}")
+        pred = outputs["waypoints"]
+        dev = pred.device
+        target = label_tensor(labels, "waypoints", dev).to(pred.dtype)
+        if cfg.red_light_stop_target:
+            target = stand_still_targets(target, labels, cfg.penalty)
+        wp = waypoint_l1_loss(pred, target, cfg.waypoint_l1)
+        terms: dict[str, float] = {"waypoint_l1": float((pred - target).abs().mean().detach())}
+        total = cfg.w_waypoints * wp
+
+        light = F.cross_entropy(
+            outputs["traffic_light"], label_tensor(labels, "traffic_light", dev).long()
+        )
+        stop = F.cross_entropy(outputs["stop_sign"], label_tensor(labels, "stop_sign", dev).long())
+        total = total + cfg.w_light * light + cfg.w_stop * stop
+        terms["traffic_light"], terms["stop_sign"] = float(light.detach()), float(stop.detach())
+
+        if cfg.csg:
+            for key in ("seg_front", "seg_topdown", "rgb_shared", "lidar_shared"):
+                if key not in outputs:
+                    raise KeyError(f"csg is on but outputs lack {key!r}")
+            front = self._seg_ce(
+                outputs["seg_front"], label_tensor(labels, "seg_front", dev), "seg_front"
+            )
+            top = self._seg_ce(
+                outputs["seg_topdown"], label_tensor(labels, "seg_topdown", dev), "seg_topdown"
+            )
+            align = F.mse_loss(outputs["rgb_shared"], outputs["lidar_shared"])
+            total = total + cfg.w_front * front + cfg.w_topdown * top + cfg.w_align * align
+            terms["seg_front"], terms["seg_topdown"] = float(front.detach()), float(top.detach())
+            terms["align"] = float(align.detach())
+
+        pen, pen_terms = penalty_loss(
+            pred, labels, cfg.penalty, cfg.lambda_red, cfg.lambda_speed, cfg.lambda_stop
+        )
+        total = total + pen
+        terms.update(pen_terms)
+        terms["total"] = float(total.detach())
+        return total, terms

@@ -1,0 +1,103 @@
+"""Synthetic batches that follow the DESIGN.md observation and labels contracts.
+
+Used by the model tests and ``benchmarks/model_speed.py`` (and handy for smoke-testing a training
+loop without a dataset). Values are plausible rather than meaningful: the expert waypoints are
+points on a circular arc driven at constant speed, consistent with the speed measurement; about
+a quarter of the frames have a red light with a stop line ahead, others have no line (NaN).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from pcsg_bench.envs.sensors import SensorPreset, get_sensor_preset
+
+
+def synthetic_batch(
+    sensors: str | SensorPreset,
+    batch_size: int,
+    generator: torch.Generator,
+    num_waypoints: int = 4,
+    dt: float = 0.5,
+) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+    """Random observations and labels of one batch.
+
+    Args:
+        sensors: Sensor preset (name or object) giving the image sizes.
+        batch_size: B (>= 1).
+        generator: Source of randomness (the batch is a function of its state).
+        num_waypoints: T.
+        dt: Waypoint spacing [s].
+
+    Returns:
+        ``(obs, labels)``. obs: ``rgb`` u8 (B, H, W, 3), ``lidar_bev`` f32 (B, 2, Hb, Wb) in
+        multiples of 1/5, ``measurements`` f32 (B, 4), ``target_point`` f32 (B, 2),
+        ``command`` i64 (B,). labels: ``waypoints`` f32 (B, T, 2), ``seg_front`` u8 (B, H, W),
+        ``seg_topdown`` u8 (B, Hb, Wb), ``traffic_light`` i64 (B,), ``stop_sign`` i64 (B,),
+        ``stop_line`` f32 (B, 2, 2) with NaN rows when none, plus ``measurements`` and
+        ``target_point`` (as in obs).
+    """
+    if batch_size < 1:
+        raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+    s = get_sensor_preset(sensors)
+    g = generator
+    b, h, w, hb = batch_size, s.rgb_height, s.rgb_width, s.bev_size
+
+    def uniform(lo: float, hi: float, *shape: int) -> torch.Tensor:
+        return lo + (hi - lo) * torch.rand(*shape, generator=g)
+
+    rgb = torch.randint(0, 256, (b, h, w, 3), generator=g, dtype=torch.uint8)
+    lidar = torch.randint(0, 6, (b, 2, hb, hb), generator=g).float() / 5.0
+    speed = uniform(0.0, 8.0, b)
+    steer = uniform(-0.3, 0.3, b)
+    throttle = uniform(0.0, 0.75, b)
+    brake = (torch.rand(b, generator=g) < 0.2).float()
+    measurements = torch.stack([speed, steer, throttle, brake], dim=1)
+
+    # Constant-speed arcs: heading rate omega [rad/s], positions at t = dt, 2dt, ...
+    omega = uniform(-0.4, 0.4, b)
+    t = dt * torch.arange(1, num_waypoints + 1, dtype=torch.float32)
+    theta = omega[:, None] * t[None, :]
+    safe = torch.where(omega.abs() < 1e-6, torch.full_like(omega, 1e-6), omega)[:, None]
+    x = speed[:, None] * torch.sin(theta) / safe
+    y = speed[:, None] * (1.0 - torch.cos(theta)) / safe
+    waypoints = torch.stack([x, y], dim=-1)
+    heading_end = omega * 4.0
+    dist = uniform(15.0, 40.0, b)
+    target_point = torch.stack(
+        [dist * torch.cos(heading_end / 2), dist * torch.sin(heading_end / 2)], dim=1
+    )
+
+    traffic_light = torch.randint(0, 4, (b,), generator=g)
+    stop_sign = (torch.rand(b, generator=g) < 0.2).long()
+    has_line = (traffic_light == 0) | (stop_sign == 1) | (torch.rand(b, generator=g) < 0.2)
+    line_x = uniform(2.0, 20.0, b)
+    stop_line = torch.stack(
+        [
+            torch.stack([line_x, uniform(-3.5, -1.0, b)], 1),
+            torch.stack([line_x, uniform(1.0, 3.5, b)], 1),
+        ],
+        dim=1,
+    )
+    stop_line[~has_line] = math.nan
+
+    obs = {
+        "rgb": rgb,
+        "lidar_bev": lidar,
+        "measurements": measurements,
+        "target_point": target_point,
+        "command": torch.randint(0, 6, (b,), generator=g),
+    }
+    labels = {
+        "waypoints": waypoints,
+        "seg_front": torch.randint(0, 4, (b, h, w), generator=g, dtype=torch.uint8),
+        "seg_topdown": torch.randint(0, 4, (b, hb, hb), generator=g, dtype=torch.uint8),
+        "traffic_light": traffic_light,
+        "stop_sign": stop_sign,
+        "stop_line": stop_line,
+        "measurements": measurements.clone(),
+        "target_point": target_point.clone(),
+    }
+    return obs, labels

@@ -1,0 +1,410 @@
+"""Route criteria: the CARLA leaderboard 1.0 monitors, evaluated every env step.
+
+Implements, with LB1.0's constants (REFERENCE.md §Metrics):
+
+* **Route completion**: the index into the 1 m dense route advances to the furthest of the next
+  ``RC_WINDOW`` points that the ego has passed (``dot(p - wp, forward(wp)) > 0``); RC = driven
+  route metres / route length. Success when RC > 99 % and the ego is within 10 m of the goal; RC
+  is then 100 %.
+* **Collisions** by type (pedestrian; vehicle, cyclists included; layout/static), ignoring a new
+  collision within 3 m of a registered one (forgotten once the ego is > 5 m away) and the same
+  actor within 5 s.
+* **Red light**: the ego's rear segment (−0.8·half-length to −(half-length + 1) m behind the
+  centre, swept over the step) crosses the stop line of a red light on the ego's approach
+  (heading within 90°); each light counts once in a row.
+* **Stop sign**: the ego entered a stop zone (the last ``STOP_ZONE`` metres of the approach
+  lanes) and left it without ever going below 0.1 m/s.
+* **Off-road**: distance driven with the centre farther than ``lane_width / 2 + 1.3`` m from every
+  lane centre, or in a lane of the opposite direction outside junctions; reported in % of the
+  driven distance.
+* **Route deviation** (ends the route): the nearest of the next 6 dense points is >= 30 m away, or
+  the distance driven while >= 15 m from the route exceeds 30 % of the route length.
+* **Agent blocked** (ends the route): speed < 0.1 m/s for more than 180 s.
+* **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s.
+
+Events are JSON dicts ``{type, time, position, other, message}`` (LB1.0 messages, built by
+:func:`pcsg_bench.leaderboard.results.make_event`), reported in the step they happen.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pcsg_bench.envs.actors import ActorKind
+from pcsg_bench.envs.routes import Route
+from pcsg_bench.envs.signals import RED
+from pcsg_bench.envs.town import ARM_DIRECTIONS
+from pcsg_bench.leaderboard.results import make_event
+
+if TYPE_CHECKING:
+    from pcsg_bench.envs.world import World
+
+__all__ = ["CriteriaConfig", "RouteCriteria", "RouteStatus"]
+
+
+class RouteStatus:
+    """Route status strings (LB1.0's)."""
+
+    RUNNING = "Running"
+    COMPLETED = "Completed"
+    DEVIATED = "Failed - Agent deviated from the route"
+    BLOCKED = "Failed - Agent got blocked"
+    TIMEOUT = "Failed - Agent timed out"
+
+
+@dataclass(frozen=True)
+class CriteriaConfig:
+    """LB1.0 criteria constants (defaults are LB1.0's; change them only for experiments).
+
+    Attributes:
+        rc_window: Dense points ahead checked for route completion.
+        success_rc: RC above which the route may succeed [%].
+        success_distance: The ego must be this close to the goal to succeed [m].
+        collision_area: A new collision within this distance of a registered one is ignored [m].
+        collision_forget: A registered collision is forgotten once the ego is this far away [m].
+        collision_same_actor: The same actor is ignored for this long after a collision [s].
+        red_light_distance: Lights whose stop line is within this distance are checked [m].
+        stop_speed: Speed below which a stop counts as served [m/s].
+        stop_zone: Length of the stop zone before a stop line [m].
+        offroad_margin: Off-road beyond lane_width/2 plus this margin from every lane centre [m].
+        deviation_distance: Route deviation when the next dense points are all this far [m].
+        deviation_window: Dense points checked for deviation.
+        offroute_distance: Distance from the route counted as off-route driving [m].
+        offroute_fraction: Off-route driving above this fraction of the route ends it.
+        blocked_speed: Speed under which the ego counts as blocked [m/s].
+        blocked_time: Blocked for longer than this ends the route [s].
+        timeout_per_m: Timeout allowance per metre of route [s/m].
+        timeout_extra: Timeout constant [s].
+    """
+
+    rc_window: int = 3
+    success_rc: float = 99.0
+    success_distance: float = 10.0
+    collision_area: float = 3.0
+    collision_forget: float = 5.0
+    collision_same_actor: float = 5.0
+    red_light_distance: float = 15.0
+    stop_speed: float = 0.1
+    stop_zone: float = 10.0
+    offroad_margin: float = 1.3
+    deviation_distance: float = 30.0
+    deviation_window: int = 6
+    offroute_distance: float = 15.0
+    offroute_fraction: float = 0.3
+    blocked_speed: float = 0.1
+    blocked_time: float = 180.0
+    timeout_per_m: float = 0.8
+    timeout_extra: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.rc_window < 1 or self.deviation_window < 1:
+            raise ValueError("CriteriaConfig windows must be >= 1")
+        for name in (
+            "success_distance",
+            "collision_area",
+            "stop_zone",
+            "deviation_distance",
+            "blocked_time",
+        ):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"CriteriaConfig.{name} must be positive")
+
+
+def _segments_intersect(p1, p2, q1, q2) -> bool:
+    """Whether segments p1-p2 and q1-q2 intersect (touching counts)."""
+
+    def orient(a, b, c) -> float:
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    return (d1 * d2 <= 0) and (d3 * d4 <= 0)
+
+
+def collision_key(kind: str) -> str:
+    """LB1.0 infraction key of a collision with an actor of ``kind``."""
+    if kind == ActorKind.PEDESTRIAN:
+        return "collisions_pedestrian"
+    if kind in (ActorKind.CAR, ActorKind.CYCLIST):
+        return "collisions_vehicle"
+    return "collisions_layout"
+
+
+class RouteCriteria:
+    """All LB1.0 criteria of one route, updated once per env step.
+
+    Args:
+        route: The route being driven.
+        world: The world (for the ego, lanes, signals and collisions).
+        config: Criteria constants.
+    """
+
+    def __init__(self, route: Route, world: World, config: CriteriaConfig | None = None) -> None:
+        self.route = route
+        self.world = world
+        self.config = config or CriteriaConfig()
+        self.town = world.town
+        self.index = 0
+        self.route_completion = 0.0
+        self.status = RouteStatus.RUNNING
+        self.counts = {
+            k: 0
+            for k in (
+                "collisions_pedestrian",
+                "collisions_vehicle",
+                "collisions_layout",
+                "red_light",
+                "stop_infraction",
+                "outside_route_lanes",
+                "route_dev",
+                "route_timeout",
+                "vehicle_blocked",
+            )
+        }
+        self.events: list[dict] = []
+        self.driven = 0.0
+        self.outside_m = 0.0
+        self.offroute_m = 0.0
+        self.blocked_for = 0.0
+        self.timeout = self.config.timeout_per_m * route.length + self.config.timeout_extra
+        self._collisions: list[tuple[float, float]] = []
+        self._last_actor: tuple[int, float] | None = None
+        self._last_light: tuple[int, str] | None = None
+        self._stop_zone: tuple[int, str] | None = None
+        self._stop_served = False
+        self._outside = False
+        self._prev_tail: tuple[float, float] | None = None
+        self._prev_odometer = world.ego.odometer
+        self._dense = route.dense
+        self._fwd = np.stack([np.cos(route.dense_heading), np.sin(route.dense_heading)], axis=1)
+
+    @property
+    def done(self) -> bool:
+        """Whether the route has ended (completed or failed)."""
+        return self.status != RouteStatus.RUNNING
+
+    @property
+    def outside_pct(self) -> float:
+        """Off-road driving in % of the driven distance."""
+        return 100.0 * self.outside_m / self.driven if self.driven > 1e-6 else 0.0
+
+    @property
+    def route_completion_m(self) -> float:
+        """Route metres completed."""
+        return self.route.length * self.route_completion / 100.0
+
+    def _event(self, kind: str, position, other: dict | None = None) -> dict:
+        ev = make_event(
+            kind, self.world.time, (float(position[0]), float(position[1])), other
+        ).to_json()
+        self.counts[kind] += 1
+        self.events.append(ev)
+        return ev
+
+    # ------------------------------------------------------------------------ update
+    def update(self) -> list[dict]:
+        """Evaluate every criterion for the step just simulated; returns this step's events."""
+        if self.done:
+            return []
+        world, cfg = self.world, self.config
+        ego = world.ego
+        x, y = float(ego.position[0]), float(ego.position[1])
+        new: list[dict] = []
+        step_dist = ego.odometer - self._prev_odometer
+        self._prev_odometer = ego.odometer
+        self.driven += step_dist
+        new += self._update_collisions(x, y)
+        new += self._update_red_light(ego)
+        new += self._update_stop(ego)
+        new += self._update_offroad(ego, x, y, step_dist)
+        self._update_completion(x, y)
+        # Route ends.
+        goal = self._dense[-1]
+        if (
+            self.route_completion > cfg.success_rc
+            and math.hypot(x - goal[0], y - goal[1]) < cfg.success_distance
+        ):
+            self.route_completion = 100.0
+            self.status = RouteStatus.COMPLETED
+            return new
+        if self._deviated(x, y, step_dist):
+            new.append(self._event("route_dev", (x, y)))
+            self.status = RouteStatus.DEVIATED
+            return new
+        self.blocked_for = self.blocked_for + world.dt if ego.speed < cfg.blocked_speed else 0.0
+        if self.blocked_for > cfg.blocked_time:
+            new.append(self._event("vehicle_blocked", (x, y)))
+            self.status = RouteStatus.BLOCKED
+            return new
+        if world.time > self.timeout:
+            new.append(self._event("route_timeout", (x, y)))
+            self.status = RouteStatus.TIMEOUT
+        return new
+
+    def _update_completion(self, x: float, y: float) -> None:
+        n = len(self._dense)
+        for i in range(self.index + 1, min(self.index + 1 + self.config.rc_window, n)):
+            wx, wy = self._dense[i]
+            fx, fy = self._fwd[i]
+            if (x - wx) * fx + (y - wy) * fy > 0.0:
+                self.index = i
+        self.route_completion = 100.0 * float(self.route.dense_s[self.index]) / self.route.length
+
+    def _deviated(self, x: float, y: float, step_dist: float) -> bool:
+        cfg = self.config
+        seg = self._dense[self.index : self.index + cfg.deviation_window]
+        d = float(np.min(np.hypot(seg[:, 0] - x, seg[:, 1] - y)))
+        if d >= cfg.offroute_distance:
+            self.offroute_m += step_dist
+        return (
+            d >= cfg.deviation_distance
+            or self.offroute_m > cfg.offroute_fraction * self.route.length
+        )
+
+    def _update_collisions(self, x: float, y: float) -> list[dict]:
+        cfg = self.config
+        t = self.world.time
+        self._collisions = [
+            p for p in self._collisions if math.hypot(p[0] - x, p[1] - y) <= cfg.collision_forget
+        ]
+        out = []
+        for actor, kind, type_id in self.world.ego_collisions:
+            aid = int(getattr(actor, "actor_id", -1))
+            if (
+                self._last_actor is not None
+                and self._last_actor[0] == aid
+                and t - self._last_actor[1] < cfg.collision_same_actor
+            ):
+                continue
+            if any(math.hypot(p[0] - x, p[1] - y) < cfg.collision_area for p in self._collisions):
+                continue
+            self._collisions.append((x, y))
+            self._last_actor = (aid, t)
+            out.append(self._event(collision_key(kind), (x, y), {"id": aid, "type": type_id}))
+        return out
+
+    def _update_red_light(self, ego) -> list[dict]:
+        hl = 0.5 * ego.LENGTH
+        c, s = math.cos(ego.heading), math.sin(ego.heading)
+        x, y = float(ego.position[0]), float(ego.position[1])
+        tail_close = (x - 0.8 * hl * c, y - 0.8 * hl * s)
+        tail_far = (x - (hl + 1.0) * c, y - (hl + 1.0) * s)
+        prev = self._prev_tail or tail_far
+        self._prev_tail = tail_far
+        out = []
+        world = self.world
+        for j, name, arm in world.nearby_arms(x, y, self.config.red_light_distance + 20.0):
+            if arm.signal_head is None:
+                continue
+            line = arm.stop_line
+            mid = line.mean(axis=0)
+            if math.hypot(mid[0] - x, mid[1] - y) > self.config.red_light_distance:
+                continue
+            u = ARM_DIRECTIONS[name]
+            if -(c * u[0] + s * u[1]) <= 0.0:  # not heading into the junction from this arm
+                continue
+            if world.signals.state(j, name, world.time) != RED:
+                continue
+            if (j, name) == self._last_light:
+                continue
+            if _segments_intersect(prev, tail_close, tuple(line[0]), tuple(line[1])):
+                self._last_light = (j, name)
+                light_id = 100000 + j * 10 + "ENWS".index(name)
+                out.append(
+                    self._event(
+                        "red_light", (x, y), {"id": light_id, "type": "traffic.traffic_light"}
+                    )
+                )
+        return out
+
+    def stop_zone(self) -> tuple[int, str] | None:
+        """The stop-sign approach whose zone the ego is in, if any."""
+        info = self.town.lane_info
+        table = self.town.table
+        for hit in self.world.ego_lane_hits:
+            if abs(hit.lateral) > table.width[hit.lane] / 2:
+                continue
+            li = info[hit.lane]
+            if li.ends_at is not None:
+                j, arm = li.ends_at
+                if (
+                    self.town.junctions[j].arms[arm].stop_controlled
+                    and hit.s >= table.length[hit.lane] - self.config.stop_zone
+                ):
+                    return (j, arm)
+            elif li.kind == "connector" and hit.s <= 0.5 * self.world.ego.LENGTH:
+                arm = self.town.junctions[li.junction].arms[li.from_arm]
+                if arm.stop_controlled:
+                    return (li.junction, li.from_arm)
+        return None
+
+    @property
+    def stop_pending(self) -> bool:
+        """Whether the ego is inside a stop zone it has not served yet (the ``stop_sign`` label)."""
+        return self._stop_zone is not None and not self._stop_served
+
+    def _update_stop(self, ego) -> list[dict]:
+        zone = self.stop_zone()
+        out = []
+        if zone != self._stop_zone:
+            if self._stop_zone is not None and not self._stop_served:
+                j, arm = self._stop_zone
+                stop_id = 200000 + j * 10 + "ENWS".index(arm)
+                out.append(
+                    self._event(
+                        "stop_infraction", ego.position, {"id": stop_id, "type": "traffic.stop"}
+                    )
+                )
+            self._stop_zone = zone
+            self._stop_served = False
+        if zone is not None and ego.speed < self.config.stop_speed:
+            self._stop_served = True
+        return out
+
+    def is_outside(self, ego) -> tuple[bool, bool]:
+        """``(outside_lanes, wrong_direction)`` for the ego's current position."""
+        table = self.town.table
+        info = self.town.lane_info
+        hits = self.world.ego_lane_hits
+        margin = self.config.offroad_margin
+        if not any(abs(h.lateral) <= table.width[h.lane] / 2 + margin for h in hits):
+            return True, False
+        on_lane = [h for h in hits if abs(h.lateral) <= table.width[h.lane] / 2]
+        if not on_lane or any(info[h.lane].kind == "connector" for h in on_lane):
+            return False, False
+        h = on_lane[0]
+        d = abs((ego.heading - h.heading + math.pi) % (2 * math.pi) - math.pi)
+        return False, d > math.pi / 2
+
+    def _update_offroad(self, ego, x: float, y: float, step_dist: float) -> list[dict]:
+        outside, wrong = self.is_outside(ego)
+        bad = outside or wrong
+        out = []
+        if bad:
+            self.outside_m += step_dist
+            if not self._outside:
+                ev = make_event("outside_route_lanes", self.world.time, (x, y)).to_json()
+                self.events.append(ev)
+                out.append(ev)
+        self._outside = bad
+        if self.outside_m > 0:
+            self.counts["outside_route_lanes"] = 1
+        return out
+
+    def summary(self) -> dict:
+        """Totals for ``info`` and the evaluator's record."""
+        return {
+            "status": self.status,
+            "route_completion": self.route_completion,
+            "route_completion_m": self.route_completion_m,
+            "route_length": self.route.length,
+            "driven_m": self.driven,
+            "outside_route_lanes_m": self.outside_m,
+            "outside_route_lanes_pct": self.outside_pct,
+            "infractions": dict(self.counts),
+            "timeout": self.timeout,
+        }

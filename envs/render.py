@@ -1,0 +1,290 @@
+"""Top-down rendering with OpenCV (never pygame): the town map and ego-centred debug views.
+
+:class:`MapRasterizer` draws a town's static layers once into a north-up image (ground,
+sidewalks, parking strips, carriageway, lane markings, stop lines, crosswalks, buildings,
+poles). :func:`render_topdown` crops an ego-centred view from it with one ``warpAffine`` and draws
+the route, signal states and actors on top, so a frame costs a few milliseconds.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+
+from pcsg_bench.envs.frame import world_to_pixel
+from pcsg_bench.envs.signals import GREEN, RED, YELLOW
+from pcsg_bench.envs.town import ARM_DIRECTIONS, Town
+
+if TYPE_CHECKING:
+    from pcsg_bench.envs.routes import Route
+    from pcsg_bench.envs.world import World
+
+__all__ = ["COLORS", "MapRasterizer", "get_map", "render_topdown"]
+
+# BGR colours.
+COLORS = {
+    "ground": (88, 122, 96),
+    "sidewalk": (170, 170, 170),
+    "parking": (120, 120, 120),
+    "road": (70, 70, 70),
+    "marking": (235, 235, 235),
+    "center": (40, 200, 230),
+    "building": (80, 95, 130),
+    "pole": (30, 30, 30),
+    "route": (255, 170, 60),
+    "ego": (60, 220, 60),
+    "vehicle": (220, 120, 40),
+    "cyclist": (220, 200, 40),
+    "pedestrian": (60, 60, 240),
+    "obstacle": (160, 160, 200),
+    "parked": (140, 100, 60),
+    RED: (40, 40, 230),
+    YELLOW: (40, 210, 240),
+    GREEN: (60, 200, 60),
+}
+
+_SHIFT = 3  # sub-pixel bits for cv2 drawing
+_SCALE = 1 << _SHIFT
+
+
+def _pts(points: np.ndarray, origin: tuple[float, float], ppm: float, height: int) -> np.ndarray:
+    return np.round(world_to_pixel(points, origin, ppm, height) * _SCALE).astype(np.int32)
+
+
+def band(points: np.ndarray, half_width: float) -> np.ndarray:
+    """Polygon of a polyline widened by ``half_width`` on both sides."""
+    d = np.gradient(points, axis=0)
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1)
+    return np.concatenate([points + half_width * n, (points - half_width * n)[::-1]])
+
+
+def rect(cx: float, cy: float, half_l: float, half_w: float, yaw: float) -> np.ndarray:
+    """Corners (4, 2) of an oriented rectangle."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[half_l, half_w], [-half_l, half_w], [-half_l, -half_w], [half_l, -half_w]])
+    return np.stack(
+        [cx + local[:, 0] * c - local[:, 1] * s, cy + local[:, 0] * s + local[:, 1] * c], axis=1
+    )
+
+
+def carriageway_polygons(town: Town) -> list[np.ndarray]:
+    """Drivable-area polygons: every lane's band plus each junction's arm rectangles."""
+    polys = []
+    table = town.table
+    for uid in range(len(town.lanes)):
+        polys.append(band(table.polyline(uid), 0.5 * table.width[uid] + 0.02))
+    for j in town.junctions:
+        cx, cy = j.center
+        for name, arm in j.arms.items():
+            u = ARM_DIRECTIONS[name]
+            along = j.r_stop + 0.05
+            mid = (cx + u[0] * along / 2, cy + u[1] * along / 2)
+            yaw = math.atan2(u[1], u[0])
+            polys.append(rect(mid[0], mid[1], along / 2, arm.curb, yaw))
+        polys.append(rect(cx, cy, j.half_x, j.half_y, 0.0))
+    return polys
+
+
+class MapRasterizer:
+    """The static layers of a town drawn once into a north-up BGR image.
+
+    Args:
+        town: The town.
+        px_per_m: Resolution [px/m].
+    """
+
+    def __init__(self, town: Town, px_per_m: float = 2.0) -> None:
+        self.town = town
+        self.ppm = float(px_per_m)
+        x0, y0, x1, y1 = town.bounds
+        self.origin = (x0, y0)
+        self.width = math.ceil((x1 - x0) * self.ppm)
+        self.height = math.ceil((y1 - y0) * self.ppm)
+        self.image = self._draw()
+
+    def to_px(self, points: np.ndarray) -> np.ndarray:
+        """World points → fixed-point pixel coordinates for cv2 drawing."""
+        return _pts(points, self.origin, self.ppm, self.height)
+
+    def world_to_pixel(self, points: np.ndarray) -> np.ndarray:
+        """World points → float pixel (col, row) in :attr:`image`."""
+        return world_to_pixel(points, self.origin, self.ppm, self.height)
+
+    def _fill(self, img: np.ndarray, polys: list[np.ndarray], color) -> None:
+        if polys:
+            cv2.fillPoly(
+                img, [self.to_px(p) for p in polys], color, lineType=cv2.LINE_AA, shift=_SHIFT
+            )
+
+    def _draw(self) -> np.ndarray:
+        town = self.town
+        img = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        img[:] = COLORS["ground"]
+        self._fill(img, town.sidewalks, COLORS["sidewalk"])
+        self._fill(img, town.parking_strips, COLORS["parking"])
+        self._fill(img, carriageway_polygons(town), COLORS["road"])
+        self._draw_markings(img)
+        self._fill(img, [rect(*b[:5]) for b in town.buildings], COLORS["building"])
+        for px, py, r, _h in town.poles:
+            c = self.to_px(np.array([[px, py]]))[0]
+            cv2.circle(
+                img,
+                tuple(int(v) for v in c),
+                max(int(r * self.ppm * _SCALE), _SCALE),
+                COLORS["pole"],
+                -1,
+                lineType=cv2.LINE_AA,
+                shift=_SHIFT,
+            )
+        self._fill(img, [rect(*c) for c in town.parked_cars], COLORS["parked"])
+        return img
+
+    def _line(self, img, points: np.ndarray, color, width_m: float) -> None:
+        thick = max(1, round(width_m * self.ppm))
+        cv2.polylines(
+            img, [self.to_px(points)], False, color, thick, lineType=cv2.LINE_AA, shift=_SHIFT
+        )
+
+    def _dashed(
+        self, img, points: np.ndarray, color, width_m: float, dash: float = 3.0, gap: float = 6.0
+    ) -> None:
+        seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(seg)])
+        d = 0.0
+        while d < cum[-1]:
+            e = min(d + dash, cum[-1])
+            s = np.linspace(d, e, 4)
+            pts = np.stack(
+                [np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1
+            )
+            self._line(img, pts, color, width_m)
+            d += dash + gap
+
+    def _draw_markings(self, img: np.ndarray) -> None:
+        town = self.town
+        table = town.table
+        for road in town.roads:
+            self._line(img, road.centerline, COLORS["center"], 0.15)
+            for direction in (0, 1):
+                for pos in range(road.n_lanes - 1):
+                    for uid in road.lanes[direction][pos]:
+                        pts = table.polyline(uid)
+                        d = np.gradient(pts, axis=0)
+                        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+                        right = np.stack([d[:, 1], -d[:, 0]], axis=1)
+                        self._dashed(
+                            img, pts + right * 0.5 * table.width[uid], COLORS["marking"], 0.12
+                        )
+        for j in town.junctions:
+            for arm in j.arms.values():
+                self._line(img, arm.stop_line, COLORS["marking"], 0.4)
+        for cw in town.crosswalks:
+            poly = cw.polygon
+            a, b = poly[0], poly[3]  # along the crossing direction
+            across = b - a
+            L = float(np.linalg.norm(across))
+            u = across / max(L, 1e-9)
+            depth = poly[1] - poly[0]
+            for k in np.arange(0.3, L - 0.3, 1.0):
+                p = a + u * k
+                self._fill(
+                    img,
+                    [np.array([p, p + u * 0.5, p + u * 0.5 + depth, p + depth])],
+                    COLORS["marking"],
+                )
+
+
+@lru_cache(maxsize=8)
+def get_map(town: Town, px_per_m: float = 2.0) -> MapRasterizer:
+    """The (per-process cached) map rasteriser of a town."""
+    return MapRasterizer(town, px_per_m)
+
+
+def render_topdown(
+    world: World,
+    route: Route | None = None,
+    size: tuple[int, int] = (480, 480),
+    px_per_m: float = 5.0,
+    heading_up: bool = False,
+) -> np.ndarray:
+    """An ego-centred top-down debug view (BGR uint8, ``size`` = (height, width)).
+
+    Args:
+        world: The world (its ego is the view centre).
+        route: Route to draw (dense path), if any.
+        size: Output ``(height, width)`` [px].
+        px_per_m: View resolution [px/m].
+        heading_up: Rotate so the ego faces up (default: north up).
+    """
+    h, w = size
+    m = get_map(world.town)
+    ego = world.ego
+    ex, ey = float(ego.position[0]), float(ego.position[1])
+    scale = px_per_m / m.ppm
+    cx, cy = m.world_to_pixel(np.array([ex, ey]))
+    angle = math.degrees(ego.heading) - 90.0 if heading_up else 0.0
+    M = cv2.getRotationMatrix2D((float(cx), float(cy)), -angle, scale)
+    M[0, 2] += w / 2 - cx
+    M[1, 2] += h / 2 - cy
+    img = cv2.warpAffine(m.image, M, (w, h), flags=cv2.INTER_LINEAR, borderValue=COLORS["ground"])
+
+    # World → view pixels (fixed point): map pixel transform then the affine above.
+    def view_px(points: np.ndarray) -> np.ndarray:
+        p = m.world_to_pixel(points)
+        q = p @ M[:, :2].T + M[:, 2]
+        return np.round(q * _SCALE).astype(np.int32)
+
+    if route is not None:
+        near = np.hypot(route.dense[:, 0] - ex, route.dense[:, 1] - ey) < max(h, w) / px_per_m
+        if near.any():
+            cv2.polylines(
+                img, [view_px(route.dense[near])], False, COLORS["route"], 2, cv2.LINE_AA, _SHIFT
+            )
+    t = world.time
+    for j, name, arm in world.nearby_arms(ex, ey, 50.0):
+        line = arm.stop_line
+        if arm.signal_head is not None:
+            color = COLORS[world.signals.state(j, name, t)]
+        elif arm.stop_controlled:
+            color = (0, 0, 180)
+        else:
+            continue
+        cv2.polylines(
+            img, [view_px(line)], False, color, max(2, int(0.5 * px_per_m)), cv2.LINE_AA, _SHIFT
+        )
+    polys, colors = [], []
+    for v in world.traffic.vehicles:
+        polys.append(rect(v.position[0], v.position[1], v.half_length, 0.5 * v.WIDTH, v.heading))
+        colors.append(COLORS["cyclist"] if v.kind == "cyclist" else COLORS["vehicle"])
+    for ob in world.obstacles:
+        polys.append(
+            rect(ob.position[0], ob.position[1], 0.5 * ob.LENGTH, 0.5 * ob.WIDTH, ob.heading)
+        )
+        colors.append(COLORS["obstacle"])
+    for poly, color in zip(polys, colors, strict=True):
+        cv2.fillPoly(img, [view_px(poly)], color, cv2.LINE_AA, _SHIFT)
+    for p in world.pedestrians.peds:
+        c = view_px(np.array([p.position]))[0]
+        color = (90, 90, 90) if p.down_until > 0 else COLORS["pedestrian"]
+        cv2.circle(
+            img,
+            (int(c[0]), int(c[1])),
+            int(0.4 * px_per_m * _SCALE),
+            color,
+            -1,
+            cv2.LINE_AA,
+            _SHIFT,
+        )
+    cv2.fillPoly(
+        img,
+        [view_px(rect(ex, ey, 0.5 * ego.LENGTH, 0.5 * ego.WIDTH, ego.heading))],
+        COLORS["ego"],
+        cv2.LINE_AA,
+        _SHIFT,
+    )
+    return img

@@ -1,0 +1,437 @@
+"""The simulated world: a town, its signals, the ego and the actors around it, stepped at 10 Hz.
+
+:class:`World` owns one episode's state: the highway-env ``Road`` (network, vehicles, obstacles),
+the signal controller, the traffic and pedestrian managers, static props, the ego and the
+episode's random generator (every random choice draws from it, so the same seed and the same
+controls give the same episode). :meth:`World.step` advances pedestrians, background vehicles and
+the ego by ``dt``, then detects the ego's collisions (new contact with a solid stops the ego at its
+previous pose; pedestrians are knocked down) and collisions among background actors (counted for
+traffic health).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from highway_env import utils as hw_utils
+from highway_env.road.road import Road
+
+from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle, StaticObstacle
+from pcsg_bench.envs.ego import EgoSpec, EgoVehicle
+from pcsg_bench.envs.lanes import LaneHit
+from pcsg_bench.envs.pedestrians import PedestrianConfig, PedestrianManager
+from pcsg_bench.envs.signals import SignalController
+from pcsg_bench.envs.town import Arm, Town
+from pcsg_bench.envs.traffic import TrafficConfig, TrafficManager
+
+__all__ = ["LayoutSolid", "World", "WorldConfig"]
+
+# LB1.0-style type ids of the other party in collision events.
+TYPE_IDS = {
+    ActorKind.CAR: "vehicle.car",
+    ActorKind.CYCLIST: "vehicle.bicycle",
+    ActorKind.PEDESTRIAN: "walker.pedestrian",
+    ActorKind.OBSTACLE: "static.prop",
+    ActorKind.LAYOUT: "static.building",
+}
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """World parameters.
+
+    Attributes:
+        dt: Env step [s] (10 Hz like TransFuser's data; the ego integrates sub-steps).
+        traffic: Background vehicles.
+        pedestrians: Pedestrians.
+        ego: Ego vehicle dimensions and limits.
+    """
+
+    dt: float = 0.1
+    traffic: TrafficConfig = field(default_factory=TrafficConfig)
+    pedestrians: PedestrianConfig = field(default_factory=PedestrianConfig)
+    ego: EgoSpec = field(default_factory=EgoSpec)
+
+    def __post_init__(self) -> None:
+        if not 0.01 <= self.dt <= 0.5:
+            raise ValueError("WorldConfig.dt must be in [0.01, 0.5] s")
+
+
+class LayoutSolid:
+    """A static solid of the town (building, pole, parked car) for collisions and sensors."""
+
+    __slots__ = (
+        "LENGTH",
+        "WIDTH",
+        "actor_id",
+        "diagonal",
+        "heading",
+        "height",
+        "kind",
+        "label",
+        "position",
+    )
+
+    def __init__(
+        self,
+        actor_id: int,
+        x: float,
+        y: float,
+        length: float,
+        width: float,
+        yaw: float,
+        height: float,
+        kind: str,
+        label: str,
+    ) -> None:
+        self.actor_id = actor_id
+        self.position = np.array([x, y], dtype=np.float64)
+        self.LENGTH = length
+        self.WIDTH = width
+        self.heading = yaw
+        self.height = height
+        self.kind = kind
+        self.label = label
+        self.diagonal = math.hypot(length, width)
+
+    def polygon(self) -> np.ndarray:
+        """Closed footprint polygon (5, 2), highway-env's convention."""
+        return _rect_polygon(
+            self.position[0], self.position[1], self.LENGTH, self.WIDTH, self.heading
+        )
+
+
+def _rect_polygon(x: float, y: float, length: float, width: float, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    hl, hw = 0.5 * length, 0.5 * width
+    pts = [(-hl, -hw), (-hl, hw), (hl, hw), (hl, -hw), (-hl, -hw)]
+    return np.array([(x + px * c - py * s, y + px * s + py * c) for px, py in pts])
+
+
+class World:
+    """One episode of the simulated town.
+
+    Args:
+        town: The town (shared, never mutated).
+        config: World parameters.
+        seed: Seed of the episode's generator.
+    """
+
+    def __init__(self, town: Town, config: WorldConfig | None = None, seed: int = 0) -> None:
+        self.town = town
+        self.config = config or WorldConfig()
+        self.dt = self.config.dt
+        self.seed = int(seed)
+        self.rng = np.random.default_rng(self.seed)
+        self.time = 0.0
+        self._next_id = 1
+        # highway-env's container: vehicles (ego first) and road objects (obstacles).
+        self.road = Road(
+            network=town.network,
+            vehicles=[],
+            road_objects=[],
+            np_random=np.random.RandomState(self.seed % (2**32)),
+        )
+        self.signals = SignalController(town, self.rng)
+        self.ego: EgoVehicle | None = None
+        self.ego_lane_hits: list[LaneHit] = []
+        self.ego_collisions: list[tuple[object, str, str]] = []
+        self._ego_contacts: set[int] = set()
+        self.traffic = TrafficManager(self, self.config.traffic)
+        self.pedestrians = PedestrianManager(self, self.config.pedestrians)
+        self.obstacles: list[StaticObstacle] = []
+        self.background_crashes = 0
+        self.pedestrian_hits_by_traffic = 0
+        self._bg_contacts: set[tuple[int, int]] = set()
+        self._build_layout()
+        self._arm_index = self._build_arm_index()
+
+    # -------------------------------------------------------------------- identities
+    def next_actor_id(self) -> int:
+        """A new unique actor id (ego = 0)."""
+        self._next_id += 1
+        return self._next_id
+
+    # ------------------------------------------------------------------------ layout
+    def _build_layout(self) -> None:
+        """Static solids on a coarse grid: buildings, poles and parked cars."""
+        town = self.town
+        solids: list[LayoutSolid] = []
+        for k, (cx, cy, hl, hw, yaw, h) in enumerate(town.buildings):
+            solids.append(
+                LayoutSolid(
+                    1_000_000 + k, cx, cy, 2 * hl, 2 * hw, yaw, h, ActorKind.LAYOUT, "building"
+                )
+            )
+        for k, (px, py, r, h) in enumerate(town.poles):
+            solids.append(
+                LayoutSolid(2_000_000 + k, px, py, 2 * r, 2 * r, 0.0, h, ActorKind.LAYOUT, "pole")
+            )
+        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
+            solids.append(
+                LayoutSolid(
+                    3_000_000 + k,
+                    cx,
+                    cy,
+                    2 * hl,
+                    2 * hw,
+                    yaw,
+                    1.5,
+                    ActorKind.OBSTACLE,
+                    "parked_car",
+                )
+            )
+        self.layout = solids
+        self._layout_cell = 20.0
+        grid: dict[tuple[int, int], list[LayoutSolid]] = {}
+        for s in solids:
+            r = 0.5 * s.diagonal
+            x0, x1 = math.floor((s.position[0] - r) / 20.0), math.floor((s.position[0] + r) / 20.0)
+            y0, y1 = math.floor((s.position[1] - r) / 20.0), math.floor((s.position[1] + r) / 20.0)
+            for i in range(x0, x1 + 1):
+                for j in range(y0, y1 + 1):
+                    grid.setdefault((i, j), []).append(s)
+        self._layout_grid = grid
+
+    def layout_near(self, x: float, y: float) -> list[LayoutSolid]:
+        """Static solids whose footprint may touch the 20 m cell around a point."""
+        return self._layout_grid.get((math.floor(x / 20.0), math.floor(y / 20.0)), [])
+
+    def _build_arm_index(self) -> dict[tuple[int, int], list[tuple[int, str, Arm]]]:
+        grid: dict[tuple[int, int], list[tuple[int, str, Arm]]] = {}
+        for j in self.town.junctions:
+            for name, arm in j.arms.items():
+                mid = arm.stop_line.mean(axis=0)
+                key = (math.floor(mid[0] / 50.0), math.floor(mid[1] / 50.0))
+                grid.setdefault(key, []).append((j.id, name, arm))
+        return grid
+
+    def nearby_arms(self, x: float, y: float, radius: float) -> list[tuple[int, str, Arm]]:
+        """Junction arms whose stop line lies within about ``radius`` (<= 50 m) of a point."""
+        out = []
+        cx, cy = math.floor(x / 50.0), math.floor(y / 50.0)
+        for i in (cx - 1, cx, cx + 1):
+            for j in (cy - 1, cy, cy + 1):
+                for item in self._arm_index.get((i, j), ()):
+                    mid = item[2].stop_line.mean(axis=0)
+                    if (mid[0] - x) ** 2 + (mid[1] - y) ** 2 <= radius * radius:
+                        out.append(item)
+        return out
+
+    # --------------------------------------------------------------------------- ego
+    def spawn_ego(self, lane: int, s: float, speed: float = 0.0) -> EgoVehicle:
+        """Place the ego (footprint centre) at lane coordinates, heading along the lane."""
+        x, y, h = self.town.table.pose(lane, s)
+        ego = EgoVehicle(self.config.ego, (x, y), h, speed)
+        ego.road = self.road
+        ego.lane_index = self.town.lane_info[lane].index
+        ego.lane = self.town.lanes[lane]
+        self.ego = ego
+        self.road.vehicles.insert(0, ego)
+        self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
+        return ego
+
+    def add_obstacle(
+        self,
+        x: float,
+        y: float,
+        heading: float,
+        length: float,
+        width: float,
+        height: float,
+        label: str,
+    ) -> StaticObstacle:
+        """Add a static obstacle (debris, cone, broken-down car) and let traffic see it."""
+        ob = StaticObstacle(self.next_actor_id(), (x, y), heading, length, width, height, label)
+        ob.road = self.road
+        self.obstacles.append(ob)
+        self.road.objects.append(ob)
+        margin = 0.5 * width
+        lanes = [
+            (h.lane, h.s)
+            for h in self.town.table.locate(x, y, max_lateral=4.0)
+            if abs(h.lateral) <= self.town.table.width[h.lane] / 2 + margin
+        ]
+        self.traffic.add_static(ob, lanes)
+        return ob
+
+    def populate(self) -> None:
+        """Fill the simulated disc around the ego with vehicles and pedestrians (at reset)."""
+        self.traffic._build_buckets()
+        self.traffic.populate(initial=True)
+        self.pedestrians.populate(initial=True)
+        self.traffic._build_buckets()
+
+    # -------------------------------------------------------------------------- step
+    def step(self, control: tuple[float, float, float] | None = None) -> None:
+        """Advance the world by ``dt`` with the ego's ``(steer, throttle, brake)``."""
+        dt = self.dt
+        ego = self.ego
+        if ego is not None and control is not None:
+            ego.apply_control(*control)
+        self.pedestrians.step(dt)
+        self.traffic.step(dt)
+        if ego is not None:
+            prev = (
+                float(ego.position[0]),
+                float(ego.position[1]),
+                ego.heading,
+                ego.speed,
+                ego.odometer,
+            )
+            ego.step(dt)
+        self.time += dt
+        if ego is not None:
+            x, y = float(ego.position[0]), float(ego.position[1])
+            self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
+            self.ego_collisions = self._ego_collisions(prev)
+        self._background_collisions()
+        self.traffic.populate(initial=False)
+        self.pedestrians.populate(initial=False)
+
+    # -------------------------------------------------------------------- collisions
+    def _ego_candidates(self) -> list[object]:
+        ego = self.ego
+        x, y = float(ego.position[0]), float(ego.position[1])
+        reach = 0.5 * ego.diagonal
+        out: list[object] = []
+        for v in self.traffic.vehicles:
+            r = reach + 0.5 * v.diagonal
+            if abs(v.position[0] - x) < r and abs(v.position[1] - y) < r:
+                out.append(v)
+        for p in self.pedestrians.peds:
+            if (
+                p.down_until < 0
+                and abs(p.position[0] - x) < reach + 0.5
+                and abs(p.position[1] - y) < reach + 0.5
+            ):
+                out.append(p)
+        for ob in self.obstacles:
+            r = reach + 0.5 * ob.diagonal
+            if abs(ob.position[0] - x) < r and abs(ob.position[1] - y) < r:
+                out.append(ob)
+        for s in self.layout_near(x, y):
+            r = reach + 0.5 * s.diagonal
+            if abs(s.position[0] - x) < r and abs(s.position[1] - y) < r:
+                out.append(s)
+        return out
+
+    def _ego_collisions(
+        self, prev: tuple[float, float, float, float, float]
+    ) -> list[tuple[object, str, str]]:
+        ego = self.ego
+        poly = ego.polygon()
+        hits = []
+        contacts = set()
+        for other in self._ego_candidates():
+            if not hw_utils.are_polygons_intersecting(
+                poly, other.polygon(), np.zeros(2), np.zeros(2)
+            )[0]:
+                continue
+            kind = getattr(other, "kind", ActorKind.LAYOUT)
+            aid = int(other.actor_id)
+            contacts.add(aid)
+            hits.append((other, kind, TYPE_IDS.get(kind, "static.prop")))
+        resolved = []
+        new_solid = False
+        for other, kind, type_id in hits:
+            aid = int(other.actor_id)
+            resolved.append((other, kind, type_id))
+            if kind == ActorKind.PEDESTRIAN:
+                other.down_until = self.time + 5.0  # knocked down; removed after 5 s
+                other.collidable = False
+                other.crossing = False
+                ego.speed *= 0.7
+            elif aid not in self._ego_contacts:
+                new_solid = True
+                if isinstance(other, BackgroundVehicle):
+                    other.crashed_until = self.time + 3.0
+                    other.speed = 0.0
+        if new_solid:
+            # A new contact with a solid: the ego stops where it was before the step.
+            ego.position[0], ego.position[1], ego.heading = prev[0], prev[1], prev[2]
+            ego.speed = 0.0
+            ego.odometer = prev[4]
+        self._ego_contacts = contacts
+        return resolved
+
+    def _background_collisions(self) -> None:
+        vs = self.traffic.vehicles
+        n = len(vs)
+        contacts: set[tuple[int, int]] = set()
+        if n >= 2:
+            pos = np.array([v.position for v in vs])
+            reach = np.array([0.5 * v.diagonal for v in vs])
+            d = np.abs(pos[:, None, :] - pos[None, :, :]).max(axis=2)
+            close = np.argwhere(np.triu(d < reach[:, None] + reach[None, :], 1))
+            for i, k in close:
+                a, b = vs[int(i)], vs[int(k)]
+                if hw_utils.are_polygons_intersecting(
+                    a.polygon(), b.polygon(), np.zeros(2), np.zeros(2)
+                )[0]:
+                    key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
+                    contacts.add(key)
+                    if key not in self._bg_contacts:
+                        self.background_crashes += 1
+                        for v in (a, b):
+                            v.crashed_until = self.time + 2.0
+        for v in vs:
+            if v.speed < 0.5:
+                continue
+            x, y = v.position
+            for p in self.pedestrians.peds:
+                if (
+                    p.down_until < 0
+                    and abs(p.position[0] - x) < 0.5 * v.diagonal + 0.3
+                    and abs(p.position[1] - y) < 0.5 * v.diagonal + 0.3
+                ):
+                    if hw_utils.are_polygons_intersecting(
+                        v.polygon(), p.polygon(), np.zeros(2), np.zeros(2)
+                    )[0]:
+                        self.pedestrian_hits_by_traffic += 1
+                        p.down_until = self.time + 5.0
+                        p.collidable = False
+                        p.crossing = False
+        self._bg_contacts = contacts
+
+    # ------------------------------------------------------------------------- views
+    def actors(self) -> list[object]:
+        """Every dynamic and static actor except the ego and the town's layout."""
+        return [*self.traffic.vehicles, *[p for p in self.pedestrians.peds], *self.obstacles]
+
+    def ego_lane(self) -> LaneHit | None:
+        """The lane the ego drives in: the nearest lane under it heading within 60° of the ego."""
+        ego = self.ego
+        best = None
+        for hit in self.ego_lane_hits:
+            if abs(hit.lateral) > self.town.table.width[hit.lane] / 2 + 0.5:
+                continue
+            d = abs((ego.heading - hit.heading + math.pi) % (2 * math.pi) - math.pi)
+            if d < math.radians(60) and (best is None or abs(hit.lateral) < abs(best.lateral)):
+                best = hit
+        return best
+
+    def upcoming_stop(
+        self, max_distance: float = 30.0, lane_hint: int | None = None
+    ) -> tuple[int, str, float] | None:
+        """The junction arm whose stop line the ego's lane reaches next within ``max_distance``.
+
+        Returns ``(junction, arm, distance from the ego's front bumper to the line)``.
+        """
+        hit = self.ego_lane()
+        if hit is None:
+            return None
+        info = self.town.lane_info
+        lane, s = hit.lane, hit.s
+        dist = self.town.table.length[lane] - s - 0.5 * self.ego.LENGTH
+        for _ in range(6):
+            li = info[lane]
+            if li.ends_at is not None:
+                return (li.ends_at[0], li.ends_at[1], dist) if dist <= max_distance else None
+            if li.kind == "connector" or not li.successors or dist > max_distance:
+                return None
+            lane = li.successors[0]
+            dist += self.town.table.length[lane]
+        return None

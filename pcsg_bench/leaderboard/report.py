@@ -1,0 +1,455 @@
+"""Leaderboard reports: agent-comparison tables (markdown, CSV, terminal) and plots.
+
+Every number is recomputed from the route records with :mod:`pcsg_bench.leaderboard.metrics`
+(so a plain CARLA LB1.0 results.json can be compared too): per-seed globals, then mean ± N−1 std
+over seeds, as in the paper's Table I. Plots use matplotlib's object API on the Agg canvas
+(headless; pyplot and its global backend are never touched).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pcsg_bench.leaderboard.metrics import (
+    METRICS_VERSION,
+    STATUS_CATEGORIES,
+    GlobalMetrics,
+    MeanStd,
+    aggregate_seeds,
+    metrics_by_seed,
+)
+from pcsg_bench.leaderboard.results import Event, ResultsDocument, RouteRecord, load_results
+
+
+@dataclass(frozen=True)
+class Column:
+    """One table column.
+
+    Attributes:
+        key: a :data:`~pcsg_bench.leaderboard.metrics.FLAT_METRIC_NAMES` metric name.
+        header: column title.
+        decimals: digits after the point in markdown / terminal tables.
+        scale: factor applied before display (100 turns a fraction into a percentage).
+    """
+
+    key: str
+    header: str
+    decimals: int = 2
+    scale: float = 1.0
+
+
+PAPER_COLUMNS: tuple[Column, ...] = (
+    Column("driving_score", "DS % ↑"),
+    Column("route_completion", "RC % ↑"),
+    Column("infraction_score", "IS ↑"),
+    Column("collisions_pedestrian_per_km", "Coll. pedestrian /km ↓"),
+    Column("collisions_vehicle_per_km", "Coll. vehicle /km ↓"),
+    Column("collisions_layout_per_km", "Coll. static /km ↓"),
+    Column("red_light_per_km", "Red light /km ↓"),
+    Column("stop_infraction_per_km", "Stop sign /km ↓"),
+)
+"""The paper's Table I columns, in its order."""
+
+EXTRA_COLUMNS: tuple[Column, ...] = (
+    Column("offroad_pct", "Off-road % of km ↓"),
+    Column("outside_route_lanes_per_km", "Off-road events /km ↓"),
+    Column("route_dev_per_km", "Route dev. /km ↓"),
+    Column("route_timeout_per_km", "Timeouts /km ↓"),
+    Column("vehicle_blocked_per_km", "Blocked /km ↓"),
+)
+"""LB1.0 metrics the paper's table leaves out."""
+
+STATUS_COLUMNS: tuple[Column, ...] = tuple(
+    Column(f"status_{c}", f"{c.replace('_', ' ').capitalize()} %", decimals=1, scale=100.0)
+    for c in STATUS_CATEGORIES
+)
+"""Share of routes per outcome [%]."""
+
+ALL_COLUMNS: tuple[Column, ...] = PAPER_COLUMNS + EXTRA_COLUMNS + STATUS_COLUMNS
+
+INFRACTION_STYLE: Mapping[str, tuple[str, str, str]] = {
+    "collisions_pedestrian": ("#d62728", "o", "Collision pedestrian"),
+    "collisions_vehicle": ("#1f77b4", "s", "Collision vehicle"),
+    "collisions_layout": ("#ff7f0e", "^", "Collision static"),
+    "red_light": ("#e377c2", "P", "Red light"),
+    "stop_infraction": ("#8c564b", "X", "Stop sign"),
+    "outside_route_lanes": ("#17becf", "v", "Off-road"),
+    "route_dev": ("#9467bd", "D", "Route deviation"),
+    "route_timeout": ("#7f7f7f", "*", "Timeout"),
+    "vehicle_blocked": ("#000000", "h", "Blocked"),
+}
+"""Per infraction key: (colour, matplotlib marker, legend label) used on the route maps."""
+
+
+@dataclass(frozen=True)
+class LeaderboardRow:
+    """One agent on one suite, aggregated over its evaluation seeds.
+
+    Attributes:
+        agent: agent name.
+        suite: route suite name.
+        n_seeds: number of evaluation seeds.
+        n_records: number of route × seed records.
+        metrics: flat metric name → mean ± std over seeds.
+        per_seed: the globals of each seed.
+    """
+
+    agent: str
+    suite: str
+    n_seeds: int
+    n_records: int
+    metrics: Mapping[str, MeanStd]
+    per_seed: Mapping[int, GlobalMetrics]
+
+
+def leaderboard_table(results: Sequence[ResultsDocument]) -> list[LeaderboardRow]:
+    """Rows comparing agents, sorted by mean driving score (best first, ties by name).
+
+    Documents of the same agent and suite (e.g. seeds evaluated in separate runs) are merged.
+
+    Raises:
+        ValueError: when ``results`` is empty, a group mixes env ids, a route × seed appears
+            twice for one agent, or a document has no records.
+    """
+    if not results:
+        raise ValueError("leaderboard_table needs at least one results document")
+    groups: dict[tuple[str, str], list[ResultsDocument]] = {}
+    for doc in results:
+        if not doc.records:
+            raise ValueError(f"{doc.path}: no route records")
+        groups.setdefault((doc.agent, doc.suite), []).append(doc)
+    rows = []
+    for (agent, suite), docs in groups.items():
+        env_ids = {d.env_id for d in docs}
+        if len(env_ids) > 1:
+            raise ValueError(
+                f"agent {agent!r} on {suite!r} was evaluated on env ids {sorted(env_ids)}"
+            )
+        records: list[RouteRecord] = []
+        seen: dict[tuple[str, int], Path] = {}
+        for d in docs:
+            for r in d.records:
+                run = (r.route_id, r.seed)
+                if run in seen:
+                    raise ValueError(
+                        f"agent {agent!r}: route {r.route_id!r} seed {r.seed} is in both "
+                        f"{seen[run]} and {d.path}"
+                    )
+                seen[run] = d.path
+                records.append(r)
+        per_seed = metrics_by_seed(r.outcome() for r in records)
+        rows.append(
+            LeaderboardRow(
+                agent=agent,
+                suite=suite,
+                n_seeds=len(per_seed),
+                n_records=len(records),
+                metrics=aggregate_seeds(per_seed),
+                per_seed=per_seed,
+            )
+        )
+    rows.sort(key=lambda r: (-r.metrics["driving_score"].mean, r.agent))
+    return rows
+
+
+def _cell(ms: MeanStd, col: Column) -> str:
+    return f"{ms.mean * col.scale:.{col.decimals}f} ± {ms.std * col.scale:.{col.decimals}f}"
+
+
+def _grid(rows: Sequence[LeaderboardRow], columns: Sequence[Column]) -> list[list[str]]:
+    with_suite = len({r.suite for r in rows}) > 1
+    header = ["Agent", *(["Suite"] if with_suite else []), "Seeds", *(c.header for c in columns)]
+    body = [
+        [
+            r.agent,
+            *([r.suite] if with_suite else []),
+            str(r.n_seeds),
+            *(_cell(r.metrics[c.key], c) for c in columns),
+        ]
+        for r in rows
+    ]
+    return [header, *body]
+
+
+def markdown_table(
+    rows: Sequence[LeaderboardRow], columns: Sequence[Column] = PAPER_COLUMNS
+) -> str:
+    """A GitHub-markdown table, one row per agent, cells ``mean ± std`` over seeds."""
+    grid = _grid(rows, columns)
+    lines = ["| " + " | ".join(grid[0]) + " |", "|" + "|".join("---" for _ in grid[0]) + "|"]
+    lines += ["| " + " | ".join(row) + " |" for row in grid[1:]]
+    return "\n".join(lines) + "\n"
+
+
+def format_table(rows: Sequence[LeaderboardRow], columns: Sequence[Column] = PAPER_COLUMNS) -> str:
+    """A fixed-width text table for the terminal (what ``pcsg-bench evaluate`` prints)."""
+    grid = _grid(rows, columns)
+    widths = [max(len(row[i]) for row in grid) for i in range(len(grid[0]))]
+    fmt = [
+        row[0].ljust(widths[0])
+        + "  "
+        + "  ".join(cell.rjust(w) for cell, w in zip(row[1:], widths[1:], strict=True))
+        for row in grid
+    ]
+    rule = "-" * len(fmt[0])
+    return "\n".join([fmt[0], rule, *fmt[1:]]) + "\n"
+
+
+def csv_text(rows: Sequence[LeaderboardRow], columns: Sequence[Column] = ALL_COLUMNS) -> str:
+    """CSV with one row per agent: agent, suite, n_seeds, n_records, then ``<key>_mean``,
+    ``<key>_std`` for every column (unscaled, full precision)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(
+        ["agent", "suite", "n_seeds", "n_records"]
+        + [f"{c.key}_{part}" for c in columns for part in ("mean", "std")]
+    )
+    for r in rows:
+        writer.writerow(
+            [r.agent, r.suite, r.n_seeds, r.n_records]
+            + [repr(v) for c in columns for v in (r.metrics[c.key].mean, r.metrics[c.key].std)]
+        )
+    return buf.getvalue()
+
+
+def markdown_report(rows: Sequence[LeaderboardRow]) -> str:
+    """The full ``leaderboard.md``: paper columns, further LB1.0 metrics, route outcomes."""
+    suites = ", ".join(sorted({r.suite or "(unnamed)" for r in rows}))
+    return "\n".join(
+        [
+            "# Leaderboard",
+            "",
+            f"Suite: {suites}. Metrics `{METRICS_VERSION}`: CARLA leaderboard 1.0 definitions; "
+            "each cell is mean ± N−1 std over evaluation seeds of the per-seed global. "
+            "DS = mean of per-route RC × penalty; infractions per km are pooled over the driven "
+            "km (RC/100 × dense route length).",
+            "",
+            "## Driving performance (the paper's Table I columns)",
+            "",
+            markdown_table(rows, PAPER_COLUMNS),
+            "## Further infraction metrics",
+            "",
+            markdown_table(rows, EXTRA_COLUMNS),
+            "## Route outcomes (share of routes)",
+            "",
+            markdown_table(rows, STATUS_COLUMNS),
+        ]
+    )
+
+
+def _figure(width: float, height: float) -> Any:
+    # The Figure object API renders through Agg on savefig without pyplot's global state.
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), dpi=100, layout="constrained")
+
+
+def plot_scores(rows: Sequence[LeaderboardRow], out_png: str | os.PathLike[str]) -> Path:
+    """Bars of DS, RC and IS per agent with ±std error bars over seeds."""
+    fig = _figure(max(7.0, 4.0 + 1.5 * len(rows)), 3.6)
+    axes = fig.subplots(1, 3)
+    names = [r.agent for r in rows]
+    x = np.arange(len(rows))
+    for ax, (key, title) in zip(
+        axes,
+        (
+            ("driving_score", "Driving score [%]"),
+            ("route_completion", "Route completion [%]"),
+            ("infraction_score", "Infraction score"),
+        ),
+        strict=True,
+    ):
+        means = [r.metrics[key].mean for r in rows]
+        stds = [r.metrics[key].std for r in rows]
+        ax.bar(x, means, yerr=stds, capsize=4, color="#4c72b0")
+        ax.set_xticks(x, names, rotation=30, ha="right")
+        ax.set_title(title)
+        ax.set_ylim(0, 100 if key != "infraction_score" else 1)
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out
+
+
+def plot_infractions(rows: Sequence[LeaderboardRow], out_png: str | os.PathLike[str]) -> Path:
+    """Grouped bars of the paper's per-km infractions per agent with ±std error bars."""
+    cols = PAPER_COLUMNS[3:]
+    fig = _figure(max(8.0, len(cols) * (0.8 + 0.3 * len(rows))), 4.0)
+    ax = fig.subplots()
+    x = np.arange(len(cols))
+    width = 0.8 / len(rows)
+    for i, r in enumerate(rows):
+        means = [r.metrics[c.key].mean for c in cols]
+        stds = [r.metrics[c.key].std for c in cols]
+        ax.bar(
+            x + (i - (len(rows) - 1) / 2) * width, means, width, yerr=stds, capsize=3, label=r.agent
+        )
+    ax.set_xticks(x, [c.header.replace(" ↓", "") for c in cols], rotation=20, ha="right")
+    ax.set_ylabel("infractions per km")
+    ax.legend()
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out
+
+
+def _event_type_xy(event: Event | Mapping[str, Any]) -> tuple[str, float, float]:
+    if isinstance(event, Event):
+        return event.type, event.position[0], event.position[1]
+    if not isinstance(event, Mapping) or "type" not in event or "position" not in event:
+        raise ValueError(f"an event needs 'type' and 'position', got {event!r}")
+    kind = event["type"]
+    if kind not in INFRACTION_STYLE:
+        raise ValueError(f"unknown event type {kind!r}")
+    x, y = event["position"]
+    return kind, float(x), float(y)
+
+
+def plot_route_map(
+    out_png: str | os.PathLike[str],
+    background_bgr: np.ndarray | None,
+    world_to_pixel: Callable[[np.ndarray], np.ndarray] | None,
+    route_xy: np.ndarray,
+    events: Sequence[Event | Mapping[str, Any]],
+    title: str,
+) -> Path:
+    """Draw a route and mark every event where it happened, one marker/colour per type.
+
+    Args:
+        out_png: output image path.
+        background_bgr: town map image (H, W, 3) uint8 in OpenCV's BGR order, or None to plot
+            in metric world coordinates (x east, y north, equal aspect).
+        world_to_pixel: maps an (N, 2) array of world [x, y] metres to (N, 2) pixel [column,
+            row] of ``background_bgr``; required with a background, ignored without one.
+        route_xy: (N, 2) dense route polyline in world metres.
+        events: :class:`Event` objects or dicts with ``type`` and ``position`` [x, y].
+        title: figure title.
+
+    Returns:
+        The path written.
+
+    Raises:
+        ValueError: on a malformed route, background, transform or event.
+    """
+    route = np.asarray(route_xy, dtype=np.float64)
+    if route.ndim != 2 or route.shape[1] != 2 or len(route) < 2:
+        raise ValueError(f"route_xy must be an (N >= 2, 2) array, got shape {route.shape}")
+    parsed = [_event_type_xy(e) for e in events]
+    pts = np.array([[x, y] for _, x, y in parsed], dtype=np.float64).reshape(-1, 2)
+
+    if background_bgr is not None:
+        img = np.asarray(background_bgr)
+        if img.ndim != 3 or img.shape[2] != 3:
+            raise ValueError(f"background_bgr must be (H, W, 3), got shape {img.shape}")
+        if world_to_pixel is None:
+            raise ValueError("world_to_pixel is required with a background image")
+
+        def to_plot(xy: np.ndarray) -> np.ndarray:
+            if len(xy) == 0:
+                return xy
+            px = np.asarray(world_to_pixel(xy), dtype=np.float64)
+            if px.shape != xy.shape:
+                raise ValueError(f"world_to_pixel returned shape {px.shape} for {xy.shape}")
+            return px
+    else:
+        img = None
+
+        def to_plot(xy: np.ndarray) -> np.ndarray:
+            return xy
+
+    route_p, pts_p = to_plot(route), to_plot(pts)
+    if img is not None:
+        h, w = img.shape[:2]
+        fig = _figure(8.0, 8.0 * h / max(w, 1) + 0.6)
+    else:
+        fig = _figure(8.0, 8.0)
+    ax = fig.subplots()
+    if img is not None:
+        ax.imshow(img[..., ::-1], origin="upper")
+        ax.set_xlim(0, img.shape[1])
+        ax.set_ylim(img.shape[0], 0)
+        ax.set_axis_off()
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x east [m]")
+        ax.set_ylabel("y north [m]")
+        ax.grid(True, alpha=0.3)
+    ax.plot(route_p[:, 0], route_p[:, 1], "-", color="#2ca02c", lw=2, label="Route", zorder=2)
+    ax.plot(*route_p[0], "o", color="#2ca02c", ms=9, mec="k", label="Start", zorder=3)
+    ax.plot(*route_p[-1], "s", color="#2ca02c", ms=9, mec="k", label="Goal", zorder=3)
+    for kind in INFRACTION_STYLE:
+        sel = [i for i, (k, _, _) in enumerate(parsed) if k == kind]
+        if not sel:
+            continue
+        colour, marker, label = INFRACTION_STYLE[kind]
+        ax.scatter(
+            pts_p[sel, 0],
+            pts_p[sel, 1],
+            c=colour,
+            marker=marker,
+            s=90,
+            edgecolors="white",
+            linewidths=0.8,
+            label=f"{label} ({len(sel)})",
+            zorder=4,
+        )
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    out = Path(out_png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out
+
+
+@dataclass(frozen=True)
+class ReportFiles:
+    """What :func:`make_report` wrote, and the rows it computed."""
+
+    markdown: Path
+    csv: Path
+    scores_png: Path
+    infractions_png: Path
+    rows: tuple[LeaderboardRow, ...]
+
+
+def make_report(
+    result_dirs: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str],
+    *,
+    route_map_fn: Callable[[RouteRecord], None] | None = None,
+) -> ReportFiles:
+    """Write ``leaderboard.md``, ``leaderboard.csv``, ``scores.png`` and ``infractions.png``.
+
+    Args:
+        result_dirs: folders holding a ``results.json`` (or the files themselves), one or more
+            per agent.
+        out_dir: folder for the report (created).
+        route_map_fn: called once per route record, e.g. to draw its map with
+            :func:`plot_route_map` and the town image (the report does not know the towns).
+
+    Raises:
+        FileNotFoundError / ValueError: from :func:`load_results` and :func:`leaderboard_table`.
+    """
+    docs = [load_results(p) for p in result_dirs]
+    rows = leaderboard_table(docs)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / "leaderboard.md"
+    md.write_text(markdown_report(rows), encoding="utf-8")
+    csv_path = out / "leaderboard.csv"
+    csv_path.write_text(csv_text(rows), encoding="utf-8")
+    scores_png = plot_scores(rows, out / "scores.png")
+    infractions_png = plot_infractions(rows, out / "infractions.png")
+    if route_map_fn is not None:
+        for doc in docs:
+            for record in doc.records:
+                route_map_fn(record)
+    return ReportFiles(md, csv_path, scores_png, infractions_png, tuple(rows))

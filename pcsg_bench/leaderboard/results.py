@@ -1,0 +1,960 @@
+"""Route records and the CARLA-leaderboard-1.0 ``results.json`` document.
+
+One :class:`RouteRecord` per route × evaluation seed. Its JSON form is an LB1.0
+``_checkpoint.records[]`` entry (``index``, ``route_id``, ``status``, ``infractions`` with the nine
+LB1.0 keys holding LB1.0-formatted messages, ``scores``, ``meta``) plus pcsg-bench fields that
+LB1.0 parsers ignore (``seed``, ``suite``, ``agent``, ``route_completion_m``,
+``outside_route_lanes_pct``, ``events``, ``error``).
+
+The document written by :func:`write_results` has the LB1.0 top level (``_checkpoint`` with
+``global_record``, ``progress``, ``records``; ``entry_status``, ``eligible``, ``sensors``,
+``values``, ``labels``) so existing leaderboard tooling (e.g. TransFuser's
+``tools/result_parser.py``) reads it, plus ``per_seed``, ``aggregated`` and ``meta`` blocks.
+
+Compatibility notes (what LB1.0 does, reproduced on purpose):
+    * ``values`` are strings with 3 decimals; ``labels`` are LB1.0's names.
+    * ``global_record.scores_std_dev`` is the N−1 std over records, the string ``"NaN"`` for one.
+    * ``entry_status`` follows LB1.0's rule: ``"Finished with missing data"`` (not eligible) when
+      routes are missing, else ``"Finished with agent errors"`` as soon as any route status
+      contains ``"Agent"`` (that includes deviations, blocks and timeouts), else ``"Finished"``.
+Where pcsg-bench differs (documented in :mod:`pcsg_bench.leaderboard.metrics`):
+    * ``global_record.infractions`` are *pooled* per-km rates over driven km (RC/100 × L), not
+      LB1.0's sum of per-route rates.
+    * Messages carry pcsg-bench world coordinates (x east, y north, z = 0), not CARLA's.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pcsg_bench.leaderboard.metrics import (
+    INFRACTION_KEYS,
+    METRICS_VERSION,
+    STATUS_AGENT_CRASHED,
+    STATUS_BLOCKED,
+    STATUS_CATEGORY,
+    STATUS_COMPLETED,
+    STATUS_DEVIATED,
+    STATUS_FAILED,
+    STATUS_TIMED_OUT,
+    RouteOutcome,
+    aggregate_seeds,
+    global_metrics,
+    metrics_by_seed,
+    route_scores,
+)
+
+RESULTS_FILENAME = "results.json"
+
+LB_LABELS: tuple[str, ...] = (
+    "Avg. driving score",
+    "Avg. route completion",
+    "Avg. infraction penalty",
+    "Collisions with pedestrians",
+    "Collisions with vehicles",
+    "Collisions with layout",
+    "Red lights infractions",
+    "Stop sign infractions",
+    "Off-road infractions",
+    "Route deviations",
+    "Route timeouts",
+    "Agent blocked",
+)
+"""LB1.0 ``labels``: DS, RC, IS, then the per-km infractions in :data:`INFRACTION_KEYS` order."""
+
+ROUTE_TIMEOUT_MESSAGE = "Route timeout."
+
+ENTRY_STARTED = "Started"
+ENTRY_FINISHED = "Finished"
+ENTRY_MISSING_DATA = "Finished with missing data"
+ENTRY_AGENT_ERRORS = "Finished with agent errors"
+
+_COLLISION_KEYS = ("collisions_pedestrian", "collisions_vehicle", "collisions_layout")
+_KEYS_NEEDING_OTHER = (*_COLLISION_KEYS, "red_light", "stop_infraction")
+_OFFROAD_RE = re.compile(
+    r"outside its route lanes for about (\d+(?:\.\d+)?(?:e[+-]?\d+)?) meters "
+    r"\((\d+(?:\.\d+)?(?:e[+-]?\d+)?)% of the completed route\)"
+)
+
+
+# --------------------------------------------------------------------------------------------
+# LB1.0 message formats (scenario_runner atomic_criteria / leaderboard statistics_manager)
+# --------------------------------------------------------------------------------------------
+def _num(value: float) -> float:
+    # LB1.0 formats round(v, 3) with str.format: always a float repr such as "12.0", which
+    # TransFuser's parser relies on (it extracts r"\d+\.\d+").
+    return round(float(value), 3)
+
+
+def _at(x: float, y: float, z: float = 0.0) -> str:
+    return f"(x={_num(x)}, y={_num(y)}, z={_num(z)})"
+
+
+def collision_message(other_type: str, other_id: int, x: float, y: float, z: float = 0.0) -> str:
+    """``Agent collided against object with type=T and id=I at (x=…, y=…, z=…)``."""
+    return (
+        f"Agent collided against object with type={other_type} and id={other_id} at {_at(x, y, z)}"
+    )
+
+
+def red_light_message(light_id: int, x: float, y: float, z: float = 0.0) -> str:
+    """``Agent ran a red light I at (x=…, y=…, z=…)``."""
+    return f"Agent ran a red light {light_id} at {_at(x, y, z)}"
+
+
+def stop_message(stop_id: int, x: float, y: float, z: float = 0.0) -> str:
+    """``Agent ran a stop with id=I at (x=…, y=…, z=…)``."""
+    return f"Agent ran a stop with id={stop_id} at {_at(x, y, z)}"
+
+
+def outside_lanes_message(distance_m: float, pct: float) -> str:
+    """``Agent went outside its route lanes for about D meters (P% of the completed route)``."""
+    return (
+        f"Agent went outside its route lanes for about {_num(distance_m)} meters "
+        f"({round(float(pct), 2)}% of the completed route)"
+    )
+
+
+def route_deviation_message(x: float, y: float, z: float = 0.0) -> str:
+    """``Agent deviated from the route at (x=…, y=…, z=…)``."""
+    return f"Agent deviated from the route at {_at(x, y, z)}"
+
+
+def blocked_message(x: float, y: float, z: float = 0.0) -> str:
+    """``Agent got blocked at (x=…, y=…, z=…)``."""
+    return f"Agent got blocked at {_at(x, y, z)}"
+
+
+def parse_outside_lanes_message(message: str) -> tuple[float, float]:
+    """Distance [m] and percentage [%] from an LB1.0 off-road message.
+
+    Raises:
+        ValueError: when ``message`` is not in the LB1.0 format.
+    """
+    match = _OFFROAD_RE.search(message)
+    if match is None:
+        raise ValueError(f"not an LB1.0 outside-route-lanes message: {message!r}")
+    return float(match.group(1)), float(match.group(2))
+
+
+# --------------------------------------------------------------------------------------------
+# Records
+# --------------------------------------------------------------------------------------------
+def _finite(name: str, value: Any, *, minimum: float | None = None) -> float:
+    # numbers.Real also admits numpy scalars (np.float32 positions from the simulator).
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or (minimum is not None and value < minimum):
+        bound = "" if minimum is None else f" and >= {minimum}"
+        raise ValueError(f"{name} must be finite{bound}, got {value!r}")
+    return value
+
+
+def _int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be an int, got {value!r}")
+    return int(value)
+
+
+def _xy(name: str, value: Any) -> tuple[float, float]:
+    # Any length-2 sequence or array of reals: lists, tuples, numpy arrays.
+    if isinstance(value, str | bytes | Mapping):
+        raise ValueError(f"{name} must be [x, y], got {value!r}")
+    try:
+        items = list(value)
+    except TypeError:
+        raise ValueError(f"{name} must be [x, y], got {value!r}") from None
+    if len(items) != 2:
+        raise ValueError(f"{name} must be [x, y], got {value!r}")
+    return _finite(f"{name} x", items[0]), _finite(f"{name} y", items[1])
+
+
+def _str(name: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ValueError(f"{name} must be a string, got {value!r}")
+    return value
+
+
+def _mapping(name: str, value: Any) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ValueError(f"{name} must be a JSON object, got {type(value).__name__}")
+    return value
+
+
+@dataclass(frozen=True)
+class OtherActor:
+    """The other party of an event: a vehicle/walker/prop (collisions), a light or a stop sign.
+
+    Attributes:
+        id: the actor's integer id in the world.
+        type: its type id, LB1.0-style (``vehicle.*``, ``walker.pedestrian.*``, ``static.*``,
+            ``traffic.traffic_light``, ``traffic.stop``).
+    """
+
+    id: int
+    type: str
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "id", _int("other.id", self.id))
+        _str("other.type", self.type)
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"id", "type"}``."""
+        return {"id": self.id, "type": self.type}
+
+    @classmethod
+    def from_json(cls, data: Any) -> OtherActor:
+        """Inverse of :meth:`to_json`; ValueError on a malformed object."""
+        data = _mapping("other", data)
+        return cls(id=data.get("id"), type=data.get("type"))
+
+
+@dataclass(frozen=True)
+class Event:
+    """One timestamped criteria event of a route.
+
+    Attributes:
+        type: one of :data:`INFRACTION_KEYS`.
+        time: simulated time since the route start [s].
+        position: where it happened, world frame (x east, y north) [m].
+        other: the other actor, or None (required for collisions, red lights, stop signs).
+        message: LB1.0-style message (see :func:`make_event`).
+    """
+
+    type: str
+    time: float
+    position: tuple[float, float]
+    other: OtherActor | None
+    message: str
+
+    def __post_init__(self) -> None:
+        if self.type not in INFRACTION_KEYS:
+            raise ValueError(f"event type must be one of {INFRACTION_KEYS}, got {self.type!r}")
+        object.__setattr__(self, "time", _finite("event time", self.time, minimum=0.0))
+        object.__setattr__(self, "position", _xy("event position", self.position))
+        if self.other is not None and not isinstance(self.other, OtherActor):
+            raise ValueError(f"event other must be an OtherActor or None, got {self.other!r}")
+        if self.type in _KEYS_NEEDING_OTHER and self.other is None:
+            raise ValueError(f"a {self.type} event needs the other actor (id and type)")
+        _str("event message", self.message)
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"type", "time", "position": [x, y], "other": {...} | null, "message"}``."""
+        return {
+            "type": self.type,
+            "time": self.time,
+            "position": [self.position[0], self.position[1]],
+            "other": None if self.other is None else self.other.to_json(),
+            "message": self.message,
+        }
+
+    @classmethod
+    def from_json(cls, data: Any) -> Event:
+        """Inverse of :meth:`to_json`; ValueError on a malformed object."""
+        data = _mapping("event", data)
+        other = data.get("other")
+        return cls(
+            type=data.get("type"),
+            time=data.get("time"),
+            position=data.get("position"),
+            other=None if other is None else OtherActor.from_json(other),
+            message=data.get("message"),
+        )
+
+
+def make_event(
+    type: str,
+    time: float,
+    position: Iterable[float],
+    other: OtherActor | Mapping[str, Any] | None = None,
+) -> Event:
+    """An :class:`Event` with its LB1.0 message built from the type, position and other actor.
+
+    Messages: collisions and red lights/stop signs as LB1.0 (id and type of ``other``);
+    deviation and blocked ``... at (x, y, z)``; timeout ``Route timeout.``; an off-road event
+    (an excursion's start; the route's LB1.0 off-road summary is built by
+    :func:`make_route_record`) ``Agent went outside its route lanes at (x, y, z)``.
+    ``position`` is any length-2 sequence or array of reals (numpy scalars are converted).
+
+    Raises:
+        ValueError: on an unknown type, a bad position, or a missing ``other`` where needed.
+    """
+    if other is not None and not isinstance(other, OtherActor):
+        other = OtherActor.from_json(other)
+    if type in _KEYS_NEEDING_OTHER and other is None:
+        raise ValueError(f"a {type} event needs the other actor (id and type)")
+    x, y = _xy("event position", position)
+    if type in _COLLISION_KEYS:
+        message = collision_message(other.type, other.id, x, y)
+    elif type == "red_light":
+        message = red_light_message(other.id, x, y)
+    elif type == "stop_infraction":
+        message = stop_message(other.id, x, y)
+    elif type == "route_dev":
+        message = route_deviation_message(x, y)
+    elif type == "vehicle_blocked":
+        message = blocked_message(x, y)
+    elif type == "route_timeout":
+        message = ROUTE_TIMEOUT_MESSAGE
+    elif type == "outside_route_lanes":
+        message = f"Agent went outside its route lanes at {_at(x, y)}"
+    else:
+        raise ValueError(f"event type must be one of {INFRACTION_KEYS}, got {type!r}")
+    return Event(type=type, time=time, position=(x, y), other=other, message=message)
+
+
+@dataclass(frozen=True)
+class Scores:
+    """LB1.0 ``scores`` of one route: RC [%], penalty P, DS = max(RC × P, 0) [%]."""
+
+    score_route: float
+    score_penalty: float
+    score_composed: float
+
+    def __post_init__(self) -> None:
+        rc = _finite("scores.score_route", self.score_route)
+        p = _finite("scores.score_penalty", self.score_penalty)
+        ds = _finite("scores.score_composed", self.score_composed)
+        if not 0.0 <= rc <= 100.0:
+            raise ValueError(f"scores.score_route must be in [0, 100], got {rc!r}")
+        if not 0.0 <= p <= 1.0:
+            raise ValueError(f"scores.score_penalty must be in [0, 1], got {p!r}")
+        if abs(ds - max(rc * p, 0.0)) > 1e-6 * max(1.0, abs(ds)):
+            raise ValueError(f"scores.score_composed {ds!r} != max(score_route * score_penalty, 0)")
+        object.__setattr__(self, "score_route", rc)
+        object.__setattr__(self, "score_penalty", p)
+        object.__setattr__(self, "score_composed", ds)
+
+    def to_json(self) -> dict[str, float]:
+        """LB1.0 ``scores`` object."""
+        return {
+            "score_route": self.score_route,
+            "score_penalty": self.score_penalty,
+            "score_composed": self.score_composed,
+        }
+
+
+@dataclass(frozen=True)
+class RouteMeta:
+    """LB1.0 ``meta`` of one route.
+
+    Attributes:
+        route_length: dense route length L [m] (the length used for driven km).
+        duration_game: simulated duration of the route [s].
+        duration_system: wall-clock duration of the route [s].
+    """
+
+    route_length: float
+    duration_game: float
+    duration_system: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "route_length", _finite("meta.route_length", self.route_length, minimum=0.0)
+        )
+        # LB1.0 writes -1 for durations it could not measure, so only finiteness is required.
+        object.__setattr__(self, "duration_game", _finite("meta.duration_game", self.duration_game))
+        object.__setattr__(
+            self, "duration_system", _finite("meta.duration_system", self.duration_system)
+        )
+
+    def to_json(self) -> dict[str, float]:
+        """LB1.0 ``meta`` object."""
+        return {
+            "route_length": self.route_length,
+            "duration_game": self.duration_game,
+            "duration_system": self.duration_system,
+        }
+
+
+@dataclass(frozen=True)
+class RouteRecord:
+    """One route × seed result: an LB1.0 ``_checkpoint.records[]`` entry plus pcsg-bench fields.
+
+    Attributes:
+        index: position of the run in the evaluation (unique within a results file).
+        route_id: route identifier within the suite.
+        status: LB1.0 status string (see :data:`~pcsg_bench.leaderboard.metrics.STATUS_CATEGORY`).
+        infractions: the nine LB1.0 keys → lists of LB1.0 messages (off-road: one summary).
+        scores: LB1.0 scores.
+        meta: LB1.0 meta (route_length = dense length [m], durations [s]).
+        seed: evaluation seed.
+        suite: route suite name.
+        agent: agent name.
+        route_completion_m: progress along the route [m].
+        outside_route_lanes_pct: percentage of the driven distance outside the route lanes [%].
+        events: timestamped events, in time order.
+        error: the agent's exception text when it raised, else None.
+    """
+
+    index: int
+    route_id: str
+    status: str
+    infractions: Mapping[str, Sequence[str]]
+    scores: Scores
+    meta: RouteMeta
+    seed: int = 0
+    suite: str = ""
+    agent: str = ""
+    route_completion_m: float = 0.0
+    outside_route_lanes_pct: float = 0.0
+    events: Sequence[Event] = field(default_factory=tuple)
+    error: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "index", _int("index", self.index))
+        _str("route_id", self.route_id)
+        if self.status not in STATUS_CATEGORY:
+            raise ValueError(
+                f"status must be an LB1.0 status {sorted(STATUS_CATEGORY)}, got {self.status!r}"
+            )
+        infractions = _mapping("infractions", self.infractions)
+        if set(infractions) != set(INFRACTION_KEYS):
+            missing = sorted(set(INFRACTION_KEYS) - set(infractions))
+            extra = sorted(set(infractions) - set(INFRACTION_KEYS))
+            raise ValueError(f"infractions keys: missing {missing}, unknown {extra}")
+        clean: dict[str, tuple[str, ...]] = {}
+        for key in INFRACTION_KEYS:
+            messages = infractions[key]
+            if isinstance(messages, str) or not isinstance(messages, Sequence):
+                raise ValueError(f"infractions[{key!r}] must be a list of strings")
+            clean[key] = tuple(_str(f"infractions[{key!r}] item", m) for m in messages)
+        object.__setattr__(self, "infractions", clean)
+        if not isinstance(self.scores, Scores):
+            raise ValueError(f"scores must be a Scores, got {self.scores!r}")
+        if not isinstance(self.meta, RouteMeta):
+            raise ValueError(f"meta must be a RouteMeta, got {self.meta!r}")
+        object.__setattr__(self, "seed", _int("seed", self.seed))
+        _str("suite", self.suite)
+        _str("agent", self.agent)
+        object.__setattr__(
+            self,
+            "route_completion_m",
+            _finite("route_completion_m", self.route_completion_m, minimum=0.0),
+        )
+        pct = _finite("outside_route_lanes_pct", self.outside_route_lanes_pct, minimum=0.0)
+        if pct > 100.0:
+            raise ValueError(f"outside_route_lanes_pct must be <= 100, got {pct!r}")
+        object.__setattr__(self, "outside_route_lanes_pct", pct)
+        events = tuple(self.events)
+        for e in events:
+            if not isinstance(e, Event):
+                raise ValueError(f"events must hold Event objects, got {e!r}")
+        object.__setattr__(self, "events", events)
+        if self.error is not None:
+            _str("error", self.error)
+
+    @property
+    def infraction_counts(self) -> dict[str, int]:
+        """Number of LB1.0 messages per infraction key."""
+        return {k: len(v) for k, v in self.infractions.items()}
+
+    @property
+    def offroad_m(self) -> float:
+        """Metres driven outside the route lanes, read from the LB1.0 off-road message.
+
+        This is what TransFuser's parser does; it therefore works on plain LB1.0 records too.
+        """
+        messages = self.infractions["outside_route_lanes"]
+        return sum(parse_outside_lanes_message(m)[0] for m in messages)
+
+    def outcome(self) -> RouteOutcome:
+        """The scoring view of this record (input to the :mod:`metrics` functions)."""
+        return RouteOutcome(
+            route_id=self.route_id,
+            seed=self.seed,
+            status=self.status,
+            route_completion_pct=self.scores.score_route,
+            score_penalty=self.scores.score_penalty,
+            score_composed=self.scores.score_composed,
+            route_length_m=self.meta.route_length,
+            infraction_counts=self.infraction_counts,
+            offroad_m=self.offroad_m,
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict: the LB1.0 record fields plus the pcsg-bench fields."""
+        return {
+            "index": self.index,
+            "route_id": self.route_id,
+            "status": self.status,
+            "infractions": {k: list(self.infractions[k]) for k in INFRACTION_KEYS},
+            "scores": self.scores.to_json(),
+            "meta": self.meta.to_json(),
+            "seed": self.seed,
+            "suite": self.suite,
+            "agent": self.agent,
+            "route_completion_m": self.route_completion_m,
+            "outside_route_lanes_pct": self.outside_route_lanes_pct,
+            "events": [e.to_json() for e in self.events],
+            "error": self.error,
+        }
+
+    @classmethod
+    def from_json(cls, data: Any) -> RouteRecord:
+        """Parse a record; plain LB1.0 records (without pcsg-bench fields) are accepted.
+
+        For an LB1.0 record the pcsg-bench fields default to: seed 0, suite/agent ``""``,
+        ``route_completion_m = RC/100 × L``, ``outside_route_lanes_pct`` from the off-road
+        message (0 without one), no events, no error.
+
+        Raises:
+            ValueError: naming the first malformed or missing field.
+        """
+        data = _mapping("record", data)
+        for key in ("index", "route_id", "status", "infractions", "scores", "meta"):
+            if key not in data:
+                raise ValueError(f"record is missing the LB1.0 field {key!r}")
+        s = _mapping("scores", data["scores"])
+        m = _mapping("meta", data["meta"])
+        for key in ("score_route", "score_penalty", "score_composed"):
+            if key not in s:
+                raise ValueError(f"scores is missing {key!r}")
+        for key in ("route_length", "duration_game", "duration_system"):
+            if key not in m:
+                raise ValueError(f"meta is missing {key!r}")
+        scores = Scores(s["score_route"], s["score_penalty"], s["score_composed"])
+        meta = RouteMeta(m["route_length"], m["duration_game"], m["duration_system"])
+        infractions = _mapping("infractions", data["infractions"])
+        if "route_completion_m" in data:
+            rc_m = data["route_completion_m"]
+        else:
+            rc_m = scores.score_route / 100.0 * meta.route_length
+        if "outside_route_lanes_pct" in data:
+            pct = data["outside_route_lanes_pct"]
+        else:
+            offroad = infractions.get("outside_route_lanes") or []
+            pct = sum(parse_outside_lanes_message(msg)[1] for msg in offroad) if offroad else 0.0
+        events = data.get("events") or []
+        if not isinstance(events, list):
+            raise ValueError("events must be a list")
+        return cls(
+            index=data["index"],
+            route_id=data["route_id"],
+            status=data["status"],
+            infractions=infractions,
+            scores=scores,
+            meta=meta,
+            seed=data.get("seed", 0),
+            suite=data.get("suite", ""),
+            agent=data.get("agent", ""),
+            route_completion_m=rc_m,
+            outside_route_lanes_pct=pct,
+            events=tuple(Event.from_json(e) for e in events),
+            error=data.get("error"),
+        )
+
+
+def route_status(completed: bool, event_types: Sequence[str], error: str | None) -> str:
+    """LB1.0 status of a route from how it ended.
+
+    LB1.0's precedence is reproduced: a completed route is ``Completed``; otherwise the failure
+    reason starts as the agent crash and is overwritten by a timeout, then a route deviation,
+    then a block (the order in which LB1.0 evaluates its criteria); no reason gives ``Failed``.
+    """
+    if completed:
+        return STATUS_COMPLETED
+    status = STATUS_FAILED
+    if error is not None:
+        status = STATUS_AGENT_CRASHED
+    if "route_timeout" in event_types:
+        status = STATUS_TIMED_OUT
+    if "route_dev" in event_types:
+        status = STATUS_DEVIATED
+    if "vehicle_blocked" in event_types:
+        status = STATUS_BLOCKED
+    return status
+
+
+def make_route_record(
+    *,
+    index: int,
+    route_id: str,
+    seed: int,
+    suite: str,
+    agent: str,
+    route_length_m: float,
+    route_completion_pct: float,
+    route_completion_m: float,
+    completed: bool,
+    outside_route_lanes_pct: float,
+    outside_route_lanes_m: float,
+    events: Sequence[Event],
+    duration_game: float,
+    duration_system: float,
+    error: str | None = None,
+) -> RouteRecord:
+    """Build a scored :class:`RouteRecord` from what the environment measured.
+
+    The infraction lists hold each event's message (off-road events excepted); the off-road list
+    holds one LB1.0 summary message when ``outside_route_lanes_m > 0``. Scores come from
+    :func:`~pcsg_bench.leaderboard.metrics.route_scores`, the status from :func:`route_status`
+    (an agent exception ⇒ ``Failed - Agent crashed``, the text kept in ``error``).
+
+    Args:
+        index: position of this run in the evaluation (unique per results file).
+        route_id: route identifier.
+        seed: evaluation seed.
+        suite: route suite name.
+        agent: agent name.
+        route_length_m: dense route length L [m].
+        route_completion_pct: RC measured by the env [%] (forced to 100 when ``completed``).
+        route_completion_m: progress along the route [m].
+        completed: the env's success verdict (RC > 99 % and within 10 m of the goal).
+        outside_route_lanes_pct: off-road share of the driven distance [%].
+        outside_route_lanes_m: off-road distance [m]; > 0 exactly when the pct is > 0.
+        events: the route's events (sorted by time here).
+        duration_game: simulated duration [s].
+        duration_system: wall-clock duration [s].
+        error: the agent's exception text if it raised, else None.
+
+    Raises:
+        ValueError: on inconsistent or out-of-range inputs.
+    """
+    events = sorted(events, key=lambda e: e.time)
+    for e in events:
+        if not isinstance(e, Event):
+            raise ValueError(f"events must hold Event objects, got {e!r}")
+    offroad_m = _finite("outside_route_lanes_m", outside_route_lanes_m, minimum=0.0)
+    offroad_pct = _finite("outside_route_lanes_pct", outside_route_lanes_pct, minimum=0.0)
+    if (offroad_m > 0.0) != (offroad_pct > 0.0):
+        raise ValueError(
+            "outside_route_lanes_m and outside_route_lanes_pct must both be zero or both positive, "
+            f"got {offroad_m!r} m and {offroad_pct!r} %"
+        )
+    infractions: dict[str, list[str]] = {k: [] for k in INFRACTION_KEYS}
+    for e in events:
+        if e.type != "outside_route_lanes":
+            infractions[e.type].append(e.message)
+    if offroad_m > 0.0:
+        infractions["outside_route_lanes"].append(outside_lanes_message(offroad_m, offroad_pct))
+    counts = {k: len(v) for k, v in infractions.items()}
+    scores = route_scores(route_completion_pct, counts, offroad_pct, completed)
+    return RouteRecord(
+        index=index,
+        route_id=route_id,
+        status=route_status(completed, [e.type for e in events], error),
+        infractions=infractions,
+        scores=Scores(**scores),
+        meta=RouteMeta(route_length_m, duration_game, duration_system),
+        seed=seed,
+        suite=suite,
+        agent=agent,
+        route_completion_m=route_completion_m,
+        outside_route_lanes_pct=offroad_pct,
+        events=tuple(events),
+        error=error,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# The results.json document
+# --------------------------------------------------------------------------------------------
+def _check_records(records: Sequence[RouteRecord], suite: str, agent: str) -> list[RouteRecord]:
+    seen_index: set[int] = set()
+    seen_run: set[tuple[str, int]] = set()
+    for r in records:
+        if not isinstance(r, RouteRecord):
+            raise ValueError(f"records must be RouteRecord objects, got {type(r).__name__}")
+        if r.suite != suite or r.agent != agent:
+            raise ValueError(
+                f"record {r.index} ({r.route_id!r}) is for suite {r.suite!r} / agent {r.agent!r}, "
+                f"but the results are for suite {suite!r} / agent {agent!r}"
+            )
+        if r.index in seen_index:
+            raise ValueError(f"duplicate record index {r.index}")
+        if (r.route_id, r.seed) in seen_run:
+            raise ValueError(f"duplicate record for route {r.route_id!r} seed {r.seed}")
+        seen_index.add(r.index)
+        seen_run.add((r.route_id, r.seed))
+    return sorted(records, key=lambda r: r.index)
+
+
+def _global_record(records: Sequence[RouteRecord]) -> dict[str, Any]:
+    g = global_metrics([r.outcome() for r in records])
+    exceptions = [[r.route_id, r.index, r.status] for r in records if r.status != STATUS_COMPLETED]
+    if g.n_routes > 1:
+        std: dict[str, Any] = {
+            "score_route": g.route_completion.std,
+            "score_penalty": g.infraction_score.std,
+            "score_composed": g.driving_score.std,
+        }
+    else:
+        std = dict.fromkeys(("score_route", "score_penalty", "score_composed"), "NaN")
+    return {
+        "index": -1,
+        "route_id": -1,
+        "status": STATUS_COMPLETED if not exceptions else STATUS_FAILED,
+        "infractions": dict(g.per_km),
+        "scores": {
+            "score_route": g.route_completion.mean,
+            "score_penalty": g.infraction_score.mean,
+            "score_composed": g.driving_score.mean,
+        },
+        "scores_std_dev": std,
+        "meta": {"exceptions": exceptions} if exceptions else {},
+    }
+
+
+def build_results(
+    records: Sequence[RouteRecord],
+    *,
+    suite: str,
+    agent: str,
+    env_id: str,
+    total: int | None = None,
+    finished: bool = True,
+    sensors: Sequence[str] = (),
+    package_version: str | None = None,
+) -> dict[str, Any]:
+    """The results.json document as a dict (pure; :func:`write_results` writes it).
+
+    Args:
+        records: the route × seed records so far.
+        suite: route suite name; every record must carry it.
+        agent: agent name; every record must carry it.
+        env_id: Gymnasium env id the records were produced with.
+        total: number of route × seed runs planned (``progress[1]``); default ``len(records)``.
+        finished: False while the evaluation is still running (``entry_status`` "Started").
+        sensors: LB1.0 sensor icon names (e.g. ``carla_camera``, ``carla_lidar``).
+        package_version: pcsg-bench version; default the installed one.
+
+    Raises:
+        ValueError: on records of another suite/agent, duplicate runs, or ``total`` too small.
+    """
+    _str("suite", suite)
+    _str("agent", agent)
+    _str("env_id", env_id)
+    ordered = _check_records(records, suite, agent)
+    total = len(ordered) if total is None else _int("total", total)
+    if total < len(ordered):
+        raise ValueError(f"total ({total}) is smaller than the number of records ({len(ordered)})")
+    if package_version is None:
+        import pcsg_bench
+
+        package_version = pcsg_bench.__version__
+
+    if not finished:
+        entry_status, eligible = ENTRY_STARTED, False
+    elif len(ordered) != total:
+        entry_status, eligible = ENTRY_MISSING_DATA, False
+    elif any("Agent" in r.status for r in ordered):
+        entry_status, eligible = ENTRY_AGENT_ERRORS, True
+    else:
+        entry_status, eligible = ENTRY_FINISHED, True
+
+    if ordered:
+        global_record = _global_record(ordered)
+        s, inf = global_record["scores"], global_record["infractions"]
+        values = [f"{v:.3f}" for v in (s["score_composed"], s["score_route"], s["score_penalty"])]
+        values += [f"{inf[k]:.3f}" for k in INFRACTION_KEYS]
+        labels = list(LB_LABELS)
+        per_seed = metrics_by_seed(r.outcome() for r in ordered)
+        per_seed_json = {str(seed): g.to_json() for seed, g in per_seed.items()}
+        aggregated = {k: v.to_json() for k, v in aggregate_seeds(per_seed).items()}
+    else:
+        global_record, values, labels, per_seed_json, aggregated = {}, [], [], {}, {}
+
+    return {
+        "_checkpoint": {
+            "global_record": global_record,
+            "progress": [len(ordered), total],
+            "records": [r.to_json() for r in ordered],
+        },
+        "entry_status": entry_status,
+        "eligible": eligible,
+        "sensors": [_str("sensor", x) for x in sensors],
+        "values": values,
+        "labels": labels,
+        "per_seed": per_seed_json,
+        "aggregated": aggregated,
+        "meta": {
+            "suite": suite,
+            "agent": agent,
+            "env_id": env_id,
+            "package_version": package_version,
+            "metrics_version": METRICS_VERSION,
+            "seeds": sorted({r.seed for r in ordered}),
+            "route_length": "dense route length [m]",
+            "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
+        },
+    }
+
+
+def write_json_atomic(path: str | os.PathLike[str], data: Any) -> Path:
+    """Write ``data`` as JSON to ``path`` atomically (temp file in the same folder + os.replace).
+
+    Raises:
+        ValueError: when ``data`` holds NaN/inf or non-JSON types.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Serialise first so an unserialisable document never leaves a partial temp file.
+    text = json.dumps(data, indent=4, sort_keys=True, allow_nan=False)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def write_results(
+    path: str | os.PathLike[str],
+    records: Sequence[RouteRecord],
+    *,
+    suite: str,
+    agent: str,
+    env_id: str,
+    total: int | None = None,
+    finished: bool = True,
+    sensors: Sequence[str] = (),
+    package_version: str | None = None,
+) -> Path:
+    """Build the results document (:func:`build_results`) and write it atomically to ``path``.
+
+    Call it after every route with ``finished=False`` to checkpoint a long evaluation (resume with
+    :func:`load_results` + :func:`records_from_results`), and once more with ``finished=True``.
+
+    Returns:
+        The path written.
+    """
+    doc = build_results(
+        records,
+        suite=suite,
+        agent=agent,
+        env_id=env_id,
+        total=total,
+        finished=finished,
+        sensors=sensors,
+        package_version=package_version,
+    )
+    return write_json_atomic(path, doc)
+
+
+@dataclass(frozen=True)
+class ResultsDocument:
+    """A loaded results.json.
+
+    Attributes:
+        path: the file read.
+        records: the parsed route records, in file order.
+        suite: from ``meta.suite``, else the records' common suite, else ``""``.
+        agent: from ``meta.agent``, else the records' common agent, else the folder name.
+        env_id: from ``meta.env_id`` (``""`` for a plain LB1.0 file).
+        entry_status: LB1.0 ``entry_status``.
+        eligible: LB1.0 ``eligible``.
+        progress: LB1.0 ``_checkpoint.progress`` as (done, total).
+        data: the raw JSON document.
+    """
+
+    path: Path
+    records: tuple[RouteRecord, ...]
+    suite: str
+    agent: str
+    env_id: str
+    entry_status: str
+    eligible: bool
+    progress: tuple[int, int]
+    data: Mapping[str, Any]
+
+
+def resolve_results_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` itself for a file, ``path/results.json`` for a folder.
+
+    Raises:
+        FileNotFoundError: naming the missing path.
+    """
+    p = Path(path)
+    if p.is_dir():
+        p = p / RESULTS_FILENAME
+    if not p.is_file():
+        raise FileNotFoundError(f"results file not found: {p}")
+    return p
+
+
+def _common(values: Sequence[str]) -> str:
+    unique = {v for v in values if v}
+    return unique.pop() if len(unique) == 1 else ""
+
+
+def records_from_results(results: ResultsDocument | Mapping[str, Any]) -> list[RouteRecord]:
+    """The route records of a loaded document or of a raw results dict (LB1.0 files too).
+
+    Raises:
+        ValueError: when ``_checkpoint.records`` is missing or a record is malformed (naming
+            the record's position and route id).
+    """
+    if isinstance(results, ResultsDocument):
+        return list(results.records)
+    data = _mapping("results", results)
+    checkpoint = data.get("_checkpoint")
+    if not isinstance(checkpoint, Mapping) or not isinstance(checkpoint.get("records"), list):
+        raise ValueError("results have no _checkpoint.records list")
+    out = []
+    for i, raw in enumerate(checkpoint["records"]):
+        try:
+            out.append(RouteRecord.from_json(raw))
+        except ValueError as exc:
+            rid = raw.get("route_id") if isinstance(raw, Mapping) else None
+            raise ValueError(f"record {i} (route_id {rid!r}): {exc}") from exc
+    return out
+
+
+def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
+    """Read and validate a results.json (a file, or a folder holding ``results.json``).
+
+    Raises:
+        FileNotFoundError: when the file does not exist.
+        ValueError: naming the file and the problem (bad JSON, missing LB1.0 fields, bad record).
+    """
+    p = resolve_results_path(path)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{p}: not valid JSON ({exc})") from exc
+    if not isinstance(data, dict):
+        raise ValueError(f"{p}: the top level must be a JSON object")
+    try:
+        records = records_from_results(data)
+    except ValueError as exc:
+        raise ValueError(f"{p}: {exc}") from exc
+    meta = data.get("meta") if isinstance(data.get("meta"), Mapping) else {}
+    progress = data["_checkpoint"].get("progress") or [len(records), len(records)]
+    if (
+        not isinstance(progress, list)
+        or len(progress) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in progress)
+    ):
+        raise ValueError(f"{p}: _checkpoint.progress must be [done, total], got {progress!r}")
+    agent = meta.get("agent") or _common([r.agent for r in records])
+    if not agent:
+        agent = p.parent.name if p.name == RESULTS_FILENAME else p.stem
+    return ResultsDocument(
+        path=p,
+        records=tuple(records),
+        suite=meta.get("suite") or _common([r.suite for r in records]),
+        agent=agent,
+        env_id=meta.get("env_id", ""),
+        entry_status=str(data.get("entry_status", "")),
+        eligible=bool(data.get("eligible", False)),
+        progress=(progress[0], progress[1]),
+        data=data,
+    )
