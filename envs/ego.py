@@ -112,6 +112,7 @@ class EgoVehicle(Vehicle):
         self.accel = 0.0
         self.yaw_rate = 0.0
         self.odometer = 0.0
+        self.stopped_since: float | None = None  # standing still since [s] (for right-of-way ties)
 
     @property
     def rear_axle(self) -> tuple[float, float]:

@@ -116,10 +116,10 @@ class MapRasterizer:
         return world_to_pixel(points, self.origin, self.ppm, self.height)
 
     def _fill(self, img: np.ndarray, polys: list[np.ndarray], color) -> None:
-        if polys:
-            cv2.fillPoly(
-                img, [self.to_px(p) for p in polys], color, lineType=cv2.LINE_AA, shift=_SHIFT
-            )
+        # One call per polygon: cv2.fillPoly combines the contours of one call with the even-odd
+        # rule, so overlapping polygons drawn together would cancel out.
+        for p in polys:
+            cv2.fillPoly(img, [self.to_px(p)], color, lineType=cv2.LINE_AA, shift=_SHIFT)
 
     def _draw(self) -> np.ndarray:
         town = self.town
@@ -288,3 +288,18 @@ def render_topdown(
         _SHIFT,
     )
     return img
+
+
+def render_debug(world: World, route: Route | None = None, sensors=None) -> np.ndarray:
+    """The env's ``rgb_array`` frame (RGB uint8): top-down view, plus the sensors when present.
+
+    Args:
+        world: The world.
+        route: The route to draw.
+        sensors: The env's sensor suite (camera and BEV panels are added when given).
+    """
+    top = render_topdown(world, route, size=(480, 480), px_per_m=5.0, heading_up=True)
+    frame = top
+    if sensors is not None:
+        frame = sensors.debug_panels(world, top)
+    return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)

@@ -391,7 +391,7 @@ class PedEdge:
         return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
 
 
-@dataclass
+@dataclass(eq=False)
 class Town:
     """A built town: road network, lanes, junctions, pedestrian network and static props.
 
@@ -812,7 +812,10 @@ class _Builder:
                     else:
                         cross = -ua[0] * ub[1] + ua[1] * ub[0]
                         movement = "left" if cross > 0 else "right"
-                    if movement == "straight" or arm_a.n_lanes == arm_b.n_lanes:
+                    # Straight movements keep every lane; a turn is one lane, from the curb lane
+                    # (right) or the inner lane (left) into the same side of the exit, so no
+                    # turn crosses a straight movement of its own approach.
+                    if movement == "straight":
                         pairs = [(k, k) for k in range(min(arm_a.n_lanes, arm_b.n_lanes))]
                     elif movement == "right":
                         pairs = [(arm_a.n_lanes - 1, arm_b.n_lanes - 1)]
@@ -1028,7 +1031,7 @@ class _Builder:
             if (
                 pts is None
                 or np.min(np.linalg.norm(pts - np.asarray(f), axis=1))
-                >= rho + self.spec.lane_width / 2 + 0.2
+                >= rho + self.spec.lane_width / 2 - 0.05
             ):
                 best = float(rho)
                 break

@@ -340,6 +340,12 @@ class TrafficManager:
         self._build_buckets()
         self._participants = self._junction_participants()
         for v in self.vehicles:
+            if v.speed < 0.1:
+                if v.stopped_since is None:
+                    v.stopped_since = t
+            else:
+                v.stopped_since = None
+        for v in self.vehicles:
             if v.crashed_until > t:
                 v.act({"acceleration": -BackgroundVehicle.MAX_DECEL})
                 continue
@@ -361,7 +367,9 @@ class TrafficManager:
     def _update_lateral(self, v: BackgroundVehicle, dt: float) -> None:
         if v.lateral == v.lateral_target:
             return
-        step = 1.0 * dt  # lateral speed 1 m/s: a lane change takes about 3.5 s
+        # Lateral speed up to 1 m/s (a lane change takes about 3.5 s), gentler when slow so the
+        # yaw offset atan(v_lat / v) stays small.
+        step = min(1.0, max(0.4, 0.25 * v.speed)) * dt
         d = v.lateral_target - v.lateral
         if abs(d) <= step:
             v.lateral = v.lateral_target
@@ -406,12 +414,21 @@ class TrafficManager:
                 v.next_connector = self._choose_connector(nxt)
 
     # ---------------------------------------------------------------------- decisions
-    def _idm(self, v: float, v0: float, gap: float, v_lead: float, s0: float) -> float:
+    def _idm(
+        self,
+        v: float,
+        v0: float,
+        gap: float,
+        v_lead: float,
+        s0: float,
+        headway: float | None = None,
+    ) -> float:
         """IDM acceleration for a bumper gap ``gap`` to a leader moving at ``v_lead``."""
         free = 1.0 - (v / v0) ** self.IDM_DELTA if v0 > 0.1 else -1.0
         if gap <= 0.05:
             return -BackgroundVehicle.MAX_DECEL
-        s_star = s0 + max(0.0, v * self.IDM_T + v * (v - v_lead) / self._sqrt_ab)
+        T = self.IDM_T if headway is None else headway
+        s_star = s0 + max(0.0, v * T + v * (v - v_lead) / self._sqrt_ab)
         return self.IDM_A * (free - (s_star / gap) ** 2)
 
     def _decide(self, v: BackgroundVehicle, t: float, dt: float) -> float:
@@ -427,14 +444,21 @@ class TrafficManager:
             if speed > vmax:
                 d = max(off - front, 0.5)
                 a = min(a, (vmax * vmax - speed * speed) / (2.0 * d))
-        # Leader on the path.
+        # Leader on the path (and, while changing lanes, in the lane being left).
         gap, v_lead = self._leader(v, lanes, offsets, front, lookahead)
         if gap < INF:
             a = min(a, self._idm(speed, v0, gap, v_lead, v.JAM_GAP))
+        if v.prev_lane is not None:
+            old_gap, old_v = self._leader_in_lane(v, v.prev_lane, front)
+            if old_gap < INF:
+                a = min(a, self._idm(speed, v0, old_gap, old_v, v.JAM_GAP))
         # Junction: stop lines and yielding.
         stop = self._junction_stop(v, lanes, offsets, front, t, blocked)
         if stop < INF:
-            a = min(a, self._idm(speed, v0, stop - front - v.STOP_GAP + 0.05, 0.0, 0.05))
+            # A shorter headway to a fixed stop point: stop crisply instead of creeping up to it.
+            a = min(
+                a, self._idm(speed, v0, stop - front - v.STOP_GAP + 0.05, 0.0, 0.05, headway=0.6)
+            )
         # Lane changes (decided here, executed immediately; the lateral motion follows).
         self._lane_change(v, lanes, offsets, gap, v_lead, t, dt)
         return max(a, -BackgroundVehicle.MAX_DECEL)
@@ -449,6 +473,7 @@ class TrafficManager:
     ) -> tuple[float, float]:
         buckets = self.buckets
         center = v.s
+        found = (INF, 0.0)
         for lane, off in zip(lanes, offsets, strict=True):
             if off - front > lookahead:
                 break
@@ -457,38 +482,70 @@ class TrafficManager:
                     continue
                 rear = off + e.rear
                 if rear >= front - 0.05:
-                    return rear - front, e.speed
+                    found = (rear - front, e.speed)
+                    break
                 if off + e.front > center and lane == v.lane_uid and off == 0.0:
                     # Overlapping from ahead (a merge or a crash): brake.
                     return 0.05, 0.0
-        # Diverging connectors share their first metres: follow whoever is ahead there.
-        return self._diverge_leader(v, lanes, offsets, front)
+            if found[0] < INF:
+                break
+        # Diverging connectors share their first metres: whoever is there is a leader too.
+        div = self._diverge_leader(v, lanes, offsets, front)
+        return div if div[0] < found[0] else found
+
+    def _leader_in_lane(self, v: BackgroundVehicle, lane: int, front: float) -> tuple[float, float]:
+        """First road user ahead in one lane (same longitudinal coordinate as the vehicle's)."""
+        for e in self.buckets.get(lane, ()):
+            if e.actor is not v and e.rear >= front - 0.05:
+                return e.rear - front, e.speed
+        return INF, 0.0
 
     def _diverge_leader(
         self, v: BackgroundVehicle, lanes: list[int], offsets: list[float], front: float
     ) -> tuple[float, float]:
+        """Leaders on connectors sharing this path's first or last metres.
+
+        Diverging connectors coincide at their start: a road user there is ahead by its own ``s``.
+        Merging connectors coincide at their end: one closer to the shared exit is ahead, by the
+        difference of the remaining distances (the usual virtual-leader treatment of merges).
+        """
         best = (INF, 0.0)
+        length = self.table.length
         for lane, off in zip(lanes, offsets, strict=True):
             info = self.info[lane]
             if info.kind != "connector":
                 continue
             junction = self.town.junctions[info.junction]
             for z in junction.conflicts.get(lane, ()):
-                if z.kind != "diverge":
-                    continue
-                for e in self.buckets.get(z.other, ()):
-                    if e.actor is v or e.rear > z.other_end:
-                        continue
-                    gap = off + e.rear - front
-                    if -0.5 < gap < best[0]:
-                        best = (max(gap, 0.05), e.speed)
+                if z.kind == "diverge":
+                    for e in self.buckets.get(z.other, ()):
+                        if e.actor is v or e.rear > z.other_end:
+                            continue
+                        gap = off + e.rear - front
+                        if -0.5 < gap < best[0]:
+                            best = (max(gap, 0.05), e.speed)
+                elif z.kind == "merge":
+                    shift = length[lane] - length[z.other]  # other-connector s -> this path's s
+                    for e in self.buckets.get(z.other, ()):
+                        if e.actor is v or e.front < z.other_start - 5.0:
+                            continue
+                        gap = off + shift + e.rear - front
+                        if -0.5 < gap < best[0]:
+                            best = (max(gap, 0.05), e.speed)
             break
         return best
 
     # --------------------------------------------------------------------- junctions
     def _junction_participants(self) -> dict[int, list[tuple[object, int, bool, float]]]:
-        """Per junction: (actor, connector or -1, inside, distance to the stop line or s on connector)."""
+        """Per junction: ``(actor, connector, inside, d)`` of the road users that matter for yielding.
+
+        Inside a junction ``d`` is the actor's ``s`` on its connector. On an approach only the
+        first road user of each lane counts (``d`` = its front's distance to the stop line; the
+        ones queued behind it cannot arrive first); the ego's movement is unknown, so it appears
+        once per connector it could take.
+        """
         parts: dict[int, list[tuple[object, int, bool, float]]] = {}
+        first: dict[int, tuple[float, object, list[int]]] = {}
         info = self.info
         length = self.table.length
         for v in self.vehicles:
@@ -497,9 +554,9 @@ class TrafficManager:
                 parts.setdefault(li.junction, []).append((v, v.lane_uid, True, v.s))
             elif li.ends_at is not None:
                 d = length[v.lane_uid] - v.s - v.half_length
-                if d < 60.0:
+                if d < 60.0 and (v.lane_uid not in first or d < first[v.lane_uid][0]):
                     c = v.next_connector if v.next_connector in li.successors else -1
-                    parts.setdefault(li.ends_at[0], []).append((v, c, False, d))
+                    first[v.lane_uid] = (d, v, [c])
         ego = self.world.ego
         if ego is not None:
             for hit in self.world.ego_lane_hits:
@@ -513,9 +570,12 @@ class TrafficManager:
                     parts.setdefault(hi.junction, []).append((ego, hit.lane, True, hit.s))
                 elif hi.ends_at is not None:
                     d = length[hit.lane] - hit.s - 0.5 * ego.LENGTH
-                    if d < 60.0:
-                        for c in hi.successors:  # the ego's intention is unknown: all of them
-                            parts.setdefault(hi.ends_at[0], []).append((ego, c, False, d))
+                    if d < 60.0 and (hit.lane not in first or d < first[hit.lane][0]):
+                        first[hit.lane] = (d, ego, list(hi.successors))
+        for lane, (d, actor, conns) in first.items():
+            j = info[lane].ends_at[0]
+            for c in conns:
+                parts.setdefault(j, []).append((actor, c, False, d))
         return parts
 
     def _junction_stop(
@@ -547,7 +607,11 @@ class TrafficManager:
             if conn is None:
                 return line
             j, arm = ends
-            if self._must_stop_at_line(v, j, arm, conn, line - front, t, k == 0):
+            dist = line - front
+            # Committed: too close (or too fast) to stop before the line any more. Stopping there
+            # would leave the car on the crosswalk; it enters and only yields to occupied zones.
+            committed = dist < 0.0 or v.speed * v.speed > 2.0 * 6.0 * dist
+            if not committed and self._must_stop_at_line(v, j, arm, conn, dist, t, k == 0):
                 return line
             inside = self._inside_yield(v, j, conn, line, front, t, approaching=True)
             if inside < INF:
@@ -590,14 +654,13 @@ class TrafficManager:
         stop_sign = junction.arms[arm].stop_controlled
         if stop_sign and on_last_lane:
             if v.stop_served_at is None:
-                if speed < 0.1 and dist < 3.0:
-                    if v.stopped_since is None:
-                        v.stopped_since = t
-                    if t - v.stopped_since >= c.stop_hold:
-                        v.stop_served_at = t
+                if (
+                    v.stopped_since is not None
+                    and dist < 3.0
+                    and t - v.stopped_since >= c.stop_hold
+                ):
+                    v.stop_served_at = t
                 else:
-                    v.stopped_since = None
-                if v.stop_served_at is None:
                     return True
         elif stop_sign:
             return True
@@ -683,10 +746,14 @@ class TrafficManager:
             if self._will_stop(u, junction, arm_u, du, t):
                 continue
             # Deadlock breaker: among vehicles standing at their lines, the longest waiting goes.
+            # (A total order on (standing since, id) so exactly one of them goes first.)
             if u_speed < 0.3 and du < 4.0 and v.speed < 0.3 and dist < 4.0:
                 wait_u = getattr(u, "stopped_since", None)
-                if v.stopped_since is not None and (
-                    wait_u is None or v.stopped_since < wait_u - 0.5
+                wait_v = v.stopped_since
+                if (
+                    wait_v is not None
+                    and wait_u is not None
+                    and (wait_v, v.actor_id) < (wait_u, u.actor_id)
                 ):
                     continue
             eta_u = (
@@ -741,7 +808,8 @@ class TrafficManager:
             u_front = du + 0.5 * u.LENGTH
             in_zone = u_front > z.other_start
             u_entered = getattr(u, "junction_entry_time", None)
-            earlier = u_entered is not None and u_entered < entered
+            # Entry order (time, id) is a strict total order: simultaneous entries still rank.
+            earlier = u_entered is not None and (u_entered, u.actor_id) < (entered, v.actor_id)
             if u is self.world.ego:
                 earlier = True  # the ego is not part of the reservation order: never cut it off
             if not (in_zone or earlier):
@@ -773,6 +841,8 @@ class TrafficManager:
         li = self.info[v.lane_uid]
         if li.kind != "road" or v.prev_lane is not None or v.kind == ActorKind.CYCLIST:
             return
+        if li.starts_at is not None and v.s < 15.0 + v.half_length:
+            return  # no lane changes while leaving a junction (others are still merging in)
         target = None
         remaining = self.table.length[v.lane_uid] - v.s
         chain = self.town.roads[li.road].lanes[li.direction][li.lane_pos]
@@ -781,10 +851,14 @@ class TrafficManager:
         )
         # Mandatory: the planned connector leaves from another lane position.
         c = v.next_connector
-        if c is not None and self.info[c].lane_pos != li.lane_pos and remaining_road > 20.0:
+        if (
+            c is not None
+            and self.info[c].lane_pos != li.lane_pos
+            and remaining_road > 20.0 + 4.0 * v.speed
+        ):
             target = li.left if self.info[c].lane_pos < li.lane_pos else li.right
         # Discretionary: pass a blocked lane (obstacle, cyclist, stopped vehicle) far from a junction.
-        elif gap < 30.0 and v_lead < 0.6 * v.target_speed and remaining_road > 40.0:
+        elif 5.0 + v.speed < gap < 30.0 and v_lead < 0.6 * v.target_speed and remaining_road > 40.0:
             for side in (li.left, li.right):
                 if side is not None and self._lane_is_better(side, v, gap):
                     target = side
@@ -831,10 +905,17 @@ class TrafficManager:
         return True
 
     def _gap_ok(self, lane: int, v: BackgroundVehicle) -> bool:
+        """Gap acceptance in the target lane (and the lanes feeding it, for followers)."""
         s = v.s * self.table.length[lane] / max(self.table.length[v.lane_uid], 1e-6)
-        for e in self.buckets.get(lane, ()):
-            ahead = e.rear - (s + v.half_length)
-            behind = (s - v.half_length) - e.front
+        entries = [(e, 0.0) for e in self.buckets.get(lane, ())]
+        for pred in self.info[lane].predecessors:
+            off = -self.table.length[pred]
+            entries += [(e, off) for e in self.buckets.get(pred, ())]
+        for e, off in entries:
+            if e.actor is v:
+                continue
+            ahead = off + e.rear - (s + v.half_length)
+            behind = (s - v.half_length) - (off + e.front)
             if ahead >= 0:
                 if ahead < 4.0 + max(0.0, v.speed - e.speed) * 1.5:
                     return False
@@ -900,8 +981,10 @@ class TrafficManager:
         x, y, _ = self.table.pose(lane, s)
         if (x - ex) ** 2 + (y - ey) ** 2 < 15.0**2:
             return False
-        for e in self.buckets.get(lane, ()):
-            if e.rear - 10.0 < s < e.front + 10.0:
+        # Current positions, not the buckets: vehicles may have changed lanes since they were built.
+        for v in self.vehicles:
+            dx, dy = v.position[0] - x, v.position[1] - y
+            if dx * dx + dy * dy < (12.0 + v.half_length) ** 2:
                 return False
         return True
 

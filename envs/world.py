@@ -143,6 +143,7 @@ class World:
         self.pedestrians = PedestrianManager(self, self.config.pedestrians)
         self.obstacles: list[StaticObstacle] = []
         self.background_crashes = 0
+        self.crash_log: list[tuple[float, dict, dict]] = []
         self.pedestrian_hits_by_traffic = 0
         self._bg_contacts: set[tuple[int, int]] = set()
         self._build_layout()
@@ -287,6 +288,10 @@ class World:
             x, y = float(ego.position[0]), float(ego.position[1])
             self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
             self.ego_collisions = self._ego_collisions(prev)
+            if ego.speed < 0.1:
+                ego.stopped_since = self.time if ego.stopped_since is None else ego.stopped_since
+            else:
+                ego.stopped_since = None
         self._background_collisions()
         self.traffic.populate(initial=False)
         self.pedestrians.populate(initial=False)
@@ -375,6 +380,7 @@ class World:
                     contacts.add(key)
                     if key not in self._bg_contacts:
                         self.background_crashes += 1
+                        self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
                         for v in (a, b):
                             v.crashed_until = self.time + 2.0
         for v in vs:
@@ -391,10 +397,41 @@ class World:
                         v.polygon(), p.polygon(), np.zeros(2), np.zeros(2)
                     )[0]:
                         self.pedestrian_hits_by_traffic += 1
+                        self.crash_log.append(
+                            (
+                                self.time,
+                                self._snapshot(v),
+                                {
+                                    "pedestrian": p.actor_id,
+                                    "edge": p.edge,
+                                    "crossing": p.crossing,
+                                    "waiting": p.waiting,
+                                    "pos": [round(float(c), 2) for c in p.position],
+                                },
+                            )
+                        )
                         p.down_until = self.time + 5.0
                         p.collidable = False
                         p.crossing = False
         self._bg_contacts = contacts
+
+    def _snapshot(self, v: BackgroundVehicle) -> dict:
+        """State of a vehicle at a crash, for the traffic-health report."""
+        info = self.town.lane_info[v.lane_uid]
+        return {
+            "id": v.actor_id,
+            "kind": v.kind,
+            "lane": v.lane_uid,
+            "lane_kind": info.kind,
+            "junction": info.junction,
+            "movement": info.movement,
+            "arms": (info.from_arm, info.to_arm),
+            "entered": v.junction_entry_time,
+            "s": round(v.s, 2),
+            "lateral": round(v.lateral, 2),
+            "speed": round(v.speed, 2),
+            "changing_lane": v.prev_lane is not None,
+        }
 
     # ------------------------------------------------------------------------- views
     def actors(self) -> list[object]:

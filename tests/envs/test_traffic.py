@@ -1,0 +1,143 @@
+"""Background vehicles: red lights, stop signs, right of way, never reversing."""
+
+import pytest
+
+from pcsg_bench.envs.signals import GREEN, RED
+from tests.conftest import center_junction, empty_world, force_signal, tiny_town
+
+
+def straight_connector(town, junction, arm):
+    info = town.lane_info
+    return next(
+        c for c in junction.connectors if info[c].from_arm == arm and info[c].movement == "straight"
+    )
+
+
+def approach(world, junction, arm, distance: float, speed: float):
+    """Spawn a car on ``arm``'s incoming lane ``distance`` m before the stop line, going straight."""
+    lane = junction.arms[arm].in_lanes[0]
+    length = world.town.table.length[lane]
+    conn = straight_connector(world.town, junction, arm)
+    return world.traffic.new_vehicle(lane, length - distance, speed=speed, next_connector=conn)
+
+
+def front_to_line(world, v, lane):
+    return world.town.table.length[lane] - v.s - v.half_length
+
+
+def test_car_stops_behind_a_red_line_and_goes_on_green():
+    town = tiny_town("signal")
+    world = empty_world(town)
+    j = center_junction(town)
+    arm = next(iter(j.arms))
+    force_signal(world, j.id, arm, RED, hold=15.0)
+    lane = j.arms[arm].in_lanes[0]
+    v = approach(world, j, arm, 60.0, 9.0)
+    min_gap, went_on = float("inf"), None
+    for _ in range(1200):
+        world.step()
+        state = world.signals.state(j.id, arm, world.time)
+        if v.lane_uid == lane and state == RED:
+            min_gap = min(min_gap, front_to_line(world, v, lane))
+        elif went_on is None:
+            went_on = world.time
+            assert state == GREEN  # it entered the junction only on green
+        assert v.speed >= 0.0
+        if went_on is not None:
+            break
+    assert 0.0 <= min_gap <= 2.0  # stopped right before the line
+    assert went_on is not None
+    assert world.traffic.red_light_runs == 0 and world.traffic.reverse_events == 0
+
+
+def test_car_serves_a_stop_sign_then_goes():
+    town = tiny_town("all_way_stop")
+    world = empty_world(town)
+    j = center_junction(town)
+    arm = next(iter(j.arms))
+    lane = j.arms[arm].in_lanes[0]
+    v = approach(world, j, arm, 50.0, 9.0)
+    stopped_at, entered = None, None
+    for _ in range(400):
+        world.step()
+        if v.lane_uid == lane and v.speed < 0.1 and stopped_at is None:
+            stopped_at = world.time
+            assert 0.0 <= front_to_line(world, v, lane) <= 3.0
+        if v.lane_uid != lane:
+            entered = world.time
+            break
+    assert stopped_at is not None, "never came to a full stop"
+    assert entered is not None and entered - stopped_at >= world.traffic.config.stop_hold
+
+
+def test_all_way_stop_first_come_first_served():
+    town = tiny_town("all_way_stop")
+    world = empty_world(town)
+    j = center_junction(town)
+    arms = list(j.arms)
+    a, b = arms[0], arms[1]  # perpendicular approaches
+    first = approach(world, j, a, 25.0, 6.0)
+    second = approach(world, j, b, 45.0, 6.0)
+    order = []
+    lanes = {first: j.arms[a].in_lanes[0], second: j.arms[b].in_lanes[0]}
+    for _ in range(600):
+        world.step()
+        for v in (first, second):
+            if v not in order and v.lane_uid != lanes[v]:
+                order.append(v)
+        if len(order) == 2:
+            break
+    assert order == [first, second]
+    assert world.background_crashes == 0
+
+
+def test_minor_road_yields_to_the_major_road():
+    town = tiny_town("priority")
+    world = empty_world(town)
+    j = center_junction(town)
+    major = next(a for a, arm in j.arms.items() if arm.major)
+    minor = next(a for a, arm in j.arms.items() if not arm.major)
+    m = approach(world, j, major, 40.0, 9.0)
+    y = approach(world, j, minor, 15.0, 6.0)  # closer, but must yield
+    lanes = {m: j.arms[major].in_lanes[0], y: j.arms[minor].in_lanes[0]}
+    order = []
+    for _ in range(600):
+        world.step()
+        for v in (m, y):
+            if v not in order and v.lane_uid != lanes[v]:
+                order.append(v)
+        if len(order) == 2:
+            break
+    assert order == [m, y]
+    assert world.background_crashes == 0
+
+
+@pytest.mark.parametrize(
+    "control", ["signal", "all_way_stop", "two_way_stop", "priority", "priority_right"]
+)
+def test_busy_junction_without_crashes_or_gridlock(control):
+    from dataclasses import replace
+
+    from pcsg_bench.envs.world import World
+
+    town = tiny_town(control, two_lane=True)
+    base = empty_world(town).config
+    cfg = replace(base, traffic=replace(base.traffic, vehicle_density=25.0))
+    world = World(town, cfg, seed=3)
+    world.spawn_ego(town.road_lanes()[0], 5.0)
+    x0, y0, _, _ = town.bounds
+    world.ego.position[:] = (x0 + 5.0, y0 + 5.0)
+    world.ego_lane_hits = []
+    world.populate()
+    assert len(world.traffic.vehicles) > 20
+    moved = {v.actor_id: 0.0 for v in world.traffic.vehicles}
+    for _ in range(1800):  # 3 minutes
+        world.step()
+        for v in world.traffic.vehicles:
+            moved[v.actor_id] = moved.get(v.actor_id, 0.0) + v.speed * world.dt
+    assert world.background_crashes == 0
+    assert world.traffic.reverse_events == 0
+    speeds = sorted(v.speed for v in world.traffic.vehicles)
+    assert (
+        speeds[len(speeds) // 2] > 0.5 or sum(moved.values()) / len(moved) > 300.0
+    )  # traffic flows
