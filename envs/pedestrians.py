@@ -175,10 +175,10 @@ class PedestrianManager:
     def populate(self, initial: bool) -> None:
         """Keep the simulated disc around the ego at the target density."""
         c = self.config
-        ego = self.world.ego
-        if ego is None or len(self._spawn_xy) == 0:
+        center = self.world.focus_point()
+        if center is None or len(self._spawn_xy) == 0:
             return
-        ex, ey = float(ego.position[0]), float(ego.position[1])
+        ex, ey = center
         limit = (c.radius + 20.0) ** 2
         t = self.world.time
         for p in list(self.peds):

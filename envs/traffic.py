@@ -66,10 +66,10 @@ class TrafficConfig:
         turn_right_prob: Probability of turning right at a junction (when possible).
     """
 
-    vehicle_density: float = 4.5
+    vehicle_density: float = 4.5  # ≈ 120 vehicles over town05-like's 26 km of lane (LB1.0's Town05)
     cyclist_fraction: float = 0.06
-    radius: float = 250.0
-    spawn_min_radius: float = 170.0
+    radius: float = 300.0
+    spawn_min_radius: float = 220.0
     despawn_margin: float = 20.0
     car_speed_mean: float = 8.5
     car_speed_std: float = 1.0
@@ -934,10 +934,10 @@ class TrafficManager:
             initial: Fill the whole disc (at reset) instead of only its outer ring.
         """
         c = self.config
-        ego = self.world.ego
-        if ego is None:
+        center = self.world.focus_point()
+        if center is None:
             return
-        ex, ey = float(ego.position[0]), float(ego.position[1])
+        ex, ey = center
         limit = (c.radius + c.despawn_margin) ** 2
         for v in list(self.vehicles):
             dx, dy = v.position[0] - ex, v.position[1] - ey

@@ -127,6 +127,9 @@ class World:
         self.rng = np.random.default_rng(self.seed)
         self.time = 0.0
         self._next_id = 1
+        # Where traffic and pedestrians are simulated around (None: around the ego). Set it to
+        # study traffic at a fixed place independently of the ego.
+        self.focus: tuple[float, float] | None = None
         # highway-env's container: vehicles (ego first) and road objects (obstacles).
         self.road = Road(
             network=town.network,
@@ -220,6 +223,14 @@ class World:
                     if (mid[0] - x) ** 2 + (mid[1] - y) ** 2 <= radius * radius:
                         out.append(item)
         return out
+
+    def focus_point(self) -> tuple[float, float] | None:
+        """Centre of the simulated disc: :attr:`focus` if set, else the ego's position."""
+        if self.focus is not None:
+            return self.focus
+        if self.ego is None:
+            return None
+        return (float(self.ego.position[0]), float(self.ego.position[1]))
 
     # --------------------------------------------------------------------------- ego
     def spawn_ego(self, lane: int, s: float, speed: float = 0.0) -> EgoVehicle:

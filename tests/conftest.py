@@ -51,6 +51,7 @@ def empty_world(town, seed: int = 0) -> World:
     x0, y0, _, _ = town.bounds
     world.ego.position[:] = (x0 + 5.0, y0 + 5.0)  # off the map: out of everyone's way
     world.ego_lane_hits = []
+    world.focus = (0.5 * (town.bounds[0] + town.bounds[2]), 0.5 * (town.bounds[1] + town.bounds[3]))
     return world
 
 

@@ -13,7 +13,7 @@ def test_phase_sequence_and_exclusive_greens():
     dt = 0.1
     times = np.arange(0.0, 2 * j.cycle, dt)
     states = {a: np.array([sig.state(j.id, a, t) for t in times]) for a in j.arms}
-    for a, s in states.items():
+    for s in states.values():
         # Green, then yellow, then red; never straight from green to red.
         changes = [(s[k - 1], s[k]) for k in range(1, len(s)) if s[k] != s[k - 1]]
         assert (GREEN, RED) not in changes and (RED, YELLOW) not in changes

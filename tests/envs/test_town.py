@@ -89,7 +89,7 @@ def test_stop_lines_crosswalks_and_controls():
         town = tiny_town(control)
         j = center_junction(town)
         assert j.control == control
-        for name, arm in j.arms.items():
+        for arm in j.arms.values():
             # The stop line spans the incoming lanes and the lanes end on it.
             end = town.table.pose(arm.in_lanes[0], town.table.length[arm.in_lanes[0]])[:2]
             line = arm.stop_line

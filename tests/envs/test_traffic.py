@@ -128,6 +128,7 @@ def test_busy_junction_without_crashes_or_gridlock(control):
     x0, y0, _, _ = town.bounds
     world.ego.position[:] = (x0 + 5.0, y0 + 5.0)
     world.ego_lane_hits = []
+    world.focus = (0.5 * (x0 + town.bounds[2]), 0.5 * (y0 + town.bounds[3]))
     world.populate()
     assert len(world.traffic.vehicles) > 20
     moved = {v.actor_id: 0.0 for v in world.traffic.vehicles}

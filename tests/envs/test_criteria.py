@@ -1,0 +1,172 @@
+"""Leaderboard criteria: scripted egos commit each infraction exactly once; routes end right."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import pcsg_bench  # noqa: F401
+from pcsg_bench.agents.route_follower import RouteFollower
+from pcsg_bench.envs.criteria import RouteCriteria, RouteStatus
+from pcsg_bench.envs.signals import RED
+from tests.conftest import force_signal
+
+
+def make_env(route: str):
+    env = gym.make(
+        "PCSGUrban-v0", suite="smoke", route=route, vehicle_density=0.0, pedestrian_density=0.0
+    )
+    return env.unwrapped
+
+
+def drive(env, agent=None, action=None, max_steps=4000):
+    """Step until the episode ends; returns (infos, terminated, truncated)."""
+    obs = env._observation()
+    infos = []
+    for _ in range(max_steps):
+        a = agent.act(obs) if agent is not None else np.asarray(action, dtype=np.float32)
+        obs, reward, term, trunc, info = env.step(a)
+        assert reward == pytest.approx(sum(info["rewards"].values()))
+        infos.append(info)
+        if term or trunc:
+            return infos, term, trunc
+    raise AssertionError("episode did not end")
+
+
+def events_of(infos, kind):
+    return [e for info in infos for e in info["events"] if e["type"] == kind]
+
+
+def follower(env, speed=7.0):
+    agent = RouteFollower(speed)
+    agent.bind(env)
+    return agent
+
+
+def test_running_a_red_light_gives_exactly_one_event():
+    env = make_env("smoke/signal-left")
+    env.reset(seed=0)
+    j, arm, _ = env.route.junctions[0]
+    force_signal(env.world, j, arm, RED, hold=25.0)
+    infos, term, _ = drive(env, follower(env))
+    assert term and infos[-1]["status"] == RouteStatus.COMPLETED
+    red = events_of(infos, "red_light")
+    assert len(red) == 1 and infos[-1]["infractions"]["red_light"] == 1
+    assert red[0]["other"]["type"] == "traffic.traffic_light"
+    assert events_of(infos, "stop_infraction") == []
+
+
+def test_rolling_through_a_stop_sign_gives_one_stop_infraction():
+    env = make_env("smoke/stop-right")
+    env.reset(seed=0)
+    infos, term, _ = drive(env, follower(env))
+    assert term and infos[-1]["status"] == RouteStatus.COMPLETED
+    assert len(events_of(infos, "stop_infraction")) == 1
+    assert infos[-1]["infractions"]["red_light"] == 0
+
+
+def test_stopping_at_the_stop_sign_serves_it():
+    env = make_env("smoke/stop-right")
+    env.reset(seed=0)
+    j, arm, _ = env.route.junctions[0]
+    lane = env.town_lane = env.world.town.junctions[j].arms[arm].in_lanes[-1]
+    # Stop 1 m before the stop line (route metres), wait, then go on.
+    line_s = float(np.min(np.nonzero(env.route.dense_lane == env.route.junctions[0][2])[0]))
+    agent = RouteFollower(6.0, stop_at=line_s - 3.5)
+    agent.bind(env)
+    obs = env._observation()
+    for _ in range(200):
+        obs, *_ = env.step(agent.act(obs))
+    assert env.world.ego.speed < 0.1 and env.criteria.stop_zone() is not None
+    assert lane in [h.lane for h in env.world.ego_lane_hits]
+    agent.stop_at = None
+    infos, term, _ = drive(env, agent)
+    assert term and infos[-1]["infractions"]["stop_infraction"] == 0
+
+
+def test_hitting_a_pedestrian_is_a_pedestrian_collision():
+    env = make_env("smoke/stop-right")
+    env.reset(seed=0)
+    x, y = env.route.dense[60]
+    env.world.pedestrians.spawn_scripted((x, y), (x, y), speed=0.0)
+    infos, _, _ = drive(env, follower(env, 6.0))
+    hits = events_of(infos, "collisions_pedestrian")
+    assert len(hits) == 1 and hits[0]["other"]["type"] == "walker.pedestrian"
+    assert (
+        events_of(infos, "collisions_vehicle") == [] and events_of(infos, "collisions_layout") == []
+    )
+
+
+def test_standing_still_gets_blocked_after_180_s():
+    env = make_env("smoke/stop-right")  # timeout 0.8 * 245 + 5 = 201 s > 180 s
+    env.reset(seed=0)
+    assert env.criteria.timeout > 180.0
+    infos, term, trunc = drive(env, action=[0.0, 0.0, 1.0])
+    assert term and not trunc
+    assert infos[-1]["status"] == RouteStatus.BLOCKED
+    assert infos[-1]["time"] == pytest.approx(180.1, abs=0.11)
+    assert len(events_of(infos, "vehicle_blocked")) == 1
+
+
+def test_a_slow_route_times_out():
+    env = make_env("smoke/signal-left")  # timeout 0.8 * 202 + 5 = 167 s < 180 s
+    env.reset(seed=0)
+    infos, term, trunc = drive(env, action=[0.0, 0.0, 1.0])
+    assert trunc and not term
+    assert infos[-1]["status"] == RouteStatus.TIMEOUT
+    assert infos[-1]["time"] == pytest.approx(env.criteria.timeout, abs=0.11)
+
+
+def test_driving_straight_past_the_turn_deviates():
+    env = make_env("smoke/signal-left")
+    env.reset(seed=0)
+    j, arm, _ = env.route.junctions[0]
+    force_signal(env.world, j, arm, RED, hold=1.0)  # whatever the light, we drive on
+    env._observation()
+    infos = []
+    for _ in range(2000):
+        v = env.world.ego.speed
+        _obs, _, term, trunc, info = env.step([0.0, float(np.clip(8.0 - v, 0, 1)), 0.0])
+        infos.append(info)
+        if term or trunc:
+            break
+    assert term and infos[-1]["status"] == RouteStatus.DEVIATED
+    assert len(events_of(infos, "route_dev")) == 1
+
+
+def test_off_road_driving_is_measured():
+    env = make_env("smoke/stop-right")
+    env.reset(seed=0)
+    env._observation()
+    for _ in range(120):  # a gentle right curve onto the sidewalk
+        _obs, _, term, trunc, info = env.step([0.25, 0.4, 0.0])
+        if term or trunc:
+            break
+    assert info["outside_route_lanes_m"] > 0.0
+    assert 0.0 < info["outside_route_lanes_pct"] <= 100.0
+    assert len(events_of([info], "outside_route_lanes")) <= 1
+
+
+def test_collision_deduplication():
+    env = make_env("smoke/stop-right")
+    env.reset(seed=0)
+    world, crit = env.world, RouteCriteria(env.route, env.world)
+
+    class Thing:
+        def __init__(self, aid):
+            self.actor_id = aid
+
+    a, b, c = Thing(11), Thing(12), Thing(13)
+    world.ego_collisions = [(a, "vehicle", "vehicle.car")]
+    assert len(crit._update_collisions(0.0, 0.0)) == 1
+    world.time += 1.0
+    assert crit._update_collisions(0.5, 0.0) == []  # same actor within 5 s
+    world.ego_collisions = [(b, "vehicle", "vehicle.car")]
+    assert crit._update_collisions(1.0, 0.0) == []  # within 3 m of a registered collision
+    world.ego_collisions = []
+    crit._update_collisions(10.0, 0.0)  # > 5 m away: the registered location is forgotten
+    world.ego_collisions = [(c, "static", "static.prop")]
+    out = crit._update_collisions(1.0, 0.0)
+    assert [e["type"] for e in out] == ["collisions_layout"]
+    world.time += 10.0
+    world.ego_collisions = [(a, "pedestrian", "walker.pedestrian")]
+    assert [e["type"] for e in crit._update_collisions(20.0, 0.0)] == ["collisions_pedestrian"]
