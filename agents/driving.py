@@ -1,0 +1,150 @@
+"""Driving agents that run a trained checkpoint (P-CSG or LateFusion) in closed loop.
+
+Each step the network predicts T waypoints from the observation (batch 1, eval mode, no
+gradients) and the TransFuser 2021 PID controller (:class:`WaypointController`, REFERENCE.md
+§Controller) turns them into ``[steer, throttle, brake]``. The agent declares the sensor preset
+its checkpoint was trained with (``sensors``), so the evaluator builds the env with matching
+camera and LiDAR sizes; the observation keys it reads are ``rgb``, ``lidar_bev``,
+``measurements`` and ``target_point`` (DESIGN.md §Observation contract).
+
+``make_agent("pcsg", checkpoint="RUN/best")`` builds :class:`PCSGAgent`; ``"late_fusion"``
+builds :class:`LateFusionAgent`. :class:`CheckpointAgent` accepts either kind.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import torch
+
+from pcsg_bench.agents.base import Agent
+from pcsg_bench.agents.checkpoint import CONFIG_FILE, load_checkpoint, read_checkpoint_config
+from pcsg_bench.agents.controller import ControllerConfig, WaypointController
+from pcsg_bench.envs.sensors import get_sensor_preset
+
+__all__ = ["CheckpointAgent", "LateFusionAgent", "PCSGAgent"]
+
+#: Observation keys the networks read.
+MODEL_INPUTS = ("rgb", "lidar_bev", "measurements", "target_point")
+
+
+class CheckpointAgent(Agent):
+    """Drives the waypoints a trained network predicts (any checkpoint kind).
+
+    Args:
+        checkpoint: Checkpoint directory (``config.json`` + ``model.pt``), e.g. ``RUN/best``.
+        device: Torch device for the network ("cpu", "cuda", ...).
+        threads: torch intra-op threads to use (a process-wide setting); None = leave it.
+        controller: PID constants (TransFuser 2021 defaults).
+
+    Attributes:
+        model: The network, in eval mode.
+        model_config: Its config (``PCSGConfig`` / ``LateFusionConfig``).
+        metadata: The checkpoint's metadata (epoch, metrics, ...).
+        kind: "pcsg" or "late_fusion".
+        last_waypoints: (T, 2) waypoints predicted at the last step [m], ego frame.
+
+    Raises:
+        FileNotFoundError: The checkpoint directory or one of its files is missing (path named).
+        ValueError: A corrupt checkpoint, or one of another kind than the class expects.
+    """
+
+    #: The checkpoint kind this class drives; None = any.
+    expected_kind: ClassVar[str | None] = None
+
+    def __init__(
+        self,
+        checkpoint: str | os.PathLike,
+        device: str = "cpu",
+        threads: int | None = None,
+        controller: ControllerConfig | None = None,
+    ) -> None:
+        path = Path(checkpoint)
+        if not (path / CONFIG_FILE).is_file() and (path / "best" / CONFIG_FILE).is_file():
+            raise FileNotFoundError(
+                f"{path} is a training run directory, not a checkpoint: pass {path / 'best'} "
+                f"(or {path / 'last'})"
+            )
+        kind, _, _ = read_checkpoint_config(path)  # cheap check before loading the weights
+        if self.expected_kind is not None and kind != self.expected_kind:
+            raise ValueError(
+                f"checkpoint {path} holds a {kind!r} model, but {type(self).__name__} drives "
+                f"{self.expected_kind!r} checkpoints; use the {kind!r} agent"
+            )
+        if threads is not None:
+            if threads < 1:
+                raise ValueError(f"threads must be >= 1, got {threads}")
+            torch.set_num_threads(threads)
+        self.kind = kind
+        self.checkpoint = path
+        self.device = torch.device(device)
+        self.model, self.model_config, self.metadata = load_checkpoint(path, self.device)
+        self.model.eval()
+        preset = get_sensor_preset(self.model_config.sensor_preset)
+        self.sensors = preset.name
+        self.name = kind
+        self._shapes = {
+            "rgb": preset.rgb_shape,
+            "lidar_bev": preset.lidar_bev_shape,
+            "measurements": (4,),
+            "target_point": (2,),
+        }
+        self.controller = WaypointController(controller)
+        self.last_waypoints: np.ndarray | None = None
+
+    def reset(self, route_info: dict) -> None:
+        """Start a route: clear the PID histories."""
+        self.controller.reset()
+        self.last_waypoints = None
+
+    def _batch(self, obs: dict) -> dict[str, torch.Tensor]:
+        missing = [k for k in MODEL_INPUTS if k not in obs]
+        if missing:
+            raise KeyError(
+                f"{type(self).__name__} needs observation keys {missing} (build the env with "
+                f"sensors={self.sensors!r}); the observation has {sorted(obs)}"
+            )
+        batch = {}
+        for key in MODEL_INPUTS:
+            arr = np.asarray(obs[key])
+            if arr.shape != self._shapes[key]:
+                raise ValueError(
+                    f"observation {key!r} has shape {arr.shape}, the {self.sensors!r} preset of "
+                    f"checkpoint {self.checkpoint} needs {self._shapes[key]}"
+                )
+            if key == "rgb" and arr.dtype != np.uint8:
+                raise ValueError(f"observation 'rgb' must be uint8, got {arr.dtype}")
+            dtype = np.uint8 if key == "rgb" else np.float32
+            batch[key] = torch.from_numpy(np.ascontiguousarray(arr, dtype=dtype))[None]
+        return batch
+
+    def predict(self, obs: dict) -> np.ndarray:
+        """The (T, 2) waypoints [m] (ego frame) the network predicts for ``obs``."""
+        with torch.no_grad():
+            out = self.model(self._batch(obs))
+        return out["waypoints"][0].detach().cpu().numpy().astype(np.float64)
+
+    def act(self, obs: dict) -> np.ndarray:
+        """Predict waypoints and drive them: float32 ``[steer, throttle, brake]``."""
+        waypoints = self.predict(obs)
+        self.last_waypoints = waypoints
+        speed = float(np.asarray(obs["measurements"], dtype=np.float64)[0])
+        return self.controller.control(waypoints, speed)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({str(self.checkpoint)!r}, sensors={self.sensors!r})"
+
+
+class PCSGAgent(CheckpointAgent):
+    """Drives a P-CSG checkpoint (``pcsg-bench evaluate --agent pcsg --checkpoint RUN/best``)."""
+
+    expected_kind: ClassVar[str | None] = "pcsg"
+
+
+class LateFusionAgent(CheckpointAgent):
+    """Drives a LateFusion checkpoint (``--agent late_fusion --checkpoint RUN/best``)."""
+
+    expected_kind: ClassVar[str | None] = "late_fusion"

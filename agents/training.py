@@ -1,0 +1,867 @@
+"""Training P-CSG and LateFusion on a pcsg-bench dataset: one readable loop, no framework.
+
+``pcsg-bench train`` calls :func:`train` with a :class:`TrainConfig`. Top to bottom, a run:
+
+1. validates the config, opens the dataset (``info.json``) and checks that its sensor preset is
+   the model preset's and that it has every feature the loss needs;
+2. splits the episodes BY TOWN into training and validation sets (``val_towns``; default: the
+   last town in alphabetical order, so no town is seen in both);
+3. builds the model config from the preset (``PCSGConfig.small()``/``.paper()`` or the
+   ``LateFusionConfig`` ones) with the ablation switches (``no_csg``, ``no_penalty``, λ) and
+   the network from ``torch.manual_seed(seed)``;
+4. for each epoch: trains with AdamW on shuffled batches (tqdm progress bar), validates
+   (waypoint L1, traffic-light and stop-sign accuracy, mean penalties, loss terms), appends the
+   epoch's record to ``metrics.jsonl``, redraws ``loss_curve.png``, and saves the checkpoints.
+
+Run directory ``out``::
+
+    train_config.json   the TrainConfig, the split (towns, episode ids) and the model config
+    metrics.jsonl       one JSON object per finished epoch (keys: :data:`METRIC_KEYS`)
+    loss_curve.png      training/validation loss and validation waypoint L1 per epoch
+    best/               checkpoint of the epoch with the lowest ``best_metric`` (config.json + model.pt)
+    last/               checkpoint of the last finished epoch
+    training_state.pt   everything ``resume`` needs: weights, optimizer, epoch, best so far, history
+
+Every file is written atomically (temporary file in the same directory, then ``os.replace``), so
+an interrupted run leaves the files of its last finished epoch. ``training_state.pt`` is one
+self-contained file (it repeats the weights), so a crash between two writes can never pair the
+weights of one epoch with the optimizer of another; it is written last.
+
+Determinism: the weights are initialised after ``torch.manual_seed(seed)``; epoch ``e`` draws its
+shuffle from ``numpy.random.default_rng([seed, e])`` and re-seeds torch with a value derived from
+``(seed, e)`` (for any stochastic layer), so an epoch's computation depends only on the weights
+and optimizer state it starts from. Hence the same config gives bit-identical weights, and a run
+resumed after epoch ``k`` equals an uninterrupted one (same thread count, same machine). A run
+interrupted mid-epoch resumes from the start of that epoch.
+
+Shuffling: :class:`DrivingDataset` decodes whole episodes (compressed ``.npz``) through an LRU cache,
+so a uniform shuffle over a large dataset would decode an episode for nearly every frame.
+:class:`EpisodePoolSampler` instead shuffles the episode order, takes ``shuffle_pool`` episodes
+at a time and shuffles all their frames together: each episode is decoded once per epoch (per
+DataLoader worker) and every batch mixes frames of ``shuffle_pool`` episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import json
+import math
+import os
+import random
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.data import DataLoader, Sampler
+from tqdm import tqdm
+
+from pcsg_bench.agents.checkpoint import save_checkpoint
+from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig, LateFusionLoss
+from pcsg_bench.agents.pcsg.config import PCSGConfig
+from pcsg_bench.agents.pcsg.loss import PCSGLoss
+from pcsg_bench.agents.pcsg.model import PCSG
+from pcsg_bench.dataset import load_dataset_info, split_by_town
+from pcsg_bench.envs.sensors import get_sensor_preset
+
+__all__ = [
+    "METRIC_KEYS",
+    "EpisodePoolSampler",
+    "TrainConfig",
+    "add_train_arguments",
+    "build_model_config",
+    "default_val_towns",
+    "train",
+    "train_config_from_args",
+]
+
+AGENT_KINDS = ("pcsg", "late_fusion")
+MODEL_PRESETS = ("small", "paper")
+BEST_METRICS = ("loss", "waypoint_l1")
+
+TRAIN_CONFIG_FILE = "train_config.json"
+METRICS_FILE = "metrics.jsonl"
+CURVE_FILE = "loss_curve.png"
+STATE_FILE = "training_state.pt"
+BEST_DIR = "best"
+LAST_DIR = "last"
+STATE_FORMAT_VERSION = 1
+
+#: Observation features every model reads.
+OBS_FEATURES = ("rgb", "lidar_bev", "measurements", "target_point")
+#: Labels of the waypoint loss, the penalties and the light/stop metrics.
+LABEL_FEATURES = ("waypoints", "traffic_light", "stop_sign", "stop_line")
+#: Labels of the cross-semantics-generation decoders (P-CSG with csg on).
+SEG_FEATURES = ("seg_front", "seg_topdown")
+
+#: Keys of every ``metrics.jsonl`` record (values are None where not defined, e.g. light accuracy
+#: of LateFusion, which has no light head, or validation metrics without a validation set).
+METRIC_KEYS = (
+    "epoch",
+    "lr",
+    "train_samples",
+    "train_time_s",
+    "train_samples_per_s",
+    "train_loss",
+    "train_waypoint_l1",
+    "train_penalty_red_light",
+    "train_penalty_stop_sign",
+    "train_penalty_speed",
+    "train_terms",
+    "val_samples",
+    "val_loss",
+    "val_waypoint_l1",
+    "val_light_accuracy",
+    "val_stop_accuracy",
+    "val_penalty_red_light",
+    "val_penalty_stop_sign",
+    "val_penalty_speed",
+    "val_terms",
+    "best_value",
+    "is_best",
+)
+
+#: Config fields that may differ between a run and its resumption (they change neither the data
+#: nor the computation, except ``epochs``, which is how a finished run is extended).
+RESUMABLE_CHANGES = ("epochs", "resume", "num_workers", "progress", "data", "out")
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run (the ``pcsg-bench train`` options).
+
+    Attributes:
+        data: Dataset directory (written by ``pcsg-bench collect`` / ``DatasetWriter``).
+        out: Run directory receiving checkpoints, metrics and plots.
+        agent: Model kind: "pcsg" or "late_fusion".
+        preset: Model preset "small" or "paper"; the dataset must use the same sensor preset.
+        epochs: Total epochs of the run [-] (on resume: train until this many are done).
+        batch_size: Frames per optimiser step [-]; release 32.
+        lr: AdamW learning rate [-]; release 1e-4.
+        weight_decay: AdamW decoupled weight decay [-] (torch default 0.01).
+        no_csg: P-CSG "No CSG" ablation: no cross-generation decoders, no alignment [bool].
+        no_penalty: All penalty weights λ = 0 (pure imitation) [bool].
+        lambda_red: λ1 red-light penalty weight [1/m]; None = the model preset's (P-CSG 0.5).
+        lambda_speed: λ2 speed penalty weight [s/m]; None = preset (P-CSG 0.01).
+        lambda_stop: λ3 stop-sign penalty weight [s/m]; None = preset (P-CSG 0.5).
+        val_towns: Towns whose episodes form the validation set; None = the last dataset town
+            in alphabetical order (needs >= 2 towns); () = no validation (the best checkpoint
+            is then chosen on the training loss).
+        best_metric: Which validation quantity selects ``best/``: "loss" (total loss) or
+            "waypoint_l1" [m]; lower is better.
+        exclude_flagged: Leave out episodes whose expert committed an infraction [bool].
+        model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
+            after the preset and ablations; validated by the model config.
+        seed: Seed of the initialisation, shuffling and any stochastic layer [-].
+        num_workers: DataLoader worker processes [-]; 0 loads in the training process (fastest
+            on the 2-core reference machine: workers compete with the two compute threads).
+        shuffle_pool: Episodes whose frames are shuffled together (see
+            :class:`EpisodePoolSampler`); also the size of the decoded-episode cache [-].
+        threads: torch intra-op threads during the run [-]; None = leave torch's setting.
+        progress: Show tqdm progress bars and a per-epoch summary on stderr [bool].
+        resume: Continue the run in ``out`` from its last finished epoch [bool].
+    """
+
+    data: str
+    out: str
+    agent: str = "pcsg"
+    preset: str = "small"
+    epochs: int = 10
+    batch_size: int = 32
+    lr: float = 1e-4
+    weight_decay: float = 0.01
+    no_csg: bool = False
+    no_penalty: bool = False
+    lambda_red: float | None = None
+    lambda_speed: float | None = None
+    lambda_stop: float | None = None
+    val_towns: tuple[str, ...] | None = None
+    best_metric: str = "loss"
+    exclude_flagged: bool = False
+    model_overrides: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    num_workers: int = 0
+    shuffle_pool: int = 8
+    threads: int | None = None
+    progress: bool = True
+    resume: bool = False
+
+    def __post_init__(self) -> None:
+        self.data = os.fspath(self.data)
+        self.out = os.fspath(self.out)
+        if not self.data:
+            raise ValueError("TrainConfig.data must name the dataset directory")
+        if not self.out:
+            raise ValueError("TrainConfig.out must name the run directory")
+        if self.agent not in AGENT_KINDS:
+            raise ValueError(f"TrainConfig.agent must be one of {AGENT_KINDS}, got {self.agent!r}")
+        if self.preset not in MODEL_PRESETS:
+            raise ValueError(
+                f"TrainConfig.preset must be one of {MODEL_PRESETS}, got {self.preset!r}"
+            )
+        for name in ("epochs", "batch_size", "shuffle_pool"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"TrainConfig.{name} must be an integer >= 1, got {v!r}")
+        for name in ("seed", "num_workers"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"TrainConfig.{name} must be an integer >= 0, got {v!r}")
+        if self.threads is not None and (
+            isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1
+        ):
+            raise ValueError(f"TrainConfig.threads must be None or >= 1, got {self.threads!r}")
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
+        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
+            raise ValueError(f"TrainConfig.weight_decay must be >= 0, got {self.weight_decay}")
+        for name in ("lambda_red", "lambda_speed", "lambda_stop"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"TrainConfig.{name} must be finite and >= 0, got {v}")
+            if self.no_penalty and v is not None and v > 0:
+                raise ValueError(
+                    f"no_penalty sets every λ to 0 but {name} = {v} was given; use one or the other"
+                )
+        if self.no_csg and self.agent != "pcsg":
+            raise ValueError("no_csg is a P-CSG ablation; LateFusion has no CSG to switch off")
+        if self.val_towns is not None:
+            if isinstance(self.val_towns, str):
+                raise ValueError(
+                    f"TrainConfig.val_towns must be a list of town names, got the string "
+                    f"{self.val_towns!r}"
+                )
+            self.val_towns = tuple(str(t) for t in self.val_towns)
+            if len(set(self.val_towns)) != len(self.val_towns):
+                raise ValueError(f"TrainConfig.val_towns has duplicates: {self.val_towns}")
+        if self.best_metric not in BEST_METRICS:
+            raise ValueError(
+                f"TrainConfig.best_metric must be one of {BEST_METRICS}, got {self.best_metric!r}"
+            )
+        if not isinstance(self.model_overrides, Mapping):
+            raise ValueError("TrainConfig.model_overrides must be a dict of model config fields")
+        self.model_overrides = dict(self.model_overrides)
+        try:
+            json.dumps(self.model_overrides, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"TrainConfig.model_overrides must be JSON-serialisable: {e}") from e
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable dict of every field."""
+        d = dataclasses.asdict(self)
+        if d["val_towns"] is not None:
+            d["val_towns"] = list(d["val_towns"])
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_dict`; unknown keys raise ValueError (listing them)."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown TrainConfig fields {unknown}; valid: {sorted(known)}")
+        return cls(**dict(data))
+
+
+def train_config_from_args(**kwargs: Any) -> TrainConfig:
+    """Build a :class:`TrainConfig` from CLI-like keyword arguments.
+
+    Arguments that are ``None`` take the field default, so an argparse namespace whose unset
+    options are ``None`` (see :func:`add_train_arguments`) can be passed as ``**vars(ns)``;
+    dashes in names are accepted (``lambda-red``). Unknown keys raise, so typos are caught:
+    drop the parser's own keys (e.g. the sub-command) first.
+
+    Raises:
+        ValueError: On unknown keys or invalid values.
+    """
+    clean = {k.replace("-", "_"): v for k, v in kwargs.items() if v is not None}
+    return TrainConfig.from_dict(clean)
+
+
+def add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``pcsg-bench train`` options to ``parser``.
+
+    Every option defaults to ``None`` so that :func:`train_config_from_args` applies the
+    :class:`TrainConfig` defaults: ``train(train_config_from_args(**vars(ns)))`` after removing
+    the parser's own keys (e.g. the sub-command name).
+    """
+    d = {f.name: f.default for f in fields(TrainConfig)}
+    parser.add_argument("--agent", choices=AGENT_KINDS, help="model kind (default pcsg)")
+    parser.add_argument("--data", required=True, help="dataset directory")
+    parser.add_argument("--out", required=True, help="run directory (checkpoints, metrics)")
+    parser.add_argument("--preset", choices=MODEL_PRESETS, help="model/sensor preset (small)")
+    parser.add_argument("--epochs", type=int, help=f"total epochs (default {d['epochs']})")
+    parser.add_argument("--batch-size", type=int, help=f"default {d['batch_size']}")
+    parser.add_argument("--lr", type=float, help=f"AdamW learning rate (default {d['lr']})")
+    parser.add_argument("--weight-decay", type=float, help=f"default {d['weight_decay']}")
+    parser.add_argument(
+        "--no-csg", action="store_true", default=None, help="ablation: no cross generation"
+    )
+    parser.add_argument(
+        "--no-penalty", action="store_true", default=None, help="ablation: all penalty λ = 0"
+    )
+    parser.add_argument("--lambda-red", type=float, help="red-light penalty weight λ1")
+    parser.add_argument("--lambda-speed", type=float, help="speed penalty weight λ2")
+    parser.add_argument("--lambda-stop", type=float, help="stop-sign penalty weight λ3")
+    parser.add_argument(
+        "--val-towns",
+        nargs="*",
+        help="validation towns (default: the last town alphabetically; none given = no validation)",
+    )
+    parser.add_argument("--best-metric", choices=BEST_METRICS, help="selects best/ (loss)")
+    parser.add_argument(
+        "--exclude-flagged",
+        action="store_true",
+        default=None,
+        help="skip episodes whose expert committed an infraction",
+    )
+    parser.add_argument("--seed", type=int, help=f"default {d['seed']}")
+    parser.add_argument("--num-workers", type=int, help=f"DataLoader workers ({d['num_workers']})")
+    parser.add_argument(
+        "--shuffle-pool", type=int, help=f"episodes shuffled together ({d['shuffle_pool']})"
+    )
+    parser.add_argument("--threads", type=int, help="torch threads (default: torch's)")
+    parser.add_argument(
+        "--no-progress", dest="progress", action="store_false", default=None, help="no bars"
+    )
+    parser.add_argument(
+        "--resume", action="store_true", default=None, help="continue the run in --out"
+    )
+
+
+# ---------------------------------------------------------------------------------- helpers
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory + rename."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _json_text(obj: Any) -> str:
+    return json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+
+def _epoch_seed(seed: int, epoch: int) -> int:
+    """A 63-bit torch seed that depends on (seed, epoch) only."""
+    return int(np.random.SeedSequence([seed, epoch, 0x7C5]).generate_state(1, np.uint64)[0] >> 1)
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+def default_val_towns(towns: Sequence[str]) -> tuple[str, ...]:
+    """The default validation split: the last town in alphabetical order.
+
+    Raises:
+        ValueError: If there are fewer than two towns (a by-town split is impossible).
+    """
+    towns = sorted(set(towns))
+    if len(towns) < 2:
+        raise ValueError(
+            f"the dataset has {len(towns)} town(s) {towns}: the default train/validation split "
+            "holds out one town and needs at least two. Record more towns, or pass "
+            "val_towns=() (--val-towns with no names) to train without validation"
+        )
+    return (towns[-1],)
+
+
+def build_model_config(config: TrainConfig) -> PCSGConfig | LateFusionConfig:
+    """The model config of a run: preset, then ablations, then λ, then ``model_overrides``.
+
+    Raises:
+        ValueError: If an override names an unknown field or gives an invalid value.
+    """
+    if config.agent == "pcsg":
+        mc: PCSGConfig | LateFusionConfig = (
+            PCSGConfig.small() if config.preset == "small" else PCSGConfig.paper()
+        )
+        if config.no_csg:
+            mc = mc.ablation("no_csg")
+        if config.no_penalty:
+            mc = mc.ablation("no_penalty")
+    else:
+        mc = LateFusionConfig.small() if config.preset == "small" else LateFusionConfig.paper()
+        if config.no_penalty:
+            mc = dataclasses.replace(mc, lambda_red=0.0, lambda_speed=0.0, lambda_stop=0.0)
+    lambdas = {
+        k: getattr(config, k)
+        for k in ("lambda_red", "lambda_speed", "lambda_stop")
+        if getattr(config, k) is not None
+    }
+    overrides = {**lambdas, **config.model_overrides}
+    if overrides:
+        known = {f.name for f in fields(mc)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ValueError(
+                f"unknown {type(mc).__name__} field(s) {unknown} in model_overrides; "
+                f"valid: {sorted(known)}"
+            )
+        mc = type(mc).from_dict({**mc.to_dict(), **overrides})
+    return mc
+
+
+def _check_dataset_preset(info: dict, model_config: Any, root: str) -> None:
+    """Raise ValueError if the dataset's sensor preset is not the model's."""
+    recorded = info.get("sensor_preset")
+    name = recorded.get("name") if isinstance(recorded, Mapping) else recorded
+    want = get_sensor_preset(model_config.sensor_preset)
+    if name != want.name:
+        raise ValueError(
+            f"dataset {root} was recorded with sensor preset {name!r} but the model preset needs "
+            f"{want.name!r} sensors; train with --preset {name} or record a {want.name!r} dataset"
+        )
+    if isinstance(recorded, Mapping):
+        diff = sorted(k for k, v in want.to_dict().items() if recorded.get(k) != v)
+        if diff:
+            raise ValueError(
+                f"dataset {root}: sensor preset {name!r} differs from this version's in {diff} "
+                f"(dataset { ({k: recorded.get(k) for k in diff}) }, "
+                f"now { ({k: want.to_dict()[k] for k in diff}) })"
+            )
+
+
+def _needed_features(agent: str, model_config: Any) -> list[str]:
+    feats = [*OBS_FEATURES, *LABEL_FEATURES]
+    if agent == "pcsg" and model_config.csg:
+        feats += list(SEG_FEATURES)
+    return feats
+
+
+class EpisodePoolSampler(Sampler[int]):
+    """Shuffles frames within pools of episodes, so each episode is decoded once per epoch.
+
+    Each epoch: permute the episodes, cut the permutation into consecutive pools of
+    ``pool_episodes`` episodes, and yield every frame of each pool in a random order. All
+    randomness comes from ``numpy.random.default_rng([seed, epoch])``: the order is a pure
+    function of ``(seed, epoch)`` (call :meth:`set_epoch` before iterating).
+
+    Args:
+        episode_frames: Global frame indices of each episode (``DrivingDataset.episode_frames``).
+        pool_episodes: Episodes shuffled together (>= 1).
+        seed: Seed of the shuffle.
+    """
+
+    def __init__(self, episode_frames: Sequence[range], pool_episodes: int, seed: int) -> None:
+        if pool_episodes < 1:
+            raise ValueError(f"pool_episodes must be >= 1, got {pool_episodes}")
+        self.episode_frames = [np.asarray(r, dtype=np.int64) for r in episode_frames]
+        self.pool_episodes = int(pool_episodes)
+        self.seed = int(seed)
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int) -> None:
+        """Select the epoch whose order :meth:`__iter__` yields."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return int(sum(len(r) for r in self.episode_frames))
+
+    def __iter__(self) -> Iterator[int]:
+        rng = np.random.default_rng([self.seed, self.epoch])
+        order = rng.permutation(len(self.episode_frames))
+        for start in range(0, len(order), self.pool_episodes):
+            pool = [self.episode_frames[k] for k in order[start : start + self.pool_episodes]]
+            frames = np.concatenate(pool) if pool else np.zeros(0, dtype=np.int64)
+            yield from rng.permutation(frames).tolist()
+
+
+def _worker_init(worker_id: int) -> None:
+    """Seed a DataLoader worker's Python and numpy RNGs from its torch seed; one thread each."""
+    seed = torch.initial_seed() % 2**32
+    random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 - legacy global RNG of third-party code in the worker
+    torch.set_num_threads(1)
+
+
+def _make_loader(
+    dataset: Any, config: TrainConfig, sampler: Sampler[int] | None, seed: int
+) -> DataLoader:
+    return DataLoader(
+        dataset,
+        batch_size=config.batch_size,
+        sampler=sampler,
+        shuffle=False,
+        num_workers=config.num_workers,
+        worker_init_fn=_worker_init if config.num_workers else None,
+        generator=torch.Generator().manual_seed(seed),
+        persistent_workers=config.num_workers > 0,
+        drop_last=False,
+    )
+
+
+class _Mean:
+    """Sample-weighted running means of named floats."""
+
+    def __init__(self) -> None:
+        self.sums: dict[str, float] = {}
+        self.n = 0
+
+    def add(self, values: Mapping[str, float], n: int) -> None:
+        for k, v in values.items():
+            self.sums[k] = self.sums.get(k, 0.0) + float(v) * n
+        self.n += n
+
+    def means(self) -> dict[str, float]:
+        return {k: s / self.n for k, s in self.sums.items()} if self.n else {}
+
+
+def _validate(
+    model: nn.Module, loss_fn: Callable, loader: DataLoader, has_heads: bool, progress: bool
+) -> dict[str, Any]:
+    """Validation metrics over ``loader`` (eval mode, no gradients)."""
+    model.eval()
+    terms = _Mean()
+    light_ok = stop_ok = 0
+    with torch.no_grad():
+        for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
+            out = model(batch)
+            _, t = loss_fn(out, batch)
+            n = int(batch["rgb"].shape[0])
+            terms.add(t, n)
+            if has_heads:
+                light_ok += int(
+                    (out["traffic_light"].argmax(1) == batch["traffic_light"].long()).sum()
+                )
+                stop_ok += int((out["stop_sign"].argmax(1) == batch["stop_sign"].long()).sum())
+    m = terms.means()
+    n = terms.n
+    return {
+        "val_samples": n,
+        "val_loss": m.get("total"),
+        "val_waypoint_l1": m.get("waypoint_l1"),
+        "val_light_accuracy": light_ok / n if has_heads and n else None,
+        "val_stop_accuracy": stop_ok / n if has_heads and n else None,
+        "val_penalty_red_light": m.get("penalty_red_light"),
+        "val_penalty_stop_sign": m.get("penalty_stop_sign"),
+        "val_penalty_speed": m.get("penalty_speed"),
+        "val_terms": m or None,
+    }
+
+
+def _plot_curves(history: list[dict], path: Path) -> None:
+    """Draw the loss curves to ``path`` (PNG) with matplotlib's Agg canvas (headless, no pyplot)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    epochs = [r["epoch"] for r in history]
+    fig = Figure(figsize=(9, 3.6), dpi=100)
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.plot(epochs, [r["train_loss"] for r in history], "o-", label="train")
+    val = [(r["epoch"], r["val_loss"]) for r in history if r["val_loss"] is not None]
+    if val:
+        ax1.plot(*zip(*val, strict=True), "s-", label="validation")
+    ax1.set(xlabel="epoch", ylabel="total loss", title="loss")
+    ax1.legend()
+    ax2.plot(epochs, [r["train_waypoint_l1"] for r in history], "o-", label="train")
+    val = [(r["epoch"], r["val_waypoint_l1"]) for r in history if r["val_waypoint_l1"] is not None]
+    if val:
+        ax2.plot(*zip(*val, strict=True), "s-", label="validation")
+    ax2.set(xlabel="epoch", ylabel="waypoint L1 [m]", title="waypoint L1")
+    ax2.legend()
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    _atomic_write_bytes(path, buf.getvalue())
+
+
+def _load_state(path: Path) -> dict:
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises several types (pickle, zip, runtime) for bad files
+        raise ValueError(f"corrupt training state {path}: {e}") from e
+    if not isinstance(state, dict) or state.get("format_version") != STATE_FORMAT_VERSION:
+        raise ValueError(
+            f"training state {path} is not a version-{STATE_FORMAT_VERSION} pcsg-bench state"
+        )
+    return state
+
+
+def _config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
+    return [
+        f"{k} (run has {old.get(k)!r}, now {new.get(k)!r})"
+        for k in sorted(set(old) | set(new))
+        if k not in RESUMABLE_CHANGES and old.get(k) != new.get(k)
+    ]
+
+
+# ------------------------------------------------------------------------------- the loop
+
+
+def train(config: TrainConfig) -> Path:
+    """Train a model as described in the module docstring.
+
+    Args:
+        config: The run's parameters.
+
+    Returns:
+        The best checkpoint directory ``<out>/best`` (load it with ``load_checkpoint`` or drive
+        it with ``PCSGAgent``).
+
+    Raises:
+        FileNotFoundError: The dataset directory (or its ``info.json``) is missing, or ``resume``
+            is set but ``out`` holds no training state (paths named).
+        DatasetError: The dataset index or an episode file is corrupt (file named).
+        ValueError: Sensor preset mismatch, missing features, a bad split, an existing run in
+            ``out`` without ``resume``, a resume whose config or split differs, or a non-finite
+            loss.
+    """
+    out = Path(config.out)
+    state_path = out / STATE_FILE
+    # -- 1. dataset and split ---------------------------------------------------------------
+    info = load_dataset_info(config.data)  # FileNotFoundError / DatasetError naming the path
+    model_config = build_model_config(config)
+    _check_dataset_preset(info, model_config, config.data)
+    features = _needed_features(config.agent, model_config)
+    missing = sorted(set(features) - set(info["features"]))
+    if missing:
+        raise ValueError(f"dataset {config.data} lacks feature(s) {missing} needed for training")
+    if config.exclude_flagged:
+        info = {**info, "episodes": [e for e in info["episodes"] if not e.get("flagged")]}
+    if not info["episodes"]:
+        raise ValueError(f"dataset {config.data} has no episodes to train on")
+    towns = sorted({e["town"] for e in info["episodes"]})
+    val_towns = default_val_towns(towns) if config.val_towns is None else config.val_towns
+    if val_towns:
+        train_ids, val_ids = split_by_town(info, val_towns)
+    else:
+        train_ids, val_ids = sorted(e["id"] for e in info["episodes"]), []
+    split = {
+        "train_towns": [t for t in towns if t not in val_towns],
+        "val_towns": list(val_towns),
+        "train_episodes": train_ids,
+        "val_episodes": val_ids,
+    }
+
+    # -- 2. run directory: fresh or resumed --------------------------------------------------
+    resumed: dict | None = None
+    if config.resume:
+        if not state_path.is_file():
+            raise FileNotFoundError(f"nothing to resume: no {STATE_FILE} in run directory {out}")
+        resumed = _load_state(state_path)
+        diff = _config_differences(resumed["train_config"], config.to_dict())
+        if diff:
+            raise ValueError(f"cannot resume {out}: the config differs in {diff}")
+        if resumed["split"] != split:
+            raise ValueError(
+                f"cannot resume {out}: dataset {config.data} gives another train/validation "
+                "split (different episodes) than the run was started with"
+            )
+    elif state_path.exists() or (out / LAST_DIR).exists():
+        raise ValueError(
+            f"run directory {out} already holds a training run; pass resume=True (--resume) to "
+            "continue it, or choose another output directory"
+        )
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write_bytes(
+        out / TRAIN_CONFIG_FILE,
+        _json_text(
+            {
+                "train": config.to_dict(),
+                "model_kind": config.agent,
+                "model": model_config.to_dict(),
+                "dataset": {
+                    "path": str(Path(config.data).resolve()),
+                    "env_id": info["env_id"],
+                    "expert_version": info.get("expert_version"),
+                    "sensor_preset": info["sensor_preset"],
+                },
+                "split": split,
+            }
+        ).encode(),
+    )
+
+    from pcsg_bench.dataset import DrivingDataset  # torch-side import kept local to training
+
+    cache = config.shuffle_pool + 1  # the pool plus the episode a pool boundary straddles
+    train_set = DrivingDataset(
+        config.data, episodes=train_ids, features=features, cache_episodes=cache
+    )
+    val_set = (
+        DrivingDataset(config.data, episodes=val_ids, features=features, cache_episodes=cache)
+        if val_ids
+        else None
+    )
+    if len(train_set) == 0:
+        raise ValueError(f"dataset {config.data}: the training episodes hold no frames")
+
+    old_threads = torch.get_num_threads()
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    try:
+        return _run(config, model_config, train_set, val_set, split, info, resumed)
+    finally:
+        torch.set_num_threads(old_threads)
+
+
+def _run(
+    config: TrainConfig,
+    model_config: Any,
+    train_set: Any,
+    val_set: Any,
+    split: dict,
+    info: dict,
+    resumed: dict | None,
+) -> Path:
+    out = Path(config.out)
+    # -- 3. model, loss, optimizer ----------------------------------------------------------
+    torch.manual_seed(config.seed)
+    if config.agent == "pcsg":
+        model: nn.Module = PCSG(model_config)
+        loss_fn: Callable = PCSGLoss(model_config)
+    else:
+        model = LateFusion(model_config)
+        loss_fn = LateFusionLoss(model_config)
+    has_heads = config.agent == "pcsg"
+    optimizer = torch.optim.AdamW(
+        model.parameters(), lr=config.lr, weight_decay=config.weight_decay
+    )
+    history: list[dict] = []
+    start_epoch, best_value, best_epoch = 1, math.inf, 0
+    if resumed is not None:
+        model.load_state_dict(resumed["model"], strict=True)
+        optimizer.load_state_dict(resumed["optimizer"])
+        history = json.loads(resumed["history"])
+        start_epoch = int(resumed["epoch"]) + 1
+        best_value, best_epoch = float(resumed["best_value"]), int(resumed["best_epoch"])
+
+    sampler = EpisodePoolSampler(
+        [train_set.episode_frames(e) for e in train_set.episode_ids],
+        config.shuffle_pool,
+        config.seed,
+    )
+    train_loader = _make_loader(train_set, config, sampler, config.seed)
+    val_loader = _make_loader(val_set, config, None, config.seed) if val_set is not None else None
+    meta_base = {
+        "dataset": str(Path(config.data).resolve()),
+        "sensor_preset": model_config.sensor_preset,
+        "train_towns": split["train_towns"],
+        "val_towns": split["val_towns"],
+        "train": config.to_dict(),
+        "best_metric": config.best_metric,
+    }
+
+    # -- 4. epochs --------------------------------------------------------------------------
+    for epoch in range(start_epoch, config.epochs + 1):
+        sampler.set_epoch(epoch)
+        torch.manual_seed(_epoch_seed(config.seed, epoch))
+        model.train()
+        terms = _Mean()
+        t0 = time.perf_counter()
+        bar = tqdm(
+            train_loader,
+            desc=f"epoch {epoch}/{config.epochs}",
+            unit="batch",
+            leave=False,
+            disable=not config.progress,
+        )
+        for step, batch in enumerate(bar):
+            outputs = model(batch)
+            loss, t = loss_fn(outputs, batch)
+            if not math.isfinite(t["total"]):
+                raise ValueError(
+                    f"non-finite training loss {t['total']} at epoch {epoch}, batch {step} "
+                    f"(terms {t}); lower the learning rate or check the dataset"
+                )
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            terms.add(t, int(batch["rgb"].shape[0]))
+            bar.set_postfix(loss=f"{t['total']:.3f}", l1=f"{t['waypoint_l1']:.3f}")
+        train_time = time.perf_counter() - t0
+        tm = terms.means()
+        record: dict[str, Any] = {
+            "epoch": epoch,
+            "lr": config.lr,
+            "train_samples": terms.n,
+            "train_time_s": train_time,
+            "train_samples_per_s": terms.n / train_time if train_time > 0 else None,
+            "train_loss": tm["total"],
+            "train_waypoint_l1": tm["waypoint_l1"],
+            "train_penalty_red_light": tm.get("penalty_red_light"),
+            "train_penalty_stop_sign": tm.get("penalty_stop_sign"),
+            "train_penalty_speed": tm.get("penalty_speed"),
+            "train_terms": tm,
+        }
+        if val_loader is not None:
+            record.update(_validate(model, loss_fn, val_loader, has_heads, config.progress))
+        else:
+            record.update({k: None for k in METRIC_KEYS if k.startswith("val_")})
+            record["val_samples"] = 0
+        source = "val" if val_loader is not None else "train"
+        value = record[f"{source}_{config.best_metric}"]
+        is_best = value is not None and math.isfinite(value) and value < best_value
+        if is_best:
+            best_value, best_epoch = float(value), epoch
+        record["best_value"] = _finite_or_none(best_value)
+        record["is_best"] = bool(is_best)
+        record = {k: record[k] for k in METRIC_KEYS}
+        history.append(record)
+
+        # Outputs of the epoch; the training state goes last, so after a crash anywhere in
+        # here the resume redoes this epoch and rewrites every file identically.
+        metadata = {**meta_base, "epoch": epoch, "metrics": record, "best_epoch": best_epoch}
+        if is_best:
+            save_checkpoint(out / BEST_DIR, model, model_config, metadata)
+        save_checkpoint(out / LAST_DIR, model, model_config, metadata)
+        _atomic_write_bytes(
+            out / METRICS_FILE,
+            "".join(
+                json.dumps(r, sort_keys=True, allow_nan=False) + "\n" for r in history
+            ).encode(),
+        )
+        _plot_curves(history, out / CURVE_FILE)
+        buf = io.BytesIO()
+        torch.save(
+            {
+                "format_version": STATE_FORMAT_VERSION,
+                "epoch": epoch,
+                "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+                "optimizer": optimizer.state_dict(),
+                "best_value": best_value,
+                "best_epoch": best_epoch,
+                # JSON text keeps the state loadable with weights_only=True.
+                "history": json.dumps(history, allow_nan=False),
+                "train_config": config.to_dict(),
+                "split": split,
+            },
+            buf,
+        )
+        _atomic_write_bytes(out / STATE_FILE, buf.getvalue())
+        model.train()
+        if config.progress:
+            val_txt = (
+                f"val loss {record['val_loss']:.4f}, val L1 {record['val_waypoint_l1']:.3f} m"
+                if record["val_loss"] is not None
+                else "no validation"
+            )
+            tqdm.write(
+                f"epoch {epoch}/{config.epochs}: train loss {record['train_loss']:.4f}, "
+                f"{val_txt}, {record['train_samples_per_s'] or 0:.0f} samples/s"
+                + (" (best)" if is_best else "")
+            )
+    if not (out / BEST_DIR / "config.json").is_file():
+        # Only possible when every epoch's metric was non-finite or the run was already done.
+        raise ValueError(f"run {out} has no best checkpoint (no epoch gave a finite metric)")
+    return out / BEST_DIR

@@ -1,0 +1,445 @@
+"""The rule-based expert: a privileged autopilot in the style of the TransFuser autopilot.
+
+It follows the dense route with TransFuser's PID controllers and plans its speed as the minimum
+of a set of constraints, each with a reason (the *hazard flags* recorded in datasets):
+
+* cruise speed, slower in turns and junctions (curvature-limited);
+* traffic lights: stops at the stop line for red, and for yellow when it can stop comfortably
+  (a once-per-cycle decision, like the background traffic's dilemma zone);
+* stop signs: a full stop (< 0.1 m/s) before the line, then it goes when the junction is clear;
+* vehicles, cyclists, obstacles and pedestrians: the nearest road user inside the ego's route
+  corridor is a leader (IDM-like gap keeping), and short-horizon forecasts (vehicles along their
+  lanes at their current acceleration, pedestrians at constant velocity; 2 s on roads, 4 s near
+  junctions) that would enter the corridor while the ego occupies it make it yield;
+* blocked lanes: on multi-lane roads it moves to the free neighbour lane to pass an obstacle
+  and returns to its route lane afterwards.
+
+Switches turn rules off (``obey_lights``, ``obey_stops``, ``yield_to_traffic``: the ``no-rules``
+reference agent) or make it occasionally run a light or a stop sign (``violation_rate``: the
+imperfect expert the paper's penalties are meant to correct).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from pcsg_bench.agents.base import Agent
+from pcsg_bench.envs.actors import ActorKind, StaticObstacle
+from pcsg_bench.envs.signals import GREEN, RED, YELLOW
+
+__all__ = ["Expert", "ExpertConfig", "HAZARDS"]
+
+HAZARDS = ("vehicle", "pedestrian", "red_light", "stop_sign")
+EXPERT_VERSION = "1"
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """Expert driving parameters.
+
+    Attributes:
+        cruise_speed: Target speed on straight roads [m/s].
+        junction_speed: Target speed inside junctions [m/s].
+        turn_lateral_acc: Lateral acceleration that sets curve speeds [m/s2].
+        comfort_decel: Deceleration used to plan stops [m/s2].
+        stop_margin: Front bumper to stop line when stopped [m].
+        stop_hold: Standing time at a stop sign before going [s].
+        near_target: Look-ahead of the steering aim point [m] (TransFuser: ~4 m).
+        far_target: Look-ahead added per m/s of speed to the aim point [s].
+        min_gap: Bumper gap kept to a stopped leader [m].
+        time_gap: Time gap kept to a moving leader [s].
+        corridor_margin: Lateral margin added to both half-widths in the route corridor [m].
+        forecast_road: Forecast horizon away from junctions [s].
+        forecast_junction: Forecast horizon within 30 m of a junction [s].
+        conflict_window: Safety margin around the ego's occupancy time of a point [s].
+        yellow_decel: Stop for yellow when possible with at most this deceleration [m/s2].
+        obey_lights: Stop for red and yellow lights.
+        obey_stops: Serve stop signs.
+        yield_to_traffic: Yield to forecast conflicts (crossing traffic, pedestrians).
+        violation_rate: Probability of ignoring a light or a stop sign at a junction.
+        seed: Seed of the expert's own generator (violations).
+    """
+
+    cruise_speed: float = 7.0
+    junction_speed: float = 4.5
+    turn_lateral_acc: float = 2.0
+    comfort_decel: float = 2.5
+    stop_margin: float = 1.5
+    stop_hold: float = 0.5
+    near_target: float = 4.0
+    far_target: float = 0.4
+    min_gap: float = 3.0
+    time_gap: float = 1.2
+    corridor_margin: float = 0.4
+    forecast_road: float = 2.0
+    forecast_junction: float = 4.0
+    conflict_window: float = 1.0
+    yellow_decel: float = 3.5
+    obey_lights: bool = True
+    obey_stops: bool = True
+    yield_to_traffic: bool = True
+    violation_rate: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("cruise_speed", "junction_speed", "turn_lateral_acc", "comfort_decel", "near_target"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"ExpertConfig.{name} must be positive")
+        if not 0.0 <= self.violation_rate <= 1.0:
+            raise ValueError("ExpertConfig.violation_rate must be in [0, 1]")
+        if self.forecast_road <= 0 or self.forecast_junction <= 0:
+            raise ValueError("ExpertConfig forecast horizons must be positive")
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable form."""
+        return asdict(self)
+
+
+class _PID:
+    """TransFuser's PID: integral = mean of the last ``n`` errors, derivative = last difference."""
+
+    def __init__(self, kp: float, ki: float, kd: float, n: int = 40) -> None:
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.window: deque[float] = deque([0.0] * n, maxlen=n)
+
+    def step(self, error: float) -> float:
+        self.window.append(error)
+        integral = sum(self.window) / len(self.window)
+        derivative = self.window[-1] - self.window[-2]
+        return self.kp * error + self.ki * integral + self.kd * derivative
+
+
+class Expert(Agent):
+    """The privileged rule-based expert (``expert`` in the agent registry).
+
+    Args:
+        config: Driving parameters (or keyword overrides of the defaults).
+    """
+
+    name = "expert"
+    privileged = True
+    sensors = None
+
+    def __init__(self, config: ExpertConfig | None = None, **overrides: Any) -> None:
+        base = config or ExpertConfig()
+        if overrides:
+            base = ExpertConfig(**{**base.to_dict(), **overrides})
+        self.config = base
+        self.env = None
+        self.hazards = np.zeros(4, dtype=np.uint8)
+        self.target_speed = 0.0
+        self.reason = ""
+
+    # ------------------------------------------------------------------------ set up
+    def bind(self, env: Any) -> None:
+        """Attach to the env's new episode (world, route, criteria)."""
+        self.env = env
+        self.world = env.world
+        self.route = env.route
+        self.town = self.world.town
+        route = self.route
+        # TransFuser's gains with its 2 s integral window (n = 40 at CARLA's 20 Hz; 20 at our 10 Hz).
+        n = max(2, round(2.0 / self.world.dt))
+        self._turn = _PID(1.25, 0.75, 0.3, n)
+        self._speed = _PID(5.0, 0.5, 1.0, n)
+        self._index = 0
+        self._yellow: dict[tuple[int, int], bool] = {}
+        self._stop_served: set[int] = set()
+        self._stopped_since: float | None = None
+        self._lane_offset = 0.0
+        seed = [self.config.seed, self.world.seed]
+        self._rng = np.random.default_rng(seed)
+        # Junctions along the route: dense index of the stop line (entry into the connector).
+        self._junctions = []
+        for k, (j, arm, conn) in enumerate(route.junctions):
+            idx = np.flatnonzero(route.dense_lane == conn)
+            if len(idx) == 0:
+                continue
+            start, end = int(idx[0]), int(idx[-1])
+            violate = self.config.violation_rate > 0 and self._rng.random() < self.config.violation_rate
+            self._junctions.append((k, j, arm, conn, start, end, violate))
+        # Curvature speed limit along the dense route.
+        h = np.unwrap(route.dense_heading)
+        curv = np.abs(np.gradient(h, route.dense_s, edge_order=1))
+        curv = np.convolve(curv, np.ones(5) / 5.0, mode="same")
+        vmax = np.sqrt(self.config.turn_lateral_acc / np.maximum(curv, 1e-4))
+        self._vmax = np.minimum(vmax, self.config.cruise_speed)
+        in_junction = np.zeros(len(route.dense), dtype=bool)
+        for _k, _j, _a, _c, start, end, _v in self._junctions:
+            in_junction[start : end + 1] = True
+        self._vmax = np.where(in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax)
+        self._in_junction = in_junction
+
+    def reset(self, route_info: dict) -> None:
+        if self.env is None:
+            raise RuntimeError("the expert is privileged: bind(env) must be called before reset()")
+
+    # ---------------------------------------------------------------------- geometry
+    def _progress(self) -> tuple[int, float, float]:
+        """Dense index, route distance of the ego's centre and its lateral offset (left +)."""
+        route, ego = self.route, self.world.ego
+        x, y = float(ego.position[0]), float(ego.position[1])
+        lo = max(0, self._index - 3)
+        hi = min(len(route.dense), self._index + 30)
+        seg = route.dense[lo:hi]
+        d2 = (seg[:, 0] - x) ** 2 + (seg[:, 1] - y) ** 2
+        i = lo + int(np.argmin(d2))
+        self._index = i
+        h = route.dense_heading[i]
+        dx, dy = x - route.dense[i, 0], y - route.dense[i, 1]
+        along = dx * math.cos(h) + dy * math.sin(h)
+        lateral = -dx * math.sin(h) + dy * math.cos(h)
+        return i, float(route.dense_s[i] + along), lateral
+
+    # ------------------------------------------------------------------------- act
+    def act(self, obs: dict) -> np.ndarray:
+        if self.env is None:
+            raise RuntimeError("the expert is privileged: bind(env) must be called before act()")
+        cfg = self.config
+        world, route, ego = self.world, self.route, self.world.ego
+        idx, s_ego, lateral = self._progress()
+        speed = ego.speed
+        front = s_ego + 0.5 * ego.LENGTH
+        hazards = np.zeros(4, dtype=np.uint8)
+        reasons = []
+        # Curve / junction speed over the braking distance ahead.
+        horizon = int(max(10.0, speed * speed / (2 * cfg.comfort_decel) + 10.0))
+        ahead = slice(idx, min(idx + horizon, len(route.dense)))
+        dist_ahead = route.dense_s[ahead] - s_ego
+        v_curve = np.sqrt(self._vmax[ahead] ** 2 + 2 * cfg.comfort_decel * np.maximum(dist_ahead - 2.0, 0.0))
+        target = float(min(self._vmax[idx], v_curve.min()))
+        # Stop points (route distance where the front must stop), with their hazard flag.
+        stops: list[tuple[float, int, str]] = []
+        self._junction_rules(front, speed, stops)
+        leader = self._traffic(idx, s_ego, front, speed, stops)
+        for s_stop, flag, why in stops:
+            d = s_stop - front
+            v_allowed = math.sqrt(2.0 * cfg.comfort_decel * max(d, 0.0)) if d > 0 else 0.0
+            if d < 0.5:
+                v_allowed = 0.0
+            if v_allowed < target:
+                target = v_allowed
+                reasons.append(why)
+            if v_allowed < max(speed, 0.5) + 0.5 and flag >= 0:
+                hazards[flag] = 1
+        if leader is not None:
+            gap, v_lead, flag = leader
+            desired = cfg.min_gap + max(speed, 0.0) * cfg.time_gap
+            v_follow = max(0.0, v_lead + (gap - desired) * 0.5)
+            if gap < cfg.min_gap:
+                v_follow = 0.0
+            if v_follow < target:
+                target = v_follow
+                reasons.append("leader")
+            if v_follow < speed + 0.5:
+                hazards[flag] = 1
+        target = max(target, 0.0)
+        self.target_speed = target
+        self.hazards = hazards
+        self.reason = reasons[-1] if reasons else "cruise"
+        steer = self._steer(idx, s_ego, speed)
+        throttle, brake = self._pedals(speed, target)
+        return np.array([steer, throttle, brake], dtype=np.float32)
+
+    # ----------------------------------------------------------------- control loops
+    def _steer(self, idx: int, s_ego: float, speed: float) -> float:
+        cfg = self.config
+        route, ego = self.route, self.world.ego
+        look = cfg.near_target + cfg.far_target * speed
+        k = int(np.searchsorted(route.dense_s, s_ego + look))
+        k = min(max(k, idx + 1), len(route.dense) - 1)
+        tx, ty = route.dense[k]
+        if self._lane_offset:
+            h = route.dense_heading[k]
+            tx -= self._lane_offset * math.sin(h)
+            ty += self._lane_offset * math.cos(h)
+        rx, ry = ego.rear_axle
+        angle = math.atan2(ty - ry, tx - rx) - ego.heading
+        angle = (angle + math.pi) % (2 * math.pi) - math.pi
+        # TransFuser: error = angle to the aim point / 90°, positive to the right.
+        steer = self._turn.step(-math.degrees(angle) / 90.0)
+        return float(np.clip(steer, -1.0, 1.0))
+
+    def _pedals(self, speed: float, target: float) -> tuple[float, float]:
+        if target < 0.05 and speed < 0.3:
+            self._speed.step(0.0)
+            return 0.0, 1.0
+        if speed > target + 0.3 or target < 0.05:
+            self._speed.step(0.0)
+            over = speed - target
+            brake = float(np.clip(0.15 + 0.25 * over, 0.0, 1.0))
+            return 0.0, brake
+        delta = float(np.clip(target - speed, 0.0, 0.25))
+        throttle = float(np.clip(self._speed.step(delta), 0.0, 0.75))
+        return throttle, 0.0
+
+    # ------------------------------------------------------------- lights and signs
+    def _junction_rules(self, front: float, speed: float, stops: list) -> None:
+        cfg = self.config
+        world, route = self.world, self.route
+        t = world.time
+        for k, j, arm, _conn, start, _end, violate in self._junctions:
+            s_line = float(route.dense_s[start])
+            d = s_line - front
+            if d < -0.5 or d > 60.0:
+                continue
+            junction = self.town.junctions[j]
+            if junction.control == "signal" and cfg.obey_lights and not violate:
+                state = world.signals.state(j, arm, t)
+                if state == RED:
+                    stops.append((s_line - cfg.stop_margin, 2, "red_light"))
+                elif state == YELLOW:
+                    key = (j, world.signals.cycle_index(j, t))
+                    if key not in self._yellow:
+                        need = speed * speed / (2.0 * max(d - cfg.stop_margin, 0.1))
+                        self._yellow[key] = need <= cfg.yellow_decel
+                    if self._yellow[key]:
+                        stops.append((s_line - cfg.stop_margin, 2, "yellow_light"))
+                elif state != GREEN:
+                    stops.append((s_line - cfg.stop_margin, 2, "red_light"))
+            if junction.arms[arm].stop_controlled and cfg.obey_stops and not violate and k not in self._stop_served:
+                if speed < 0.05 and d < cfg.stop_margin + 3.0:
+                    if self._stopped_since is None:
+                        self._stopped_since = t
+                    if t - self._stopped_since >= cfg.stop_hold:
+                        self._stop_served.add(k)
+                        self._stopped_since = None
+                        continue
+                else:
+                    self._stopped_since = None
+                stops.append((s_line - cfg.stop_margin, 3, "stop_sign"))
+            break  # only the next junction matters
+
+    # ------------------------------------------------------------------- road users
+    def _traffic(self, idx: int, s_ego: float, front: float, speed: float, stops: list) -> tuple[float, float, int] | None:
+        """The leader in the route corridor, and yielding stop points from forecasts."""
+        cfg = self.config
+        world, route, ego = self.world, self.route, self.world.ego
+        n = len(route.dense)
+        reach = max(40.0, speed * 4.0 + 20.0)
+        hi = min(n, idx + int(reach) + 2)
+        path = route.dense[idx:hi]
+        path_s = route.dense_s[idx:hi]
+        if self._lane_offset:
+            hh = route.dense_heading[idx:hi]
+            path = path + self._lane_offset * np.stack([-np.sin(hh), np.cos(hh)], axis=1)
+        ex, ey = float(ego.position[0]), float(ego.position[1])
+        near_junction = any(
+            -5.0 < route.dense_s[start] - front < 30.0 or start <= idx <= end
+            for _k, _j, _a, _c, start, end, _v in self._junctions
+        )
+        horizon = cfg.forecast_junction if near_junction else cfg.forecast_road
+        times = np.arange(0.0, horizon + 1e-9, 0.25)
+        half_ego = 0.5 * ego.WIDTH + cfg.corridor_margin
+        leader: tuple[float, float, int] | None = None
+        actors = []
+        for v in world.traffic.vehicles:
+            if abs(v.position[0] - ex) < reach + 10 and abs(v.position[1] - ey) < reach + 10:
+                actors.append(v)
+        for p in world.pedestrians.peds:
+            if p.down_until < 0 and abs(p.position[0] - ex) < reach and abs(p.position[1] - ey) < reach:
+                actors.append(p)
+        for ob in world.obstacles:
+            if abs(ob.position[0] - ex) < reach and abs(ob.position[1] - ey) < reach:
+                actors.append(ob)
+        v_ego = max(speed, 1.5)
+        blocked_lane = None
+        for a in actors:
+            kind = getattr(a, "kind", ActorKind.OBSTACLE)
+            flag = 1 if kind == ActorKind.PEDESTRIAN else 0
+            half = 0.5 * max(a.WIDTH, 0.5) if kind != ActorKind.PEDESTRIAN else 0.4
+            # Where is it now relative to the corridor?
+            pts = _footprint(a)
+            d2 = ((pts[:, None, 0] - path[None, :, 0]) ** 2 + (pts[:, None, 1] - path[None, :, 1]) ** 2)
+            inside = d2 < (half_ego + 0.15) ** 2
+            if inside.any():
+                cols = np.flatnonzero(inside.any(axis=0))
+                s_hit = float(path_s[cols[0]]) - 0.5  # its nearest part along the route
+                gap = s_hit - front
+                if gap > -0.5 * ego.LENGTH:
+                    # Speed along the route.
+                    h_route = route.dense_heading[idx + cols[0]]
+                    v_along = a.speed * math.cos(a.heading - h_route)
+                    if kind == ActorKind.OBSTACLE or (a.speed < 0.2 and kind != ActorKind.PEDESTRIAN):
+                        blocked_lane = (gap, a)
+                    if leader is None or gap < leader[0]:
+                        leader = (max(gap, 0.0), max(v_along, 0.0), flag)
+                continue
+            if not cfg.yield_to_traffic or a.speed < 0.2:
+                continue
+            # Forecast: does it enter the corridor while the ego is there?
+            if kind in (ActorKind.CAR, ActorKind.CYCLIST):
+                fx, fy, _ = world.traffic.forecast(a, times)
+            else:
+                fx = a.position[0] + a.speed * math.cos(a.heading) * times
+                fy = a.position[1] + a.speed * math.sin(a.heading) * times
+            rad = half_ego + half + (0.5 * a.LENGTH if kind in (ActorKind.CAR, ActorKind.CYCLIST) else 0.0)
+            fd2 = (fx[:, None] - path[None, :, 0]) ** 2 + (fy[:, None] - path[None, :, 1]) ** 2
+            hit = fd2 < rad * rad
+            if not hit.any():
+                continue
+            ti, ci = np.nonzero(hit)
+            for tk, ck in zip(ti, ci, strict=True):
+                s_pt = float(path_s[ck])
+                if s_pt < front - 1.0:
+                    continue  # behind our front: not in our way
+                t_in = (s_pt - front) / v_ego - cfg.conflict_window
+                t_out = (s_pt - s_ego + 0.5 * ego.LENGTH) / v_ego + cfg.conflict_window
+                if t_in <= times[tk] <= t_out:
+                    stops.append((s_pt - rad - 1.0, flag, "yield_pedestrian" if flag else "yield_vehicle"))
+                    break
+        self._plan_lane_offset(blocked_lane, idx, s_ego)
+        return leader
+
+    # ---------------------------------------------------------------- passing lanes
+    def _plan_lane_offset(self, blocked: tuple[float, Any] | None, idx: int, s_ego: float) -> None:
+        """Pass an obstacle blocking the route lane by shifting into a free parallel lane."""
+        route = self.route
+        info = self.town.lane_info
+        lane = int(route.dense_lane[idx])
+        if self._in_junction[idx] or info[lane].kind != "road":
+            self._lane_offset = 0.0
+            return
+        if blocked is None or blocked[0] > 25.0 or not isinstance(blocked[1], StaticObstacle):
+            # Return to the route lane once nothing static blocks it nearby.
+            if self._lane_offset and not self._static_near(idx, 12.0):
+                self._lane_offset = 0.0
+            return
+        width = self.town.table.width[lane]
+        for side, sign in ((info[lane].left, 1.0), (info[lane].right, -1.0)):
+            if side is None:
+                continue
+            if self._lane_free(side, blocked[1]):
+                self._lane_offset = sign * width
+                return
+
+    def _static_near(self, idx: int, dist: float) -> bool:
+        route = self.route
+        for ob in self.world.obstacles:
+            d = np.hypot(route.dense[idx:idx + int(dist), 0] - ob.position[0], route.dense[idx:idx + int(dist), 1] - ob.position[1])
+            if len(d) and d.min() < 3.0:
+                return True
+        return False
+
+    def _lane_free(self, lane: int, obstacle: Any) -> bool:
+        ego = self.world.ego
+        for v in self.world.traffic.vehicles:
+            for hit in self.town.table.locate(float(v.position[0]), float(v.position[1]), max_lateral=2.0):
+                if hit.lane == lane and abs(math.hypot(v.position[0] - ego.position[0], v.position[1] - ego.position[1])) < 30.0:
+                    return False
+        return True
+
+
+def _footprint(a: Any) -> np.ndarray:
+    """Centre, corners and side mid-points of an actor's footprint (7, 2)."""
+    c, s = math.cos(a.heading), math.sin(a.heading)
+    hl, hw = 0.5 * a.LENGTH, 0.5 * a.WIDTH
+    local = ((0.0, 0.0), (hl, hw), (hl, -hw), (-hl, hw), (-hl, -hw), (hl, 0.0), (-hl, 0.0))
+    x, y = float(a.position[0]), float(a.position[1])
+    return np.array([(x + px * c - py * s, y + px * s + py * c) for px, py in local])
+

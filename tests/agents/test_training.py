@@ -1,0 +1,265 @@
+"""Training loop: smoke run outputs, exact resume, determinism, ablation switches, clear errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from pcsg_bench.agents.checkpoint import load_checkpoint, read_checkpoint_config
+from pcsg_bench.agents.pcsg.synthetic import synthetic_batch
+from pcsg_bench.agents.training import (
+    METRIC_KEYS,
+    EpisodePoolSampler,
+    TrainConfig,
+    add_train_arguments,
+    build_model_config,
+    default_val_towns,
+    train,
+    train_config_from_args,
+)
+from pcsg_bench.dataset import DatasetError, DatasetWriter, dataset_features
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def write_tiny_dataset(
+    root: Path,
+    towns: tuple[str, ...] = ("town01-like", "town02-like"),
+    episodes_per_town: int = 2,
+    frames: int = 8,
+    preset: str = "small",
+    seed: int = 0,
+) -> Path:
+    """A finalized dataset of synthetic frames (``synthetic_batch``) that follows the schema."""
+    schema = dataset_features(preset)
+    gen = torch.Generator().manual_seed(seed)
+    with DatasetWriter(
+        root, env_id="PCSGUrban-v0", sensor_preset=preset, expert_version="synthetic-1"
+    ) as writer:
+        for t, town in enumerate(towns):
+            for k in range(episodes_per_town):
+                obs, labels = synthetic_batch(preset, frames, gen)
+                arrays = {**{n: v.numpy() for n, v in obs.items()}}
+                arrays.update({n: v.numpy() for n, v in labels.items()})
+                arrays["control"] = np.tile(np.float32([0.0, 0.5, 0.0]), (frames, 1))
+                arrays["hazards"] = np.zeros((frames, 4), np.uint8)
+                arrays["pose"] = np.zeros((frames, 3), np.float32)
+                data = {n: arrays[n].astype(spec.np_dtype) for n, spec in schema.items()}
+                meta = {"town": town, "route": f"{town}/{k}", "seed": 100 * t + k, "infractions": {}}
+                writer.write_episode(f"{town}-{k:03d}", data, meta)
+        writer.finalize()
+    return root
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_tiny_dataset(tmp_path_factory.mktemp("data") / "tiny")
+
+
+def cfg(data: Path, out: Path, **kw) -> TrainConfig:
+    base = dict(data=str(data), out=str(out), epochs=1, batch_size=4, progress=False, threads=2)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def weights(ckpt: Path) -> dict[str, torch.Tensor]:
+    return torch.load(ckpt / "model.pt", weights_only=True)
+
+
+def assert_same_weights(a: Path, b: Path) -> None:
+    wa, wb = weights(a), weights(b)
+    assert wa.keys() == wb.keys()
+    for k in wa:
+        assert torch.equal(wa[k], wb[k]), k
+
+
+def test_smoke_run_writes_checkpoints_metrics_and_plot(tiny_data: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    best = train(cfg(tiny_data, run))
+    assert best == run / "best"
+    for d in ("best", "last"):
+        model, mcfg, meta = load_checkpoint(run / d)
+        assert mcfg.sensor_preset == "small" and mcfg.csg and meta["epoch"] == 1
+        assert meta["val_towns"] == ["town02-like"] and meta["train_towns"] == ["town01-like"]
+    lines = (run / "metrics.jsonl").read_text().splitlines()
+    assert len(lines) == 1
+    rec = json.loads(lines[0])
+    assert tuple(rec) == tuple(sorted(METRIC_KEYS)) or set(rec) == set(METRIC_KEYS)
+    # Default split: the last town alphabetically (town02-like, 2 x 8 frames) validates.
+    assert rec["epoch"] == 1 and rec["train_samples"] == 16 and rec["val_samples"] == 16
+    assert 0.0 <= rec["val_light_accuracy"] <= 1.0 and 0.0 <= rec["val_stop_accuracy"] <= 1.0
+    for key in ("val_penalty_red_light", "val_penalty_stop_sign", "val_penalty_speed"):
+        assert rec[key] >= 0.0
+    assert rec["val_waypoint_l1"] > 0 and rec["is_best"] and rec["best_value"] == rec["val_loss"]
+    assert set(rec["val_terms"]) >= {"seg_front", "seg_topdown", "align", "traffic_light"}
+    assert (run / "loss_curve.png").read_bytes()[:8] == PNG_MAGIC
+    saved = json.loads((run / "train_config.json").read_text())
+    assert saved["split"]["val_episodes"] == ["town02-like-000", "town02-like-001"]
+    assert not list(run.rglob("*.tmp"))  # atomic writes leave no temporaries
+
+
+def test_resume_equals_uninterrupted_run(tiny_data: Path, tmp_path: Path) -> None:
+    full = tmp_path / "full"
+    train(cfg(tiny_data, full, epochs=3))
+    part = tmp_path / "part"
+    train(cfg(tiny_data, part, epochs=1))
+    with pytest.raises(ValueError, match="already holds a training run"):
+        train(cfg(tiny_data, part, epochs=3))
+    train(cfg(tiny_data, part, epochs=3, resume=True))
+    assert_same_weights(full / "last", part / "last")
+    assert_same_weights(full / "best", part / "best")
+    strip = ("train_time_s", "train_samples_per_s")
+    hist = [
+        [{k: v for k, v in json.loads(line).items() if k not in strip} for line in lines]
+        for lines in ((r / "metrics.jsonl").read_text().splitlines() for r in (full, part))
+    ]
+    assert len(hist[0]) == 3 and hist[0] == hist[1]
+    a, b = (torch.load(r / "training_state.pt", weights_only=True) for r in (full, part))
+    assert a["epoch"] == b["epoch"] == 3
+    for pa, pb in zip(
+        a["optimizer"]["state"].values(), b["optimizer"]["state"].values(), strict=True
+    ):
+        assert torch.equal(pa["exp_avg"], pb["exp_avg"])
+    # A resume with a changed hyper-parameter is refused, naming it.
+    with pytest.raises(ValueError, match="lr"):
+        train(cfg(tiny_data, part, epochs=4, lr=1e-3, resume=True))
+
+
+def test_same_seed_same_weights_other_seed_differs(tiny_data: Path, tmp_path: Path) -> None:
+    train(cfg(tiny_data, tmp_path / "a", agent="late_fusion", epochs=2))
+    train(cfg(tiny_data, tmp_path / "b", agent="late_fusion", epochs=2))
+    assert_same_weights(tmp_path / "a" / "last", tmp_path / "b" / "last")
+    train(cfg(tiny_data, tmp_path / "c", agent="late_fusion", epochs=2, seed=1))
+    wa, wc = weights(tmp_path / "a" / "last"), weights(tmp_path / "c" / "last")
+    assert not all(torch.equal(wa[k], wc[k]) for k in wa)
+    rec = json.loads((tmp_path / "a" / "metrics.jsonl").read_text().splitlines()[-1])
+    # LateFusion has no light/stop heads: accuracy undefined, penalties still reported.
+    assert rec["val_light_accuracy"] is None and rec["val_penalty_speed"] is not None
+
+
+@pytest.mark.parametrize(
+    ("flags", "expected"),
+    [
+        ({"no_csg": True}, {"csg": False, "lambda_red": 0.5}),
+        ({"no_penalty": True}, {"csg": True, "lambda_red": 0.0, "lambda_stop": 0.0}),
+        (
+            {"lambda_red": 0.3, "lambda_speed": 0.02, "lambda_stop": 0.7},
+            {"lambda_red": 0.3, "lambda_speed": 0.02, "lambda_stop": 0.7},
+        ),
+    ],
+)
+def test_ablation_flags_reach_the_checkpoint(
+    tiny_data: Path, tmp_path: Path, flags: dict, expected: dict
+) -> None:
+    best = train(cfg(tiny_data, tmp_path / "run", **flags))
+    kind, mcfg, meta = read_checkpoint_config(best)
+    assert kind == "pcsg"
+    for key, value in expected.items():
+        assert getattr(mcfg, key) == value, key
+    assert meta["train"]["no_csg"] == flags.get("no_csg", False)
+    if flags.get("no_csg"):
+        rec = json.loads((tmp_path / "run" / "metrics.jsonl").read_text())
+        assert "seg_front" not in rec["val_terms"]
+
+
+def test_build_model_config_defaults_and_overrides(tmp_path: Path) -> None:
+    c = build_model_config(cfg(tmp_path, tmp_path / "o"))
+    assert (c.lambda_red, c.lambda_speed, c.lambda_stop) == (0.5, 0.01, 0.5)
+    c = build_model_config(cfg(tmp_path, tmp_path / "o", model_overrides={"waypoint_l1": "sum"}))
+    assert c.waypoint_l1 == "sum"
+    with pytest.raises(ValueError, match="nonsense"):
+        build_model_config(cfg(tmp_path, tmp_path / "o", model_overrides={"nonsense": 1}))
+    lf = build_model_config(cfg(tmp_path, tmp_path / "o", agent="late_fusion", lambda_red=0.2))
+    assert (lf.lambda_red, lf.lambda_speed) == (0.2, 0.0)
+
+
+def test_train_config_validation() -> None:
+    with pytest.raises(ValueError, match="agent"):
+        TrainConfig(data="d", out="o", agent="transfuser")
+    with pytest.raises(ValueError, match="epochs"):
+        TrainConfig(data="d", out="o", epochs=0)
+    with pytest.raises(ValueError, match="no_penalty"):
+        TrainConfig(data="d", out="o", no_penalty=True, lambda_red=0.5)
+    with pytest.raises(ValueError, match="no_csg"):
+        TrainConfig(data="d", out="o", agent="late_fusion", no_csg=True)
+    with pytest.raises(ValueError, match="lr"):
+        TrainConfig(data="d", out="o", lr=float("nan"))
+    with pytest.raises(ValueError, match="string"):
+        TrainConfig(data="d", out="o", val_towns="town01-like")
+    c = TrainConfig(data="d", out="o", val_towns=["a", "b"])
+    assert c.val_towns == ("a", "b") and TrainConfig.from_dict(c.to_dict()) == c
+
+
+def test_cli_arguments_build_the_config() -> None:
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    add_train_arguments(parser)
+    ns = parser.parse_args(
+        "--agent pcsg --data D --preset small --epochs 3 --out R --no-penalty --resume".split()
+    )
+    c = train_config_from_args(**vars(ns))
+    assert (c.agent, c.data, c.out, c.epochs, c.no_penalty, c.resume) == (
+        "pcsg",
+        "D",
+        "R",
+        3,
+        True,
+        True,
+    )
+    assert c.batch_size == 32 and c.lr == 1e-4 and c.val_towns is None and c.progress
+    ns = parser.parse_args("--data D --out R --lambda-red 0.3 --val-towns".split())
+    c = train_config_from_args(**vars(ns))
+    assert c.lambda_red == 0.3 and c.val_towns == () and not c.no_csg
+    with pytest.raises(ValueError, match="unknown TrainConfig fields"):
+        train_config_from_args(data="D", out="R", lamda_red=0.3)
+
+
+def test_episode_pool_sampler_is_a_seeded_permutation() -> None:
+    eps = [range(0, 5), range(5, 8), range(8, 20), range(20, 21)]
+    s = EpisodePoolSampler(eps, pool_episodes=2, seed=3)
+    s.set_epoch(1)
+    order = list(s)
+    assert sorted(order) == list(range(21)) and len(s) == 21
+    assert order == list(s)  # a function of (seed, epoch)
+    s.set_epoch(2)
+    assert list(s) != order
+    # Frames of a pool are contiguous in the order: each pool's episodes are read together.
+    ep_of = {i: k for k, r in enumerate(eps) for i in r}
+    first_pool = {ep_of[i] for i in order[: len(eps[ep_of[order[0]]])]}
+    assert len(first_pool) <= 2
+
+
+def test_default_val_towns() -> None:
+    assert default_val_towns(["town07-like", "town01-like", "town10-like"]) == ("town10-like",)
+    with pytest.raises(ValueError, match="at least two"):
+        default_val_towns(["town01-like"])
+
+
+def test_clear_errors(tiny_data: Path, tmp_path: Path) -> None:
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        train(cfg(tmp_path / "nowhere", tmp_path / "r0"))
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_data, bad)
+    (bad / "info.json").write_text("{not json")
+    with pytest.raises(DatasetError, match="info.json"):
+        train(cfg(bad, tmp_path / "r1"))
+    with pytest.raises(ValueError, match="sensor preset 'small'.*'paper'"):
+        train(cfg(tiny_data, tmp_path / "r2", preset="paper"))
+    with pytest.raises(ValueError, match="unknown validation town"):
+        train(cfg(tiny_data, tmp_path / "r3", val_towns=("town05-like",)))
+    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+        train(cfg(tiny_data, tmp_path / "r4", resume=True))
+    single = write_tiny_dataset(tmp_path / "single", towns=("town01-like",), frames=4)
+    with pytest.raises(ValueError, match="at least two"):
+        train(cfg(single, tmp_path / "r5"))
+    # An explicit empty split trains without validation; best then follows the training loss.
+    best = train(cfg(single, tmp_path / "r6", val_towns=()))
+    rec = json.loads((tmp_path / "r6" / "metrics.jsonl").read_text())
+    assert rec["val_samples"] == 0 and rec["val_loss"] is None
+    assert rec["best_value"] == rec["train_loss"] and best.is_dir()
