@@ -37,7 +37,10 @@ class CheckpointAgent(Agent):
     Args:
         checkpoint: Checkpoint directory (``config.json`` + ``model.pt``), e.g. ``RUN/best``.
         device: Torch device for the network ("cpu", "cuda", ...).
-        threads: torch intra-op threads to use (a process-wide setting); None = leave it.
+        threads: torch intra-op threads for the network's forward pass, set around each
+            call and restored afterwards; None = the process setting. Default 1: batch-1
+            inference of the small preset takes ≈ 7–9 ms on one thread of the 2-core reference
+            VM but ≈ 55 ms with two threads (OpenMP overhead at batch 1).
         controller: PID constants (TransFuser 2021 defaults).
 
     Attributes:
@@ -59,7 +62,7 @@ class CheckpointAgent(Agent):
         self,
         checkpoint: str | os.PathLike,
         device: str = "cpu",
-        threads: int | None = None,
+        threads: int | None = 1,
         controller: ControllerConfig | None = None,
     ) -> None:
         path = Path(checkpoint)
@@ -74,10 +77,11 @@ class CheckpointAgent(Agent):
                 f"checkpoint {path} holds a {kind!r} model, but {type(self).__name__} drives "
                 f"{self.expected_kind!r} checkpoints; use the {kind!r} agent"
             )
-        if threads is not None:
-            if threads < 1:
-                raise ValueError(f"threads must be >= 1, got {threads}")
-            torch.set_num_threads(threads)
+        if threads is not None and (
+            isinstance(threads, bool) or int(threads) != threads or threads < 1
+        ):
+            raise ValueError(f"threads must be None or an integer >= 1, got {threads!r}")
+        self.threads = None if threads is None else int(threads)
         self.kind = kind
         self.checkpoint = path
         self.device = torch.device(device)
@@ -123,8 +127,17 @@ class CheckpointAgent(Agent):
 
     def predict(self, obs: dict) -> np.ndarray:
         """The (T, 2) waypoints [m] (ego frame) the network predicts for ``obs``."""
-        with torch.no_grad():
-            out = self.model(self._batch(obs))
+        batch = self._batch(obs)
+        previous = torch.get_num_threads()
+        switch = self.threads is not None and self.threads != previous
+        if switch:
+            torch.set_num_threads(self.threads)
+        try:
+            with torch.no_grad():
+                out = self.model(batch)
+        finally:
+            if switch:
+                torch.set_num_threads(previous)
         return out["waypoints"][0].detach().cpu().numpy().astype(np.float64)
 
     def act(self, obs: dict) -> np.ndarray:

@@ -11,7 +11,7 @@
    the network from ``torch.manual_seed(seed)``;
 4. for each epoch: trains with AdamW on shuffled batches (tqdm progress bar), validates
    (waypoint L1, traffic-light and stop-sign accuracy, mean penalties, loss terms), appends the
-   epoch's record to ``metrics.jsonl``, redraws ``loss_curve.png``, and saves the checkpoints.
+   epoch's record to ``metrics.jsonl`` (rewritten whole), redraws ``loss_curve.png``, and saves the checkpoints.
 
 Run directory ``out``::
 
@@ -69,6 +69,7 @@ from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.loss import PCSGLoss
 from pcsg_bench.agents.pcsg.model import PCSG
 from pcsg_bench.dataset import load_dataset_info, split_by_town
+from pcsg_bench.dataset.torch_dataset import DrivingDataset
 from pcsg_bench.envs.sensors import get_sensor_preset
 
 __all__ = [
@@ -128,9 +129,11 @@ METRIC_KEYS = (
     "is_best",
 )
 
-#: Config fields that may differ between a run and its resumption (they change neither the data
-#: nor the computation, except ``epochs``, which is how a finished run is extended).
-RESUMABLE_CHANGES = ("epochs", "resume", "num_workers", "progress", "data", "out")
+#: Config fields that may differ between a run and its resumption: ``epochs`` (how a finished
+#: run is extended), where the files are (the split's episode ids are checked instead of the
+#: dataset path), and settings that do not change the data or the maths (``threads`` changes
+#: only the last bits of float sums: a bit-exact resume needs the same thread count).
+RESUMABLE_CHANGES = ("epochs", "resume", "num_workers", "progress", "threads", "data", "out")
 
 
 @dataclass
@@ -627,6 +630,17 @@ def train(config: TrainConfig) -> Path:
             ``out`` without ``resume``, a resume whose config or split differs, or a non-finite
             loss.
     """
+    old_threads = torch.get_num_threads()
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    try:
+        return _train(config)
+    finally:
+        torch.set_num_threads(old_threads)
+
+
+def _train(config: TrainConfig) -> Path:
+    """The body of :func:`train`, top to bottom (the caller manages the thread count)."""
     out = Path(config.out)
     state_path = out / STATE_FILE
     # -- 1. dataset and split ---------------------------------------------------------------
@@ -692,39 +706,19 @@ def train(config: TrainConfig) -> Path:
         ).encode(),
     )
 
-    from pcsg_bench.dataset import DrivingDataset  # torch-side import kept local to training
-
-    cache = config.shuffle_pool + 1  # the pool plus the episode a pool boundary straddles
+    # The sampler reads one pool of episodes at a time, so caching a pool decodes each once.
+    pool = config.shuffle_pool
     train_set = DrivingDataset(
-        config.data, episodes=train_ids, features=features, cache_episodes=cache
+        config.data, episodes=train_ids, features=features, cache_episodes=pool
     )
     val_set = (
-        DrivingDataset(config.data, episodes=val_ids, features=features, cache_episodes=cache)
+        DrivingDataset(config.data, episodes=val_ids, features=features, cache_episodes=pool)
         if val_ids
         else None
     )
     if len(train_set) == 0:
         raise ValueError(f"dataset {config.data}: the training episodes hold no frames")
 
-    old_threads = torch.get_num_threads()
-    if config.threads is not None:
-        torch.set_num_threads(config.threads)
-    try:
-        return _run(config, model_config, train_set, val_set, split, info, resumed)
-    finally:
-        torch.set_num_threads(old_threads)
-
-
-def _run(
-    config: TrainConfig,
-    model_config: Any,
-    train_set: Any,
-    val_set: Any,
-    split: dict,
-    info: dict,
-    resumed: dict | None,
-) -> Path:
-    out = Path(config.out)
     # -- 3. model, loss, optimizer ----------------------------------------------------------
     torch.manual_seed(config.seed)
     if config.agent == "pcsg":

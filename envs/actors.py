@@ -87,6 +87,9 @@ class BackgroundVehicle(IDMVehicle):
         self.crashed_until = -1.0
         self.accel = 0.0
         self.lane_change_cooldown = 0.0
+        self.ignores_rules = (
+            False  # scenario vehicles: no lights, signs or yielding, blind to the ego
+        )
 
     @property
     def half_length(self) -> float:

@@ -132,6 +132,33 @@ class Route:
     sparse_index: np.ndarray
     scenarios: tuple[dict, ...] = field(default_factory=tuple)
 
+    def junction_spans(self) -> list[tuple[int, int]]:
+        """Dense index range ``(first, last)`` of each junction passed, in route order.
+
+        A route may pass the same connector twice (looping round a block), so the ranges come
+        from the runs of connector points along the dense path, not from the connector ids.
+        """
+        if not hasattr(self, "_junction_spans"):
+            spans, k, n = [], 0, len(self.dense_lane)
+            conns = [c for _j, _a, c in self.junctions]
+            i = 0
+            while i < n and k < len(conns):
+                if self.dense_lane[i] == conns[k]:
+                    j = i
+                    while j + 1 < n and self.dense_lane[j + 1] == conns[k]:
+                        j += 1
+                    spans.append((i, j))
+                    k += 1
+                    i = j + 1
+                else:
+                    i += 1
+            if len(spans) != len(conns):
+                raise ValueError(
+                    f"route {self.route_id}: junction connectors not found along the dense path"
+                )
+            self._junction_spans = spans
+        return self._junction_spans
+
     @property
     def length(self) -> float:
         """Dense route length [m] (the L used for timeout and per-km rates)."""

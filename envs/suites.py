@@ -14,7 +14,6 @@ Register your own with :func:`register_suite`; the evaluation suites of the lead
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 from pcsg_bench.envs.routes import Route, RouteSpec, build_route
 from pcsg_bench.envs.towns import TRAINING_TOWNS, get_town
@@ -120,9 +119,19 @@ def _ensure_leaderboard_suites() -> None:
             raise
 
 
-@lru_cache(maxsize=256)
+_ROUTES: dict[int, tuple[RouteSpec, Route]] = {}
+
+
 def _build(spec: RouteSpec) -> Route:
-    return build_route(get_town(spec.town), spec)
+    # Keyed by the spec object (specs hold scenario dicts, so they are not hashable); the entry
+    # keeps the spec alive so its id is never reused.
+    hit = _ROUTES.get(id(spec))
+    if hit is None or hit[0] is not spec:
+        if len(_ROUTES) > 512:
+            _ROUTES.clear()
+        hit = (spec, build_route(get_town(spec.town), spec))
+        _ROUTES[id(spec)] = hit
+    return hit[1]
 
 
 def get_route(suite: str | RouteSuite, route: int | str) -> Route:

@@ -135,6 +135,7 @@ class TrafficManager:
         self.vehicles: list[BackgroundVehicle] = []
         self.crash_count = 0
         self.red_light_runs = 0
+        self.scripted_red_light_runs = 0  # scenario vehicles (S7-S9) running red on purpose
         self.reverse_events = 0
         self.buckets: dict[int, list[_Entry]] = {}
         self.static_entries: dict[int, list[_Entry]] = {}
@@ -395,7 +396,10 @@ class TrafficManager:
                 j, arm = info.ends_at
                 junction = self.town.junctions[j]
                 if junction.control == "signal" and self.world.signals.state(j, arm, t) == RED:
-                    self.red_light_runs += 1
+                    if v.ignores_rules:
+                        self.scripted_red_light_runs += 1
+                    else:
+                        self.red_light_runs += 1
                 v.junction_entry_time = t
             elif info.successors:
                 nxt = info.successors[0]
@@ -407,6 +411,9 @@ class TrafficManager:
             v.lane_uid = nxt
             v.prev_lane = None
             if info.kind == "connector":
+                v.ignores_rules = (
+                    False  # a scenario's rule breaker is back to normal after its junction
+                )
                 v.junction_entry_time = None
                 v.stop_served_at = None
                 v.stopped_since = None
@@ -478,7 +485,7 @@ class TrafficManager:
             if off - front > lookahead:
                 break
             for e in buckets.get(lane, ()):
-                if e.actor is v:
+                if e.actor is v or (v.ignores_rules and e.actor is self.world.ego):
                     continue
                 rear = off + e.rear
                 if rear >= front - 0.05:
@@ -536,7 +543,9 @@ class TrafficManager:
         return best
 
     # --------------------------------------------------------------------- forecasts
-    def forecast(self, v: BackgroundVehicle, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def forecast(
+        self, v: BackgroundVehicle, times: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Predicted centre positions and headings of a vehicle at future ``times`` [s].
 
         The vehicle keeps its current acceleration (never reversing) along its planned path:
@@ -615,6 +624,8 @@ class TrafficManager:
         blocked: bool,
     ) -> float:
         """Path coordinate where the vehicle's front must stop (INF if it may go on)."""
+        if v.ignores_rules:
+            return INF
         info = self.info
         li = info[v.lane_uid]
         if li.kind == "connector":

@@ -130,6 +130,7 @@ class World:
         # Where traffic and pedestrians are simulated around (None: around the ego). Set it to
         # study traffic at a fixed place independently of the ego.
         self.focus: tuple[float, float] | None = None
+        self.scenarios = None  # a route's ScenarioRunner (see pcsg_bench.envs.scenarios)
         # highway-env's container: vehicles (ego first) and road objects (obstacles).
         self.road = Road(
             network=town.network,
@@ -283,6 +284,8 @@ class World:
         ego = self.ego
         if ego is not None and control is not None:
             ego.apply_control(*control)
+        if self.scenarios is not None:
+            self.scenarios.update()
         self.pedestrians.step(dt)
         self.traffic.step(dt)
         if ego is not None:

@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 
 from pcsg_bench.agents.base import Agent
-from pcsg_bench.envs.actors import ActorKind, StaticObstacle
+from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle
 from pcsg_bench.envs.signals import GREEN, RED, YELLOW
 
-__all__ = ["Expert", "ExpertConfig", "HAZARDS"]
+__all__ = ["HAZARDS", "Expert", "ExpertConfig"]
 
 HAZARDS = ("vehicle", "pedestrian", "red_light", "stop_sign")
 EXPERT_VERSION = "1"
@@ -87,7 +87,13 @@ class ExpertConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("cruise_speed", "junction_speed", "turn_lateral_acc", "comfort_decel", "near_target"):
+        for name in (
+            "cruise_speed",
+            "junction_speed",
+            "turn_lateral_acc",
+            "comfort_decel",
+            "near_target",
+        ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"ExpertConfig.{name} must be positive")
         if not 0.0 <= self.violation_rate <= 1.0:
@@ -152,16 +158,17 @@ class Expert(Agent):
         self._stop_served: set[int] = set()
         self._stopped_since: float | None = None
         self._lane_offset = 0.0
+        self._pass_until = 0.0
         seed = [self.config.seed, self.world.seed]
         self._rng = np.random.default_rng(seed)
         # Junctions along the route: dense index of the stop line (entry into the connector).
         self._junctions = []
-        for k, (j, arm, conn) in enumerate(route.junctions):
-            idx = np.flatnonzero(route.dense_lane == conn)
-            if len(idx) == 0:
-                continue
-            start, end = int(idx[0]), int(idx[-1])
-            violate = self.config.violation_rate > 0 and self._rng.random() < self.config.violation_rate
+        for k, ((j, arm, conn), (start, end)) in enumerate(
+            zip(route.junctions, route.junction_spans(), strict=True)
+        ):
+            violate = (
+                self.config.violation_rate > 0 and self._rng.random() < self.config.violation_rate
+            )
             self._junctions.append((k, j, arm, conn, start, end, violate))
         # Curvature speed limit along the dense route.
         h = np.unwrap(route.dense_heading)
@@ -172,7 +179,9 @@ class Expert(Agent):
         in_junction = np.zeros(len(route.dense), dtype=bool)
         for _k, _j, _a, _c, start, end, _v in self._junctions:
             in_junction[start : end + 1] = True
-        self._vmax = np.where(in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax)
+        self._vmax = np.where(
+            in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax
+        )
         self._in_junction = in_junction
 
     def reset(self, route_info: dict) -> None:
@@ -211,10 +220,13 @@ class Expert(Agent):
         horizon = int(max(10.0, speed * speed / (2 * cfg.comfort_decel) + 10.0))
         ahead = slice(idx, min(idx + horizon, len(route.dense)))
         dist_ahead = route.dense_s[ahead] - s_ego
-        v_curve = np.sqrt(self._vmax[ahead] ** 2 + 2 * cfg.comfort_decel * np.maximum(dist_ahead - 2.0, 0.0))
+        v_curve = np.sqrt(
+            self._vmax[ahead] ** 2 + 2 * cfg.comfort_decel * np.maximum(dist_ahead - 2.0, 0.0)
+        )
         target = float(min(self._vmax[idx], v_curve.min()))
         # Stop points (route distance where the front must stop), with their hazard flag.
         stops: list[tuple[float, int, str]] = []
+        self._passing(idx, s_ego)
         self._junction_rules(front, speed, stops)
         leader = self._traffic(idx, s_ego, front, speed, stops)
         for s_stop, flag, why in stops:
@@ -302,7 +314,12 @@ class Expert(Agent):
                         stops.append((s_line - cfg.stop_margin, 2, "yellow_light"))
                 elif state != GREEN:
                     stops.append((s_line - cfg.stop_margin, 2, "red_light"))
-            if junction.arms[arm].stop_controlled and cfg.obey_stops and not violate and k not in self._stop_served:
+            if (
+                junction.arms[arm].stop_controlled
+                and cfg.obey_stops
+                and not violate
+                and k not in self._stop_served
+            ):
                 if speed < 0.05 and d < cfg.stop_margin + 3.0:
                     if self._stopped_since is None:
                         self._stopped_since = t
@@ -316,7 +333,9 @@ class Expert(Agent):
             break  # only the next junction matters
 
     # ------------------------------------------------------------------- road users
-    def _traffic(self, idx: int, s_ego: float, front: float, speed: float, stops: list) -> tuple[float, float, int] | None:
+    def _traffic(
+        self, idx: int, s_ego: float, front: float, speed: float, stops: list
+    ) -> tuple[float, float, int] | None:
         """The leader in the route corridor, and yielding stop points from forecasts."""
         cfg = self.config
         world, route, ego = self.world, self.route, self.world.ego
@@ -342,20 +361,25 @@ class Expert(Agent):
             if abs(v.position[0] - ex) < reach + 10 and abs(v.position[1] - ey) < reach + 10:
                 actors.append(v)
         for p in world.pedestrians.peds:
-            if p.down_until < 0 and abs(p.position[0] - ex) < reach and abs(p.position[1] - ey) < reach:
+            if (
+                p.down_until < 0
+                and abs(p.position[0] - ex) < reach
+                and abs(p.position[1] - ey) < reach
+            ):
                 actors.append(p)
         for ob in world.obstacles:
             if abs(ob.position[0] - ex) < reach and abs(ob.position[1] - ey) < reach:
                 actors.append(ob)
         v_ego = max(speed, 1.5)
-        blocked_lane = None
         for a in actors:
             kind = getattr(a, "kind", ActorKind.OBSTACLE)
             flag = 1 if kind == ActorKind.PEDESTRIAN else 0
             half = 0.5 * max(a.WIDTH, 0.5) if kind != ActorKind.PEDESTRIAN else 0.4
             # Where is it now relative to the corridor?
             pts = _footprint(a)
-            d2 = ((pts[:, None, 0] - path[None, :, 0]) ** 2 + (pts[:, None, 1] - path[None, :, 1]) ** 2)
+            d2 = (pts[:, None, 0] - path[None, :, 0]) ** 2 + (
+                pts[:, None, 1] - path[None, :, 1]
+            ) ** 2
             inside = d2 < (half_ego + 0.15) ** 2
             if inside.any():
                 cols = np.flatnonzero(inside.any(axis=0))
@@ -365,20 +389,22 @@ class Expert(Agent):
                     # Speed along the route.
                     h_route = route.dense_heading[idx + cols[0]]
                     v_along = a.speed * math.cos(a.heading - h_route)
-                    if kind == ActorKind.OBSTACLE or (a.speed < 0.2 and kind != ActorKind.PEDESTRIAN):
-                        blocked_lane = (gap, a)
                     if leader is None or gap < leader[0]:
                         leader = (max(gap, 0.0), max(v_along, 0.0), flag)
                 continue
             if not cfg.yield_to_traffic or a.speed < 0.2:
                 continue
             # Forecast: does it enter the corridor while the ego is there?
-            if kind in (ActorKind.CAR, ActorKind.CYCLIST):
+            if isinstance(a, BackgroundVehicle):
                 fx, fy, _ = world.traffic.forecast(a, times)
             else:
                 fx = a.position[0] + a.speed * math.cos(a.heading) * times
                 fy = a.position[1] + a.speed * math.sin(a.heading) * times
-            rad = half_ego + half + (0.5 * a.LENGTH if kind in (ActorKind.CAR, ActorKind.CYCLIST) else 0.0)
+            rad = (
+                half_ego
+                + half
+                + (0.5 * a.LENGTH if kind in (ActorKind.CAR, ActorKind.CYCLIST) else 0.0)
+            )
             fd2 = (fx[:, None] - path[None, :, 0]) ** 2 + (fy[:, None] - path[None, :, 1]) ** 2
             hit = fd2 < rad * rad
             if not hit.any():
@@ -391,47 +417,81 @@ class Expert(Agent):
                 t_in = (s_pt - front) / v_ego - cfg.conflict_window
                 t_out = (s_pt - s_ego + 0.5 * ego.LENGTH) / v_ego + cfg.conflict_window
                 if t_in <= times[tk] <= t_out:
-                    stops.append((s_pt - rad - 1.0, flag, "yield_pedestrian" if flag else "yield_vehicle"))
+                    stops.append(
+                        (s_pt - rad - 1.0, flag, "yield_pedestrian" if flag else "yield_vehicle")
+                    )
                     break
-        self._plan_lane_offset(blocked_lane, idx, s_ego)
         return leader
 
     # ---------------------------------------------------------------- passing lanes
-    def _plan_lane_offset(self, blocked: tuple[float, Any] | None, idx: int, s_ego: float) -> None:
-        """Pass an obstacle blocking the route lane by shifting into a free parallel lane."""
-        route = self.route
+    def _passing(self, idx: int, s_ego: float) -> None:
+        """Pass a static obstacle blocking the route lane through a free parallel lane.
+
+        Starts when obstacles lie in the route lane within 30 m on a multi-lane road (a car and
+        its cones are passed in one go: the far end of all of them counts) and the neighbour lane
+        has a safe gap; ends once the ego's rear is 6 m past them and the route lane has a safe
+        gap again.
+        """
+        route, ego = self.route, self.world.ego
         info = self.town.lane_info
         lane = int(route.dense_lane[idx])
-        if self._in_junction[idx] or info[lane].kind != "road":
-            self._lane_offset = 0.0
-            return
-        if blocked is None or blocked[0] > 25.0 or not isinstance(blocked[1], StaticObstacle):
-            # Return to the route lane once nothing static blocks it nearby.
-            if self._lane_offset and not self._static_near(idx, 12.0):
+        if self._lane_offset:
+            if s_ego - 0.5 * ego.LENGTH > self._pass_until and self._lane_free(lane):
                 self._lane_offset = 0.0
+            return
+        if self._in_junction[idx] or info[lane].kind != "road":
+            return
+        hit = self._static_ahead(idx, s_ego, 30.0)
+        if hit is None:
             return
         width = self.town.table.width[lane]
         for side, sign in ((info[lane].left, 1.0), (info[lane].right, -1.0)):
-            if side is None:
-                continue
-            if self._lane_free(side, blocked[1]):
+            if side is not None and self._lane_free(side):
                 self._lane_offset = sign * width
+                self._pass_until = hit + 6.0
                 return
 
-    def _static_near(self, idx: int, dist: float) -> bool:
+    def _static_ahead(self, idx: int, s_ego: float, reach: float) -> float | None:
+        """Route distance of the far end of the static obstacles in the route lane ahead, if any."""
         route = self.route
+        hi = min(len(route.dense), idx + int(reach) + 1)
+        seg, seg_s = route.dense[idx:hi], route.dense_s[idx:hi]
+        half = 0.5 * self.world.ego.WIDTH + self.config.corridor_margin
+        far = None
         for ob in self.world.obstacles:
-            d = np.hypot(route.dense[idx:idx + int(dist), 0] - ob.position[0], route.dense[idx:idx + int(dist), 1] - ob.position[1])
-            if len(d) and d.min() < 3.0:
-                return True
-        return False
+            pts = _footprint(ob)
+            d2 = (pts[:, None, 0] - seg[None, :, 0]) ** 2 + (pts[:, None, 1] - seg[None, :, 1]) ** 2
+            cols = np.flatnonzero((d2 < half * half).any(axis=0))
+            if len(cols):
+                end = float(seg_s[cols[-1]])
+                far = end if far is None else max(far, end)
+        return far
 
-    def _lane_free(self, lane: int, obstacle: Any) -> bool:
+    def _lane_free(self, lane: int) -> bool:
+        """Gap acceptance in a parallel lane (vehicles there, from the traffic buckets)."""
         ego = self.world.ego
-        for v in self.world.traffic.vehicles:
-            for hit in self.town.table.locate(float(v.position[0]), float(v.position[1]), max_lateral=2.0):
-                if hit.lane == lane and abs(math.hypot(v.position[0] - ego.position[0], v.position[1] - ego.position[1])) < 30.0:
+        hits = [
+            h
+            for h in self.town.table.locate(float(ego.position[0]), float(ego.position[1]), 6.0)
+            if h.lane == lane
+        ]
+        if not hits:
+            return False
+        s = hits[0].s
+        half = 0.5 * ego.LENGTH
+        for e in self.world.traffic.buckets.get(lane, ()):
+            if e.actor is ego:
+                continue
+            ahead = e.rear - (s + half)
+            behind = (s - half) - e.front
+            if ahead >= 0:
+                if ahead < 6.0 + max(0.0, ego.speed - e.speed) * 1.5:
                     return False
+            elif behind >= 0:
+                if behind < 6.0 + max(0.0, e.speed - ego.speed) * 2.5:
+                    return False
+            else:
+                return False
         return True
 
 
@@ -442,4 +502,3 @@ def _footprint(a: Any) -> np.ndarray:
     local = ((0.0, 0.0), (hl, hw), (hl, -hw), (-hl, hw), (-hl, -hw), (hl, 0.0), (-hl, 0.0))
     x, y = float(a.position[0]), float(a.position[1])
     return np.array([(x + px * c - py * s, y + px * s + py * c) for px, py in local])
-

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import shutil
 from pathlib import Path
@@ -50,7 +51,12 @@ def write_tiny_dataset(
                 arrays["hazards"] = np.zeros((frames, 4), np.uint8)
                 arrays["pose"] = np.zeros((frames, 3), np.float32)
                 data = {n: arrays[n].astype(spec.np_dtype) for n, spec in schema.items()}
-                meta = {"town": town, "route": f"{town}/{k}", "seed": 100 * t + k, "infractions": {}}
+                meta = {
+                    "town": town,
+                    "route": f"{town}/{k}",
+                    "seed": 100 * t + k,
+                    "infractions": {},
+                }
                 writer.write_episode(f"{town}-{k:03d}", data, meta)
         writer.finalize()
     return root
@@ -62,7 +68,7 @@ def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def cfg(data: Path, out: Path, **kw) -> TrainConfig:
-    base = dict(data=str(data), out=str(out), epochs=1, batch_size=4, progress=False, threads=2)
+    base = dict(data=str(data), out=str(out), epochs=1, batch_size=4, progress=False, threads=1)
     base.update(kw)
     return TrainConfig(**base)
 
@@ -83,13 +89,13 @@ def test_smoke_run_writes_checkpoints_metrics_and_plot(tiny_data: Path, tmp_path
     best = train(cfg(tiny_data, run))
     assert best == run / "best"
     for d in ("best", "last"):
-        model, mcfg, meta = load_checkpoint(run / d)
+        _, mcfg, meta = load_checkpoint(run / d)
         assert mcfg.sensor_preset == "small" and mcfg.csg and meta["epoch"] == 1
         assert meta["val_towns"] == ["town02-like"] and meta["train_towns"] == ["town01-like"]
     lines = (run / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == 1
     rec = json.loads(lines[0])
-    assert tuple(rec) == tuple(sorted(METRIC_KEYS)) or set(rec) == set(METRIC_KEYS)
+    assert set(rec) == set(METRIC_KEYS)
     # Default split: the last town alphabetically (town02-like, 2 x 8 frames) validates.
     assert rec["epoch"] == 1 and rec["train_samples"] == 16 and rec["val_samples"] == 16
     assert 0.0 <= rec["val_light_accuracy"] <= 1.0 and 0.0 <= rec["val_stop_accuracy"] <= 1.0
@@ -132,7 +138,8 @@ def test_resume_equals_uninterrupted_run(tiny_data: Path, tmp_path: Path) -> Non
 
 def test_same_seed_same_weights_other_seed_differs(tiny_data: Path, tmp_path: Path) -> None:
     train(cfg(tiny_data, tmp_path / "a", agent="late_fusion", epochs=2))
-    train(cfg(tiny_data, tmp_path / "b", agent="late_fusion", epochs=2))
+    # DataLoader workers load the same batches in the same order: identical weights.
+    train(cfg(tiny_data, tmp_path / "b", agent="late_fusion", epochs=2, num_workers=2))
     assert_same_weights(tmp_path / "a" / "last", tmp_path / "b" / "last")
     train(cfg(tiny_data, tmp_path / "c", agent="late_fusion", epochs=2, seed=1))
     wa, wc = weights(tmp_path / "a" / "last"), weights(tmp_path / "c" / "last")
@@ -229,10 +236,17 @@ def test_episode_pool_sampler_is_a_seeded_permutation() -> None:
     assert order == list(s)  # a function of (seed, epoch)
     s.set_epoch(2)
     assert list(s) != order
-    # Frames of a pool are contiguous in the order: each pool's episodes are read together.
+    # A pool's frames come together: some prefix of the order is exactly two whole episodes.
+    pairs = [set(eps[a]) | set(eps[b]) for a in range(4) for b in range(a + 1, 4)]
+    assert any(set(order[: len(p)]) == p for p in pairs)
+    # Pools of one episode keep every episode contiguous (4 runs); one pool mixes them all.
     ep_of = {i: k for k, r in enumerate(eps) for i in r}
-    first_pool = {ep_of[i] for i in order[: len(eps[ep_of[order[0]]])]}
-    assert len(first_pool) <= 2
+    s1 = EpisodePoolSampler(eps, pool_episodes=1, seed=3)
+    runs = [ep_of[i] for i in s1]
+    assert sum(a != b for a, b in itertools.pairwise(runs)) == 3
+    s4 = EpisodePoolSampler(eps, pool_episodes=4, seed=3)
+    runs = [ep_of[i] for i in s4]
+    assert sum(a != b for a, b in itertools.pairwise(runs)) > 3
 
 
 def test_default_val_towns() -> None:
@@ -247,9 +261,9 @@ def test_clear_errors(tiny_data: Path, tmp_path: Path) -> None:
     bad = tmp_path / "bad"
     shutil.copytree(tiny_data, bad)
     (bad / "info.json").write_text("{not json")
-    with pytest.raises(DatasetError, match="info.json"):
+    with pytest.raises(DatasetError, match=r"info\.json"):
         train(cfg(bad, tmp_path / "r1"))
-    with pytest.raises(ValueError, match="sensor preset 'small'.*'paper'"):
+    with pytest.raises(ValueError, match=r"sensor preset 'small'.*'paper'"):
         train(cfg(tiny_data, tmp_path / "r2", preset="paper"))
     with pytest.raises(ValueError, match="unknown validation town"):
         train(cfg(tiny_data, tmp_path / "r3", val_towns=("town05-like",)))

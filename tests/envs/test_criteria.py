@@ -70,7 +70,7 @@ def test_stopping_at_the_stop_sign_serves_it():
     j, arm, _ = env.route.junctions[0]
     lane = env.town_lane = env.world.town.junctions[j].arms[arm].in_lanes[-1]
     # Stop 1 m before the stop line (route metres), wait, then go on.
-    line_s = float(np.min(np.nonzero(env.route.dense_lane == env.route.junctions[0][2])[0]))
+    line_s = float(env.route.dense_s[env.route.junction_spans()[0][0]])
     agent = RouteFollower(6.0, stop_at=line_s - 3.5)
     agent.bind(env)
     obs = env._observation()

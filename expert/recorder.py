@@ -1,0 +1,354 @@
+"""The dataset recorder behind ``pcsg-bench collect``: the expert drives, sensors and labels are
+recorded at 2 Hz (every 5th 10 Hz step, as TransFuser records every 10th 20 Hz tick).
+
+Each recorded frame holds the observation the expert saw (camera, LiDAR pseudo-image,
+measurements, target point, command), the privileged labels of that instant (segmentations,
+light state, stop sign, stop line), the expert's *clean* control and hazard flags, and the ego
+pose (rear axle, world frame). ``waypoints`` of frame t are the recorded poses of frames
+t+1 … t+4 (+0.5 … +2.0 s) in frame t's ego frame, so the last four frames of an episode (which
+have no complete future) are not stored. Sensors are rendered only on recorded frames.
+
+Options the field uses: DART-style noise on the *executed* controls (``noise``) while the labels
+stay the clean expert's, and an imperfect expert that occasionally runs a light or a stop sign
+(``rule_violation_rate``).
+
+Episodes are planned deterministically from the seed (episode k: the suite's k-th route of the
+chosen towns, cycling, with seed ``seed * 1_000_003 + k``); workers record disjoint episodes and
+write them atomically through :class:`pcsg_bench.dataset.DatasetWriter`, so a collection killed
+at any point resumes (``resume=True``) without losing or duplicating an episode and ends equal
+to an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import re
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["CollectConfig", "EpisodePlan", "collect", "plan_episodes", "record_episode"]
+
+RECORD_EVERY = 5  # env steps per recorded frame (10 Hz / 5 = 2 Hz)
+N_WAYPOINTS = 4  # +0.5 ... +2.0 s
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    """A data collection.
+
+    Attributes:
+        out: Dataset directory.
+        suite: Route suite to drive.
+        towns: Only routes of these towns (``None``: every town of the suite).
+        episodes: Number of episodes (exclusive with ``frames``).
+        frames: Stop once this many frames are recorded (the dataset keeps the first episodes,
+            in plan order, that reach it).
+        sensors: Sensor preset (``paper`` or ``small``).
+        workers: Parallel worker processes.
+        seed: Collection seed (episode seeds derive from it).
+        noise: DART noise: standard deviation of the Gaussian added to the executed steer and
+            throttle [action units]; 0 disables it.
+        rule_violation_rate: Probability that the expert ignores a junction's light or stop sign.
+        drop_infractions: Do not keep episodes in which the expert committed an infraction.
+        resume: Continue an interrupted collection in ``out``.
+        vehicle_density: Background vehicles per lane-km (``None``: the env default).
+        pedestrian_density: Pedestrians per sidewalk-km (``None``: the env default).
+    """
+
+    out: str
+    suite: str = "training"
+    towns: tuple[str, ...] | None = None
+    episodes: int | None = None
+    frames: int | None = None
+    sensors: str = "small"
+    workers: int = 1
+    seed: int = 0
+    noise: float = 0.0
+    rule_violation_rate: float = 0.0
+    drop_infractions: bool = False
+    resume: bool = False
+    vehicle_density: float | None = None
+    pedestrian_density: float | None = None
+
+    def __post_init__(self) -> None:
+        from pcsg_bench.envs.sensors import get_sensor_preset
+        from pcsg_bench.envs.suites import get_suite
+
+        if (self.episodes is None) == (self.frames is None):
+            raise ValueError("give exactly one of episodes or frames")
+        if self.episodes is not None and self.episodes <= 0:
+            raise ValueError(f"episodes must be positive, got {self.episodes}")
+        if self.frames is not None and self.frames <= 0:
+            raise ValueError(f"frames must be positive, got {self.frames}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if not 0.0 <= self.noise <= 1.0:
+            raise ValueError(f"noise must be in [0, 1] (action units), got {self.noise}")
+        if not 0.0 <= self.rule_violation_rate <= 1.0:
+            raise ValueError(
+                f"rule_violation_rate must be in [0, 1], got {self.rule_violation_rate}"
+            )
+        get_sensor_preset(self.sensors)
+        suite = get_suite(self.suite)
+        if self.towns is not None:
+            unknown = [t for t in self.towns if t not in suite.towns]
+            if unknown:
+                raise ValueError(
+                    f"suite {self.suite!r} has no routes in {unknown}; its towns: {suite.towns}"
+                )
+
+    def data_config(self) -> dict:
+        """The settings that determine the data (stored in the dataset; workers/resume excluded)."""
+        d = asdict(self)
+        for key in ("out", "workers", "resume", "episodes", "frames"):
+            d.pop(key)
+        d["towns"] = list(self.towns) if self.towns is not None else None
+        return d
+
+
+@dataclass(frozen=True)
+class EpisodePlan:
+    """One planned episode.
+
+    Attributes:
+        index: Position in the plan.
+        episode_id: File-safe id (``e000007-town01-like-0007-s7``).
+        route_id: Route id in the suite.
+        seed: Reset seed.
+    """
+
+    index: int
+    episode_id: str
+    route_id: str
+    seed: int
+
+
+def plan_episodes(config: CollectConfig, count: int, start: int = 0) -> list[EpisodePlan]:
+    """Episodes ``start`` … ``start + count - 1`` of a collection's deterministic plan."""
+    from pcsg_bench.envs.suites import get_suite
+
+    suite = get_suite(config.suite)
+    ids = [r.route_id for r in suite.routes if config.towns is None or r.town in config.towns]
+    out = []
+    for k in range(start, start + count):
+        route_id = ids[k % len(ids)]
+        seed = config.seed * 1_000_003 + k
+        safe = re.sub(r"[^A-Za-z0-9_-]+", "-", route_id)
+        out.append(EpisodePlan(k, f"e{k:06d}-{safe}-s{seed}", route_id, seed))
+    return out
+
+
+def _ego_pose(world) -> np.ndarray:
+    rx, ry = world.ego.rear_axle
+    return np.array([rx, ry, world.ego.heading], dtype=np.float64)
+
+
+def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, np.ndarray], dict]:
+    """Drive one planned episode with the expert and return its frames and metadata.
+
+    Returns:
+        ``(frames, meta)`` ready for :meth:`DatasetWriter.write_episode`.
+    """
+    import gymnasium as gym
+
+    import pcsg_bench  # noqa: F401  (registers the env)
+    from pcsg_bench.dataset import dataset_features, stack_frames
+    from pcsg_bench.envs.frame import world_to_ego
+    from pcsg_bench.envs.sensors.suite import SensorSuite
+    from pcsg_bench.expert.autopilot import Expert
+
+    env = gym.make(
+        "PCSGUrban-v0",
+        suite=config.suite,
+        route=plan.route_id,
+        vehicle_density=config.vehicle_density,
+        pedestrian_density=config.pedestrian_density,
+    )
+    base = env.unwrapped
+    sensors = SensorSuite(config.sensors)
+    obs, _ = env.reset(seed=plan.seed)
+    expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
+    expert.bind(base)
+    expert.reset(base.route.public_info())
+    noise_rng = np.random.default_rng([plan.seed, 7])
+    steps: list[dict] = []
+    poses: list[np.ndarray] = []
+    k = 0
+    while True:
+        clean = expert.act(obs)
+        if k % RECORD_EVERY == 0:
+            frame = dict(obs)
+            frame.update(sensors.observe(base.world))
+            frame.update(sensors.labels(base.world, base.criteria))
+            frame["control"] = clean.astype(np.float32)
+            frame["hazards"] = expert.hazards.copy()
+            pose = _ego_pose(base.world)
+            frame["pose"] = pose.astype(np.float32)
+            steps.append(frame)
+            poses.append(pose)
+        executed = clean.astype(np.float64)
+        if config.noise > 0:
+            executed[0] += noise_rng.normal(0.0, config.noise)
+            executed[1] += noise_rng.normal(0.0, config.noise)
+        obs, _, terminated, truncated, _ = env.step(np.clip(executed, [-1, 0, 0], [1, 1, 1]))
+        k += 1
+        if terminated or truncated:
+            break
+    summary = base.criteria.summary()
+    env.close()
+    n = len(steps) - N_WAYPOINTS
+    kept = []
+    for i in range(max(n, 0)):
+        pose = poses[i]
+        future = np.array([p[:2] for p in poses[i + 1 : i + 1 + N_WAYPOINTS]])
+        steps[i]["waypoints"] = world_to_ego(future, (pose[0], pose[1]), float(pose[2])).astype(
+            np.float32
+        )
+        kept.append(steps[i])
+    frames = stack_frames(kept, dataset_features(config.sensors))
+    meta = {
+        "town": base.route.town,
+        "route": plan.route_id,
+        "seed": plan.seed,
+        "index": plan.index,
+        "status": summary["status"],
+        "route_completion": summary["route_completion"],
+        "route_length": summary["route_length"],
+        "infractions": {
+            k: int(v) for k, v in summary["infractions"].items() if k != "outside_route_lanes"
+        },
+        "outside_route_lanes_pct": summary["outside_route_lanes_pct"],
+        "steps": k,
+    }
+    return frames, meta
+
+
+def _worker(args: tuple[CollectConfig, EpisodePlan]) -> tuple[int, str, int]:
+    config, plan = args
+    from pcsg_bench.dataset import DatasetWriter
+
+    frames, meta = record_episode(config, plan)
+    writer = DatasetWriter.open(config.out)
+    try:
+        writer.write_episode(plan.episode_id, frames, meta, overwrite=True)
+    finally:
+        writer.close()
+    return plan.index, plan.episode_id, len(frames["pose"])
+
+
+def _init_worker() -> None:
+    # One thread per worker: the processes are the parallelism.
+    os.environ["OMP_NUM_THREADS"] = "1"
+
+
+def collect(config: CollectConfig, progress: bool = True) -> dict:
+    """Run a collection (or resume one) and return the dataset's ``info.json`` document.
+
+    Raises:
+        FileExistsError: ``out`` already holds a dataset and ``resume`` is False.
+    """
+    from tqdm import tqdm
+
+    from pcsg_bench.dataset import DatasetWriter
+    from pcsg_bench.dataset.storage import read_episode_record
+    from pcsg_bench.expert.autopilot import EXPERT_VERSION
+
+    out = Path(config.out)
+    if out.exists() and any(out.iterdir()) and not config.resume:
+        raise FileExistsError(
+            f"{out} is not empty: pass --resume to continue that collection, or choose --out"
+        )
+    writer = DatasetWriter(
+        out,
+        env_id="PCSGUrban-v0",
+        sensor_preset=config.sensors,
+        fps=10.0 / RECORD_EVERY,
+        expert_version=EXPERT_VERSION,
+        config=config.data_config(),
+        drop_infractions=config.drop_infractions,
+    )
+    done = writer.completed_episodes()
+    frames_done = {}
+    for eid in done:
+        path = out / "episodes" / f"{eid}.npz"
+        if path.exists():
+            frames_done[eid] = int(read_episode_record(path)["meta"]["n_frames"])
+        else:
+            frames_done[eid] = 0  # dropped for infractions
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+    pool = ctx.Pool(config.workers, initializer=_init_worker) if config.workers > 1 else None
+    bar = tqdm(desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
+    try:
+        if config.episodes is not None:
+            plans = plan_episodes(config, config.episodes)
+            todo = [p for p in plans if p.episode_id not in done]
+            bar.total = len(plans)
+            bar.update(len(plans) - len(todo))
+            results = (
+                pool.imap_unordered(_worker, [(config, p) for p in todo])
+                if pool
+                else map(_worker, [(config, p) for p in todo])
+            )
+            for _index, eid, n in results:
+                frames_done[eid] = n
+                bar.update(1)
+                bar.set_postfix(frames=sum(frames_done.values()))
+        else:
+            _collect_frames(config, pool, done, frames_done, bar)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    info = writer.finalize()
+    writer.close()
+    return info
+
+
+def _collect_frames(
+    config: CollectConfig, pool, done: set[str], frames_done: dict[str, int], bar
+) -> None:
+    """Record episodes in plan order until the plan's first episodes hold ``frames`` frames."""
+    target = config.frames
+    batch = max(config.workers, 1) * 2
+    start = 0
+    by_index: dict[int, int] = {}
+    ids: dict[int, str] = {}
+    while True:
+        plans = plan_episodes(config, batch, start)
+        for p in plans:
+            ids[p.index] = p.episode_id
+            if p.episode_id in done:
+                by_index[p.index] = frames_done[p.episode_id]
+        todo = [p for p in plans if p.episode_id not in done]
+        results = (
+            pool.imap_unordered(_worker, [(config, p) for p in todo])
+            if pool
+            else map(_worker, [(config, p) for p in todo])
+        )
+        for index, eid, n in results:
+            frames_done[eid] = n
+            by_index[index] = n
+            bar.update(1)
+            bar.set_postfix(frames=sum(by_index.values()))
+        start += batch
+        total, cut = 0, None
+        for k in range(start):
+            total += by_index.get(k, 0)
+            if total >= target:
+                cut = k
+                break
+        if cut is not None:
+            break
+    # Episodes planned after the one that reached the target are surplus: remove them so that the
+    # dataset is the same whatever the timing of the workers.
+    root = Path(config.out) / "episodes"
+    for k, eid in ids.items():
+        if k > cut:
+            for path in (root / f"{eid}.npz", root / f"{eid}.dropped.json"):
+                if path.exists():
+                    path.unlink()
