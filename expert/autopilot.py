@@ -210,8 +210,8 @@ class Expert(Agent):
         if self.env is None:
             raise RuntimeError("the expert is privileged: bind(env) must be called before act()")
         cfg = self.config
-        world, route, ego = self.world, self.route, self.world.ego
-        idx, s_ego, lateral = self._progress()
+        _world, route, ego = self.world, self.route, self.world.ego
+        idx, s_ego, _lateral = self._progress()
         speed = ego.speed
         front = s_ego + 0.5 * ego.LENGTH
         hazards = np.zeros(4, dtype=np.uint8)

@@ -59,7 +59,7 @@ def scenarios_for(town, route, rng):
     def free(s):
         return all(abs(s - u) > 60.0 for u in used)
 
-    for a, b, i0, i1 in road_stretches(town, route, 20.0):
+    for a, b, _i0, _i1 in road_stretches(town, route, 20.0):
         mid = 0.5 * (a + b)
         i = int(np.searchsorted(route.dense_s, mid))
         lane = int(route.dense_lane[i])

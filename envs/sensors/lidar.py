@@ -243,7 +243,7 @@ class Lidar:
         n = self.bev_size
         n_cells = 2 * n * n
         if cfg.range_noise_std > 0:
-            a, c, d, z = self._all_returns(frame, solids, xl, az)
+            a, _c, d, z = self._all_returns(frame, solids, xl, az)
             counts = np.bincount(self._bins(xl, az[a], d, z), minlength=n_cells + 1)[:n_cells]
             hist = np.minimum(counts, cfg.max_per_cell).astype(np.float32)
             return (hist / float(cfg.max_per_cell)).reshape(2, n, n)
