@@ -13,6 +13,7 @@ __all__ = ["AGENTS", "agent_names", "make_agent", "register_agent"]
 # name -> "module:attribute" (imported lazily so that listing agents never imports torch).
 AGENTS: dict[str, str] = {
     "expert": "pcsg_bench.expert.autopilot:Expert",
+    "no-rules": "pcsg_bench.expert.autopilot:no_rules_expert",
     "random": "pcsg_bench.agents.random_agent:RandomAgent",
     "route_follower": "pcsg_bench.agents.route_follower:RouteFollower",
     "pcsg": "pcsg_bench.agents.driving:PCSGAgent",

@@ -10,8 +10,8 @@
    ``LateFusionConfig`` ones) with the ablation switches (``no_csg``, ``no_penalty``, λ) and
    the network from ``torch.manual_seed(seed)``;
 4. for each epoch: trains with AdamW on shuffled batches (tqdm progress bar), validates
-   (waypoint L1, traffic-light and stop-sign accuracy, mean penalties, loss terms), appends the
-   epoch's record to ``metrics.jsonl`` (rewritten whole), redraws ``loss_curve.png``, and saves the checkpoints.
+   (waypoint L1, traffic-light and stop-sign accuracy, mean penalties, loss terms), adds the
+   epoch's record to ``metrics.jsonl``, redraws ``loss_curve.png`` and saves the checkpoints.
 
 Run directory ``out``::
 

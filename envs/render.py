@@ -303,3 +303,72 @@ def render_debug(world: World, route: Route | None = None, sensors=None) -> np.n
     if sensors is not None:
         frame = sensors.debug_panels(world, top)
     return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+
+
+def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
+    """World position a scenario is anchored at (its route point or junction entry)."""
+    if "at" in spec:
+        i = int(np.clip(np.searchsorted(route.dense_s, float(spec["at"])), 0, len(route.dense) - 1))
+    else:
+        i = route.junction_spans()[int(spec["junction"])][0]
+    return float(route.dense[i, 0]), float(route.dense[i, 1])
+
+
+def draw_route_map(
+    route: Route, out_png: str, px_per_m: float = 2.0, margin: float = 40.0
+) -> np.ndarray:
+    """Draw a route, its sparse goals and its scenarios on its town's map; writes a PNG.
+
+    Returns:
+        The BGR image written.
+    """
+    from pcsg_bench.envs.towns import get_town
+
+    m = get_map(get_town(route.town), px_per_m)
+    img = m.image.copy()
+    cv2.polylines(img, [m.to_px(route.dense)], False, COLORS["route"], 3, cv2.LINE_AA, _SHIFT)
+    for p in route.sparse:
+        c = m.world_to_pixel(p).astype(int)
+        cv2.circle(img, (int(c[0]), int(c[1])), 3, (255, 255, 255), -1, cv2.LINE_AA)
+    for p, color in ((route.dense[0], (60, 200, 60)), (route.dense[-1], (40, 40, 230))):
+        c = m.world_to_pixel(p).astype(int)
+        cv2.circle(img, (int(c[0]), int(c[1])), 8, color, -1, cv2.LINE_AA)
+    for spec in route.scenarios:
+        c = m.world_to_pixel(np.array(scenario_anchor(route, spec))).astype(int)
+        cv2.circle(img, (int(c[0]), int(c[1])), 7, (0, 140, 255), 2, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            spec["type"],
+            (int(c[0]) + 8, int(c[1]) - 6),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.6,
+            (0, 0, 0),
+            3,
+            cv2.LINE_AA,
+        )
+        cv2.putText(
+            img,
+            spec["type"],
+            (int(c[0]) + 8, int(c[1]) - 6),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.6,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
+    lo = m.world_to_pixel(route.dense.min(axis=0) - margin)
+    hi = m.world_to_pixel(route.dense.max(axis=0) + margin)
+    x0, x1 = int(max(lo[0], 0)), int(min(hi[0], img.shape[1]))
+    y0, y1 = int(max(hi[1], 0)), int(min(lo[1], img.shape[0]))
+    crop = img[y0:y1, x0:x1]
+    title = f"{route.route_id}  {route.length:.0f} m, {len(route.junctions)} junctions"
+    cv2.putText(crop, title, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
+    cv2.putText(
+        crop, title, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA
+    )
+    from pathlib import Path
+
+    Path(out_png).parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(out_png), crop):
+        raise OSError(f"could not write {out_png}")
+    return crop

@@ -370,8 +370,26 @@ class PCSGUrbanEnv(gym.Env):
         }
 
     # ---------------------------------------------------------------------- rendering
+    def labels(self) -> dict[str, np.ndarray]:
+        """The privileged labels of the current frame (DESIGN.md §Labels), computed on demand.
+
+        ``seg_front``, ``seg_topdown``, ``traffic_light``, ``stop_sign`` and ``stop_line``; see
+        :meth:`pcsg_bench.envs.sensors.suite.SensorSuite.labels`.
+
+        Raises:
+            RuntimeError: Without sensors (``sensors=None``) or before ``reset()``.
+        """
+        if self.sensor_suite is None:
+            raise RuntimeError(
+                "labels() needs sensors: build the env with sensors='paper' or 'small'"
+            )
+        if self.world is None:
+            raise RuntimeError("call reset() before labels()")
+        return self.sensor_suite.labels(self.world, self.criteria)
+
     def render(self) -> np.ndarray | None:
-        """The debug view (``render_mode="rgb_array"``): top-down map (RGB uint8)."""
+        """The debug view (``render_mode="rgb_array"``, RGB uint8): the heading-up top-down map
+        with route and actors; with sensors, the camera and LiDAR BEV panels beside it."""
         if self.render_mode != "rgb_array" or self.world is None:
             return None
         from pcsg_bench.envs.render import render_debug

@@ -502,3 +502,14 @@ def _footprint(a: Any) -> np.ndarray:
     local = ((0.0, 0.0), (hl, hw), (hl, -hw), (-hl, hw), (-hl, -hw), (hl, 0.0), (-hl, 0.0))
     x, y = float(a.position[0]), float(a.position[1])
     return np.array([(x + px * c - py * s, y + px * s + py * c) for px, py in local])
+
+
+def no_rules_expert(**overrides: Any) -> Expert:
+    """The ``no-rules`` reference agent: the expert with lights, stop signs and yielding off.
+
+    It still keeps its distance to whatever is inside its route corridor; it only stops caring
+    about the rules and about road users that have not yet entered its path.
+    """
+    agent = Expert(obey_lights=False, obey_stops=False, yield_to_traffic=False, **overrides)
+    agent.name = "no-rules"
+    return agent

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -89,6 +90,128 @@ def _cmd_drive(args: argparse.Namespace) -> None:
     env.close()
 
 
+def _cmd_routes_show(args: argparse.Namespace) -> None:
+    from pcsg_bench.envs.render import draw_route_map
+    from pcsg_bench.envs.suites import get_route, get_suite
+
+    suite_name, route_id = _split_route(args.name)
+    suite = get_suite(suite_name)
+    route = get_route(suite, route_id if route_id is not None else 0)
+    draw_route_map(route, args.out)
+    kinds = ", ".join(f"{sc['type']}" for sc in route.scenarios) or "none"
+    print(
+        f"{route.route_id}: {route.length:.0f} m, {len(route.junctions)} junctions, scenarios: {kinds} -> {args.out}"
+    )
+
+
+def _split_route(name: str) -> tuple[str, str | None]:
+    """``suite`` or a route id (``suite/NN`` ids belong to the suite named by their prefix)."""
+    from pcsg_bench.envs.suites import list_suites
+
+    suites = {s.name: s for s in list_suites()}
+    if name in suites:
+        return name, None
+    for suite in suites.values():
+        if name in suite.route_ids:
+            return suite.name, name
+    raise CLIError(f"{name!r} is neither a suite ({sorted(suites)}) nor a route id of one")
+
+
+# -------------------------------------------------------------------------- evaluate
+def _cmd_evaluate(args: argparse.Namespace) -> None:
+    from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
+    from pcsg_bench.leaderboard.report import format_table, leaderboard_table
+    from pcsg_bench.leaderboard.results import load_results
+
+    config = EvalConfig(
+        routes=args.routes,
+        agent=args.agent,
+        out=args.out,
+        seeds=args.seeds,
+        checkpoint=args.checkpoint,
+        workers=args.workers,
+        resume=args.resume,
+        video=args.video,
+        route_ids=tuple(args.route) if args.route else None,
+    )
+    t0 = time.perf_counter()
+    path = evaluate(config, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    doc = load_results(path)
+    print(format_table(leaderboard_table([doc])))
+    failed = [r for r in doc.records if r.error]
+    for r in failed:
+        print(f"agent error on {r.route_id} seed {r.seed}: {r.error}")
+    print(f"results: {path}  ({len(doc.records)} route runs, {wall:.0f} s wall)")
+
+
+def _cmd_leaderboard(args: argparse.Namespace) -> None:
+    from pcsg_bench.leaderboard.report import format_table, make_report
+
+    files = make_report(
+        args.dirs, args.out, route_map_fn=_route_map_fn(args.out) if args.maps else None
+    )
+    print(format_table(list(files.rows)))
+    for path in (files.markdown, files.csv, files.scores_png, files.infractions_png):
+        print(path)
+    if args.maps:
+        print(f"{args.out}/maps/")
+
+
+def _route_map_fn(out_dir: str):
+    """Per-route infraction maps drawn on the town map (for ``leaderboard --maps``)."""
+    from pathlib import Path
+
+    def draw(record) -> None:
+        from pcsg_bench.envs.render import get_map
+        from pcsg_bench.envs.suites import get_route
+        from pcsg_bench.envs.towns import get_town
+        from pcsg_bench.leaderboard.report import plot_route_map
+
+        route = get_route(record.suite, record.route_id)
+        m = get_map(get_town(route.town))
+        safe = record.route_id.replace("/", "_")
+        out = Path(out_dir) / "maps" / f"{record.agent}_{safe}_seed{record.seed}.png"
+        title = f"{record.agent} {record.route_id} seed {record.seed}: DS {record.scores.score_composed:.1f}"
+        plot_route_map(out, m.image, m.world_to_pixel, route.dense, list(record.events), title)
+
+    return draw
+
+
+# ---------------------------------------------------------------------------- collect
+def _cmd_collect(args: argparse.Namespace) -> None:
+    from pcsg_bench.expert.recorder import CollectConfig, collect
+
+    config = CollectConfig(
+        out=args.out,
+        suite=args.suite,
+        towns=tuple(args.towns) if args.towns else None,
+        episodes=args.episodes,
+        frames=args.frames,
+        sensors=args.sensors,
+        workers=args.workers,
+        seed=args.seed,
+        noise=args.noise,
+        rule_violation_rate=args.rule_violation_rate,
+        drop_infractions=args.drop_infractions,
+        resume=args.resume,
+    )
+    t0 = time.perf_counter()
+    info = collect(config, progress=not args.quiet)
+    wall = time.perf_counter() - t0
+    totals = info.get("totals", {})
+    print(
+        f"dataset {args.out}: {totals.get('episodes', '?')} episodes, {totals.get('frames', '?')} frames, "
+        f"{totals.get('flagged_episodes', 0)} flagged with infractions, {wall:.0f} s wall"
+    )
+
+
+def _cmd_dataset_info(args: argparse.Namespace) -> None:
+    from pcsg_bench.dataset import dataset_info
+
+    print(dataset_info(args.dir))
+
+
 # ----------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
@@ -98,6 +221,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=_formatter,
         epilog=_examples(
             "pcsg-bench routes list",
+            "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 1 --out runs/expert",
+            "pcsg-bench collect --suite training --episodes 20 --out data/small --sensors small",
             "pcsg-bench drive --suite smoke --agent route_follower",
         ),
     )
@@ -145,6 +270,130 @@ def build_parser() -> argparse.ArgumentParser:
     drive.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     drive.add_argument("--video", default=None, help="write an mp4 of the debug view to this path")
     drive.set_defaults(func=_cmd_drive)
+    rshow = rsub.add_parser(
+        "show",
+        help="draw a route and its scenarios on the town map",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench routes show town05-long-like/03 --out route.png",
+            "pcsg-bench routes show smoke --out smoke0.png",
+        ),
+    )
+    rshow.add_argument("name", help="route id (or a suite: its first route)")
+    rshow.add_argument("--out", required=True, help="output PNG")
+    rshow.set_defaults(func=_cmd_routes_show)
+
+    ev = sub.add_parser(
+        "evaluate",
+        help="score an agent on a route suite (CARLA leaderboard metrics)",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 1 --out runs/expert",
+            "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/best --seeds 3 --out runs/pcsg --workers 2",
+            "pcsg-bench evaluate --routes smoke --agent my_pkg.my_agent:MyAgent --out runs/mine --video",
+            "pcsg-bench evaluate --routes town05-long-like --agent expert --out runs/expert --resume",
+        ),
+    )
+    ev.add_argument(
+        "--routes", default="town05-long-like", help="route suite (default: town05-long-like)"
+    )
+    ev.add_argument(
+        "--agent",
+        required=True,
+        help="expert, random, no-rules, pcsg, late_fusion, or module:Class",
+    )
+    ev.add_argument("--checkpoint", default=None, help="checkpoint directory of a learned agent")
+    ev.add_argument("--seeds", type=_positive_int, default=1, help="evaluation seeds (default 1)")
+    ev.add_argument("--out", required=True, help="output directory (results.json, videos/)")
+    ev.add_argument("--workers", type=_positive_int, default=1, help="parallel workers (default 1)")
+    ev.add_argument(
+        "--resume", action="store_true", help="continue an interrupted evaluation in --out"
+    )
+    ev.add_argument("--video", action="store_true", help="write an mp4 per route and seed")
+    ev.add_argument(
+        "--route", action="append", default=None, help="only this route id (repeatable)"
+    )
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(func=_cmd_evaluate)
+
+    lb = sub.add_parser(
+        "leaderboard",
+        help="compare evaluations: tables, plots, per-route maps",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench leaderboard runs/expert runs/no-rules runs/random --out report",
+            "pcsg-bench leaderboard runs/* --out report --maps",
+        ),
+    )
+    lb.add_argument("dirs", nargs="+", help="evaluation directories (each with a results.json)")
+    lb.add_argument("--out", required=True, help="report directory")
+    lb.add_argument(
+        "--maps", action="store_true", help="also draw a map of each route's infractions"
+    )
+    lb.set_defaults(func=_cmd_leaderboard)
+
+    col = sub.add_parser(
+        "collect",
+        help="record an expert dataset (sensors + labels at 2 Hz)",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench collect --suite training --episodes 20 --out data/small --sensors small",
+            "pcsg-bench collect --suite training --frames 2000 --out data/small --workers 2",
+            "pcsg-bench collect --suite training --towns town01-like town02-like --episodes 10 --out data/t12",
+            "pcsg-bench collect --suite training --episodes 20 --out data/small --resume",
+        ),
+    )
+    col.add_argument("--suite", default="training", help="route suite (default: training)")
+    col.add_argument("--towns", nargs="+", default=None, help="only routes in these towns")
+    size = col.add_mutually_exclusive_group(required=True)
+    size.add_argument("--episodes", type=_positive_int, help="number of episodes")
+    size.add_argument(
+        "--frames", type=_positive_int, help="stop once this many frames are recorded"
+    )
+    col.add_argument("--out", required=True, help="dataset directory")
+    col.add_argument(
+        "--sensors",
+        default="small",
+        choices=["paper", "small"],
+        help="sensor preset (default small)",
+    )
+    col.add_argument(
+        "--workers", type=_positive_int, default=1, help="parallel workers (default 1)"
+    )
+    col.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
+    col.add_argument(
+        "--noise", type=float, default=0.0, help="DART noise std on executed controls (default 0)"
+    )
+    col.add_argument(
+        "--rule-violation-rate",
+        type=float,
+        default=0.0,
+        help="probability the expert runs a junction's light or stop sign (default 0)",
+    )
+    col.add_argument(
+        "--drop-infractions", action="store_true", help="skip episodes with expert infractions"
+    )
+    col.add_argument(
+        "--resume", action="store_true", help="continue an interrupted collection in --out"
+    )
+    col.add_argument("--quiet", action="store_true", help="no progress bar")
+    col.set_defaults(func=_cmd_collect)
+
+    ds = sub.add_parser(
+        "dataset",
+        help="inspect datasets",
+        formatter_class=_formatter,
+        epilog=_examples("pcsg-bench dataset info data/small"),
+    )
+    dsub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
+    dinfo = dsub.add_parser(
+        "info",
+        help="schema and totals of a dataset",
+        formatter_class=_formatter,
+        epilog=_examples("pcsg-bench dataset info data/small"),
+    )
+    dinfo.add_argument("dir", help="dataset directory")
+    dinfo.set_defaults(func=_cmd_dataset_info)
     return parser
 
 

@@ -26,7 +26,7 @@ How a frame is drawn (a few milliseconds at ``paper`` on one core):
    ground contact, and a farther solid can only show *above* the running minimum of the nearer
    solids' tops. That gives exact per-column occlusion, without a z-buffer; near-plane clipping is
    the ray's entry clamped to ``near``. Sides are shaded by their orientation to a fixed sun,
-   split into three colour bands (car body / windows / roof edge, legs / torso / head, ...).
+   split into four colour bands (tyres / body / windows / roof edge, shoes / legs / torso / head).
 3. **Fixtures** (traffic-light heads with the lit lamp in the current signal colour, mast arms,
    stop-sign plates as red octagons): small 3-D polygons clipped at the near plane, drawn far to
    near with ``cv2.fillConvexPoly`` and masked per column by the solids nearer than them.
@@ -49,6 +49,7 @@ from pcsg_bench.envs.sensors.scene import (
     HEAD_WIDTH,
     LAMP_RADIUS,
     LAMP_SPACING,
+    NUM_BANDS,
     SEG_OTHER,
     STOP_PLATE_RADIUS,
     SceneFrame,
@@ -115,6 +116,7 @@ class CameraConfig:
 SKY_BASE = 128
 SKY_LEVELS = 128
 SOLID_BASE = 256
+_LABELS_PER_SOLID = 4 * NUM_BANDS + 1  # 4 sides x bands, and the roof
 
 
 @dataclass
@@ -170,6 +172,7 @@ class Camera:
         self._sin_half, self._cos_half = math.sin(half), math.cos(half)
         self._sky, self._sky_rgb = self._sky_codes()
         self._ground_palettes: dict = {}
+        self._meshes: dict = {}
         self._rows = np.arange(self.height)
 
     @property
@@ -195,7 +198,7 @@ class Camera:
         """Palette codes of the sky rows (H above the horizon, W) and the sky's RGB levels."""
         t = (np.arange(self.r0) + 0.5) / max(self.r0, 1)
         level = np.minimum((t * SKY_LEVELS).astype(np.int64), SKY_LEVELS - 1)
-        codes = np.repeat((SKY_BASE + level)[:, None], self.width, axis=1).astype(np.intp)
+        codes = np.repeat((SKY_BASE + level)[:, None], self.width, axis=1).astype(np.int32)
         top = np.array((96, 148, 214), np.float64)
         horizon = np.array((196, 214, 232), np.float64)
         g = ((np.arange(SKY_LEVELS) + 0.5) / SKY_LEVELS)[:, None] ** 0.7
@@ -239,7 +242,7 @@ class Camera:
             borderMode=cv2.BORDER_CONSTANT,
             borderValue=int(Surface.GRASS),
         )
-        index = np.empty((H, W), np.intp)
+        index = np.empty((H, W), np.int32)
         # 2. Solids, exact per-column occlusion: their labels are >= SOLID_BASE, so one maximum
         # merges them over the ground and sky codes.
         solids = self._cull(local, xc)
@@ -291,7 +294,7 @@ class Camera:
         if n == 0:
             empty = np.zeros((W, 0))
             return (
-                np.zeros((H, W), np.intp),
+                np.zeros((H, W), np.int32),
                 np.zeros(0, "<u4"),
                 np.zeros(0, np.uint8),
                 empty,
@@ -305,7 +308,7 @@ class Camera:
         if K == 0:
             empty = np.zeros((W, 0))
             return (
-                np.zeros((H, W), np.intp),
+                np.zeros((H, W), np.int32),
                 np.zeros(0, "<u4"),
                 np.zeros(0, np.uint8),
                 empty,
@@ -339,35 +342,45 @@ class Camera:
         vis_end = np.minimum(bottom, prev_min)
         # Integer rows: row r is covered when its centre r + 0.5 lies in [start, end). Rounding
         # is monotone, so the sub-run bounds can be combined after rounding.
+        bz = solids.band_z[idx]  # (W, K, 3)
         bounds = np.stack(
             [
                 top,
                 face_top,
-                cy - (solids.band_z[idx, 1] - zc) * fz,
-                cy - (solids.band_z[idx, 0] - zc) * fz,
+                cy - (bz[..., 2] - zc) * fz,
+                cy - (bz[..., 1] - zc) * fz,
+                cy - (bz[..., 0] - zc) * fz,
                 vis_end,
             ]
         )
         np.subtract(bounds, 0.5, out=bounds)
         np.ceil(bounds, out=bounds)
         np.clip(bounds, 0, H, out=bounds)
-        r_top, r_face, r2, r1, r_end = bounds.astype(np.intp)
-        # Sub-runs: roof, top band (2), middle band (1), bottom band (0). Empty ones get
-        # end = start, so their +label and -label cancel (misses are empty: all bounds = cy).
-        starts = np.stack([r_top, r_face, np.maximum(r2, r_face), np.maximum(r1, r_face)])
+        r_top, r_face, r3, r2, r1, r_end = bounds.astype(np.intp)
+        # Sub-runs: roof, then the bands from the top (3) down (0). Empty ones get end = start,
+        # so their +label and -label cancel (misses are empty: all their bounds are cy).
+        starts = np.stack(
+            [r_top, r_face, np.maximum(r3, r_face), np.maximum(r2, r_face), np.maximum(r1, r_face)]
+        )
         ends = np.stack(
-            [np.minimum(r_face, r_end), np.minimum(r2, r_end), np.minimum(r1, r_end), r_end]
+            [
+                np.minimum(r_face, r_end),
+                np.minimum(r3, r_end),
+                np.minimum(r2, r_end),
+                np.minimum(r1, r_end),
+                r_end,
+            ]
         )
         np.maximum(ends, starts, out=ends)
-        base = SOLID_BASE + idx * 13
-        fb = base + face * 3
-        labs = np.stack([base + 12, fb + 2, fb + 1, fb]).astype(np.float64)
+        base = SOLID_BASE + idx * _LABELS_PER_SOLID
+        fb = base + face * NUM_BANDS
+        labs = np.stack([base + 4 * NUM_BANDS, fb + 3, fb + 2, fb + 1, fb]).astype(np.int32).ravel()
         cols = np.arange(W)[:, None]
-        flat = np.concatenate([(starts * W + cols).ravel(), (ends * W + cols).ravel()])
-        weights = np.concatenate([labs.ravel(), -labs.ravel()])
-        diff = np.bincount(flat, weights=weights, minlength=(H + 1) * W).astype(np.intp)
+        diff = np.zeros((H + 1) * W, np.int32)
+        np.add.at(diff, (starts * W + cols).ravel(), labs)
+        np.subtract.at(diff, (ends * W + cols).ravel(), labs)
         # Runs of one column are disjoint: the running sum is the label inside a run, else 0.
-        runs = np.cumsum(diff.reshape(H + 1, W)[:H], axis=0)
+        runs = np.cumsum(diff.reshape(H + 1, W)[:H], axis=0, dtype=np.int32)
         solid_rgb, solid_class = self._palette(solids, frame)
         return runs, solid_rgb, solid_class, zs, run_min
 
@@ -378,221 +391,279 @@ class Camera:
         yaw = solids.yaw + frame.yaw  # world yaw of each footprint
         normals = yaw[:, None] + np.array([0.0, math.pi, 0.5 * math.pi, -0.5 * math.pi])
         shade = 0.62 + 0.38 * np.maximum(0.0, np.cos(normals - _SUN_AZIMUTH))  # (n, 4)
-        sides = solids.band_rgb[:, None, :, :] * shade[:, :, None, None]  # (n, 4, 3, 3)
-        roof = solids.band_rgb[:, 2, :] * _ROOF_SHADE
-        pal = np.empty((n, 13, 3))
-        pal[:, :12] = sides.reshape(n, 12, 3)
-        pal[:, 12] = roof
+        sides = solids.band_rgb[:, None, :, :] * shade[:, :, None, None]  # (n, 4, B, 3)
+        pal = np.empty((n, _LABELS_PER_SOLID, 3))
+        pal[:, :-1] = sides.reshape(n, 4 * NUM_BANDS, 3)
+        pal[:, -1] = solids.band_rgb[:, -1, :] * _ROOF_SHADE
         solid_rgb = _pack(np.clip(pal.reshape(-1, 3), 0, 255).astype(np.uint8))
-        solid_class = np.repeat(solids.seg, 13)
+        solid_class = np.repeat(solids.seg, _LABELS_PER_SOLID)
         return solid_rgb, solid_class
 
     # ---------------------------------------------------------------------- fixtures
     def _fixtures(self, rgb, mask, frame, static, xc, zc, zs, tops) -> None:
-        """Draw signal heads (with the lit lamp), mast arms and stop-sign plates."""
+        """Draw signal heads (with the lit lamp), mast arms and stop-sign plates.
+
+        Every fixture is drawn far to near into one label image; then each labelled pixel is
+        kept only where no solid nearer than its fixture covers it (per-column running minimum
+        of the solids' tops), which is exact for fixtures of one depth each.
+        """
+        mesh = self._meshes.get(id(static))
+        if mesh is None or mesh.static is not static:
+            mesh = _FixtureMesh(static)
+            self._meshes = {id(static): mesh}
+        if mesh.num_fixtures == 0:
+            return
         cfg = self.config
-        items: list[tuple[float, list]] = []
+        W, H, f, cx, cy = self.width, self.height, self.f, self.cx, self.cy
         c, s = math.cos(frame.yaw), math.sin(frame.yaw)
         ox, oy = frame.origin
-        cam = np.array([xc, 0.0, zc])
 
-        def to_ego(x: float, y: float) -> tuple[float, float]:
-            dx, dy = x - ox, y - oy
-            return dx * c + dy * s, -dx * s + dy * c
+        def to_cam(p: np.ndarray) -> np.ndarray:
+            """World (..., 3) -> camera frame (forward, left, up) with the camera at the origin."""
+            dx, dy = p[..., 0] - ox, p[..., 1] - oy
+            return np.stack([dx * c + dy * s - xc, -dx * s + dy * c, p[..., 2] - zc], axis=-1)
 
-        def rot(vx: float, vy: float) -> np.ndarray:
-            return np.array([vx * c + vy * s, -vx * s + vy * c])
-
-        def visible(x: float, y: float, margin: float) -> bool:
-            X = x - xc
-            return (
-                X > cfg.near - margin
-                and X - margin < cfg.fixture_range
-                and X * self._sin_half - abs(y) * self._cos_half > -margin
-            )
-
-        world = frame.world
-        if len(static.signal_xy):
-            d2 = (static.signal_xy[:, 0] - ox) ** 2 + (static.signal_xy[:, 1] - oy) ** 2
-            for k in np.flatnonzero(d2 < (cfg.fixture_range + 15.0) ** 2):
-                sig = static.signals[k]
-                hx, hy = to_ego(sig.head[0], sig.head[1])
-                px, py = to_ego(*sig.pole)
-                if not (visible(hx, hy, 2.0) or visible(px, py, 2.0)):
-                    continue
-                state = world.signals.state(sig.junction, sig.arm, frame.time)
-                polys = self._signal_polys(
-                    np.array([hx, hy, sig.head[2]]),
-                    rot(*sig.facing),
-                    np.array([px, py]),
-                    state,
-                    cam,
-                )
-                items.append((hx - xc, polys))
-        if len(static.stop_xy):
-            d2 = (static.stop_xy[:, 0] - ox) ** 2 + (static.stop_xy[:, 1] - oy) ** 2
-            for k in np.flatnonzero(d2 < (cfg.fixture_range + 5.0) ** 2):
-                sign = static.stop_signs[k]
-                sx, sy = to_ego(sign.center[0], sign.center[1])
-                if not visible(sx, sy, 1.0):
-                    continue
-                polys = self._stop_polys(np.array([sx, sy, sign.center[2]]), rot(*sign.facing), cam)
-                items.append((sx - xc, polys))
-        items.sort(key=lambda it: -it[0])
-        for depth, polys in items:
-            self._draw_fixture(rgb, mask, polys, depth, xc, zc, zs, tops)
-
-    @staticmethod
-    def _box_faces(center: np.ndarray, ax: np.ndarray, ay: np.ndarray, half: tuple, color, cam):
-        """Visible faces of a box: centre (3,), horizontal unit axes ax, ay (2,), half sizes."""
-        a, b, hz = half
-        ex = np.array([ax[0], ax[1], 0.0]) * a
-        ey = np.array([ay[0], ay[1], 0.0]) * b
-        ez = np.array([0.0, 0.0, hz])
-        out = []
-        for n_vec, u_vec, v_vec in (
-            (ex, ey, ez),
-            (-ex, ey, ez),
-            (ey, ex, ez),
-            (-ey, ex, ez),
-            (ez, ex, ey),
-            (-ez, ex, ey),
-        ):
-            fc = center + n_vec
-            if np.dot(cam - fc, n_vec) <= 0:
-                continue  # back face
-            quad = np.array(
-                [fc + u_vec + v_vec, fc - u_vec + v_vec, fc - u_vec - v_vec, fc + u_vec - v_vec]
-            )
-            norm = n_vec / max(np.linalg.norm(n_vec), 1e-9)
-            shade = 0.7 + 0.3 * max(0.0, norm[2]) + 0.15 * norm[0]
-            out.append(("poly", quad, tuple(min(255, int(ch * shade)) for ch in color)))
-        return out
-
-    def _signal_polys(self, head, facing, pole, state, cam) -> list:
-        side = np.array([-facing[1], facing[0]])
-        polys = []
-        # Mast arm from the pole top to the head.
-        top_z = head[2] + 0.5 * HEAD_HEIGHT + 0.12
-        d = head[:2] - pole
-        length = float(np.hypot(*d))
-        if length > 0.05:
-            ax = d / length
-            mid = np.array([*(pole + 0.5 * d), top_z])
-            polys += self._box_faces(
-                mid,
-                ax,
-                np.array([-ax[1], ax[0]]),
-                (0.5 * length + 0.1, 0.5 * ARM_THICKNESS, 0.5 * ARM_THICKNESS),
-                _ARM,
-                cam,
-            )
-        polys += self._box_faces(
-            head,
-            facing,
-            side,
-            (0.5 * HEAD_DEPTH, 0.5 * HEAD_WIDTH, 0.5 * HEAD_HEIGHT),
-            _HOUSING,
-            cam,
+        centre = to_cam(mesh.centre)
+        r = mesh.radius
+        keep = (
+            (centre[:, 0] + r > cfg.near)
+            & (centre[:, 0] - r < cfg.fixture_range)
+            & (centre[:, 0] * self._sin_half - np.abs(centre[:, 1]) * self._cos_half > -r)
         )
-        front = head + np.array([facing[0], facing[1], 0.0]) * (0.5 * HEAD_DEPTH + 0.01)
-        if np.dot(cam - front, np.array([facing[0], facing[1], 0.0])) > 0:
-            for lamp_state, dz in ((RED, LAMP_SPACING), (YELLOW, 0.0), (GREEN, -LAMP_SPACING)):
-                color = _LAMP_ON[lamp_state] if state == lamp_state else _LAMP_OFF
-                polys.append(("disc", front + np.array([0.0, 0.0, dz]), color, LAMP_RADIUS))
-        return polys
+        kept = np.flatnonzero(keep)
+        if len(kept) == 0:
+            return
+        depth = to_cam(mesh.depth_point[kept])[:, 0]
+        rank = np.empty(mesh.num_fixtures, np.intp)
+        order = kept[np.argsort(-depth, kind="stable")]  # far to near
+        rank[order] = np.arange(len(order))
+        fix_depth = np.empty(len(order))
+        fix_depth[rank[kept]] = depth
 
-    def _stop_polys(self, center, facing, cam) -> list:
-        side = np.array([-facing[1], facing[0], 0.0])
-        up = np.array([0.0, 0.0, 1.0])
-        normal = np.array([facing[0], facing[1], 0.0])
-        ang = math.pi / 8 + np.arange(8) * math.pi / 4
-
-        def octagon(r: float, offset: float) -> np.ndarray:
-            return (
-                center[None, :]
-                + normal[None, :] * offset
-                + side[None, :] * (r * np.cos(ang))[:, None]
-                + up[None, :] * (r * np.sin(ang))[:, None]
-            )
-
-        if np.dot(cam - center, normal) > 0:
-            # A white bar hints at the lettering.
-            bx, bz = 0.5 * STOP_PLATE_RADIUS, 0.12 * STOP_PLATE_RADIUS
-            bar = np.array(
-                [center + normal * 0.01 + side * sx * bx + up * sz * bz for sx, sz in _BAR]
-            )
-            return [
-                ("poly", octagon(STOP_PLATE_RADIUS, 0.0), _SIGN_WHITE),
-                ("poly", octagon(0.86 * STOP_PLATE_RADIUS, 0.005), _SIGN_RED),
-                ("poly", bar, _SIGN_WHITE),
-            ]
-        return [("poly", octagon(STOP_PLATE_RADIUS, 0.0), _SIGN_BACK)]
-
-    def _draw_fixture(self, rgb, mask, polys, depth, xc, zc, zs, tops) -> None:
-        """Rasterise one fixture's polygons, keeping the pixels no nearer solid covers."""
-        near = self.config.near
-        f, cx, cy = self.f, self.cx, self.cy
-        W, H = self.width, self.height
-        shapes = []
-        for item in polys:
-            if item[0] == "poly":
-                pts = _clip_near(item[1] - np.array([xc, 0.0, 0.0]), near)
+        # Polygons of the kept fixtures, front-facing only, in drawing order.
+        sel = np.flatnonzero(keep[mesh.poly_owner])
+        verts = to_cam(mesh.poly_verts[sel])  # (P, 8, 3)
+        normal = mesh.poly_normal[sel]
+        nrm = np.stack(
+            [
+                normal[:, 0] * c + normal[:, 1] * s,
+                -normal[:, 0] * s + normal[:, 1] * c,
+                normal[:, 2],
+            ],
+            axis=1,
+        )
+        front = np.einsum("pj,pj->p", -verts.mean(axis=1), nrm) > 0
+        sel, verts = sel[front], verts[front]
+        draw = [
+            (rank[mesh.poly_owner[i]], mesh.poly_rank[i], "poly", v, mesh.poly_color[i])
+            for i, v in zip(sel, verts, strict=True)
+        ]
+        # Lamps of the kept signals whose front faces the camera.
+        lsel = np.flatnonzero(keep[mesh.lamp_owner])
+        if len(lsel):
+            lc = to_cam(mesh.lamp_centre[lsel])
+            ln = mesh.lamp_normal[lsel]
+            lnc = np.stack([ln[:, 0] * c + ln[:, 1] * s, -ln[:, 0] * s + ln[:, 1] * c], axis=1)
+            facing = (-lc[:, 0] * lnc[:, 0] - lc[:, 1] * lnc[:, 1] > 0) & (lc[:, 0] > cfg.near)
+            states: dict[int, int] = {}
+            for i, p in zip(lsel[facing], lc[facing], strict=True):
+                sig = mesh.lamp_signal[i]
+                if sig not in states:
+                    fx = static.signals[sig]
+                    states[sig] = frame.world.signals.state(fx.junction, fx.arm, frame.time)
+                lamp = mesh.lamp_state[i]
+                color = _LAMP_ON[lamp] if states[sig] == lamp else _LAMP_OFF
+                draw.append((rank[mesh.lamp_owner[i]], 100, "disc", p, color))
+        if not draw:
+            return
+        draw.sort(key=lambda d: (d[0], d[1]))
+        labels = np.zeros((H, W), np.uint16)
+        colors = np.zeros((len(draw) + 1, 3), np.uint8)
+        owner = np.zeros(len(draw) + 1, np.intp)
+        u0, v0, u1, v1 = W, H, 0, 0
+        code = 0
+        for fix, _sub, kind, geom, color in draw:
+            if kind == "poly":
+                pts = geom if (geom[:, 0] >= cfg.near).all() else _clip_near(geom, cfg.near)
                 if pts is None:
                     continue
                 uv = np.stack(
-                    [cx - f * pts[:, 1] / pts[:, 0], cy - f * (pts[:, 2] - zc) / pts[:, 0]], axis=1
+                    [cx - f * pts[:, 1] / pts[:, 0], cy - f * pts[:, 2] / pts[:, 0]], axis=1
                 )
-                shapes.append(("poly", uv, item[2]))
+                radius = 0.0
             else:
-                p = item[1] - np.array([xc, 0.0, 0.0])
-                if p[0] <= near:
-                    continue
-                uv = np.array([[cx - f * p[1] / p[0], cy - f * (p[2] - zc) / p[0]]])
-                r = max(1.0, f * item[3] / p[0])
-                shapes.append(("disc", uv, item[2], r))
-        if not shapes:
-            return
-        allpts = np.concatenate([s[1] for s in shapes])
-        pad = max((s[3] for s in shapes if s[0] == "disc"), default=0.0) + 1.0
-        x0 = max(math.floor(allpts[:, 0].min() - pad), 0)
-        x1 = min(math.ceil(allpts[:, 0].max() + pad) + 1, W)
-        y0 = max(math.floor(allpts[:, 1].min() - pad), 0)
-        y1 = min(math.ceil(allpts[:, 1].max() + pad) + 1, H)
-        if x0 >= x1 or y0 >= y1:
-            return
-        patch = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        colors = np.zeros((len(shapes) + 1, 3), np.uint8)
-        for k, shape in enumerate(shapes, start=1):
-            colors[k] = shape[2]
-            pts = np.round((shape[1] - np.array([x0 + 0.5, y0 + 0.5])) * _SCALE).astype(np.int32)
-            if shape[0] == "poly":
-                cv2.fillConvexPoly(patch, pts, k, cv2.LINE_8, _SHIFT)
+                uv = np.array([[cx - f * geom[1] / geom[0], cy - f * geom[2] / geom[0]]])
+                radius = max(1.0, f * LAMP_RADIUS / geom[0])
+            lo = uv.min(axis=0) - radius - 1
+            hi = uv.max(axis=0) + radius + 1
+            if hi[0] < 0 or hi[1] < 0 or lo[0] > W or lo[1] > H:
+                continue
+            code += 1
+            colors[code] = color
+            owner[code] = fix
+            fixed = np.round((np.clip(uv, -4 * W, 5 * W) - 0.5) * _SCALE).astype(np.int32)
+            if kind == "poly":
+                cv2.fillConvexPoly(labels, fixed, code, cv2.LINE_8, _SHIFT)
             else:
                 cv2.circle(
-                    patch,
-                    (int(pts[0, 0]), int(pts[0, 1])),
-                    round((shape[3] - 0.5) * _SCALE),
-                    k,
+                    labels,
+                    (int(fixed[0, 0]), int(fixed[0, 1])),
+                    round((radius - 0.5) * _SCALE),
+                    code,
                     -1,
                     cv2.LINE_8,
                     _SHIFT,
                 )
-        # Rows a nearer solid leaves free in each column of the patch.
-        cols = np.arange(x0, x1)
-        if zs.shape[1]:
-            j = (zs[cols] < depth).sum(axis=1)
-            lim = np.where(j > 0, tops[cols, np.maximum(j - 1, 0)], np.inf)
-            lim_rows = np.ceil(np.minimum(lim, H + 1.0) - 0.5)
-        else:
-            lim_rows = np.full(len(cols), H + 1.0)
-        rows = np.arange(y0, y1)[:, None]
-        sel = (patch > 0) & (rows < lim_rows[None, :])
-        if not sel.any():
+            u0, v0 = min(u0, int(lo[0])), min(v0, int(lo[1]))
+            u1, v1 = max(u1, int(hi[0]) + 1), max(v1, int(hi[1]) + 1)
+        u0, v0, u1, v1 = max(u0, 0), max(v0, 0), min(u1, W), min(v1, H)
+        if code == 0 or u0 >= u1 or v0 >= v1:
             return
-        sub = rgb[y0:y1, x0:x1]
-        sub[sel] = colors[patch[sel]]
-        mask[y0:y1, x0:x1] |= sel
+        rows, cols = np.nonzero(labels[v0:v1, u0:u1])
+        if len(rows) == 0:
+            return
+        rows += v0
+        cols += u0
+        lab = labels[rows, cols]
+        fix = owner[lab]
+        # Rows left free by the solids nearer than each pixel's fixture.
+        if zs.shape[1]:
+            j = (zs[cols] < fix_depth[fix][:, None]).sum(axis=1)
+            lim = np.where(j > 0, tops[cols, np.maximum(j - 1, 0)], np.inf)
+            vis = rows < np.ceil(np.minimum(lim, H + 1.0) - 0.5)
+        else:
+            vis = np.ones(len(rows), bool)
+        rows, cols = rows[vis], cols[vis]
+        rgb[rows, cols] = colors[lab[vis]]
+        mask[rows, cols] = True
+
+
+class _FixtureMesh:
+    """The polygons of a town's fixtures in the world frame, built once per static scene."""
+
+    def __init__(self, static: StaticScene) -> None:
+        self.static = static
+        centre, radius, depth_point = [], [], []
+        verts, normals, colors, owners, ranks = [], [], [], [], []
+        lamp_c, lamp_n, lamp_owner, lamp_state, lamp_signal = [], [], [], [], []
+
+        def add_poly(owner: int, rank: int, poly: np.ndarray, normal, color) -> None:
+            pad = np.concatenate([poly, np.repeat(poly[-1:], 8 - len(poly), axis=0)])
+            verts.append(pad)
+            normals.append(np.asarray(normal, np.float64))
+            colors.append(color)
+            owners.append(owner)
+            ranks.append(rank)
+
+        def add_box(owner: int, rank: int, center, ax, ay, half, color) -> None:
+            a, b, hz = half
+            ex = np.array([ax[0], ax[1], 0.0]) * a
+            ey = np.array([ay[0], ay[1], 0.0]) * b
+            ez = np.array([0.0, 0.0, hz])
+            for n_vec, u_vec, v_vec in (
+                (ex, ey, ez),
+                (-ex, ey, ez),
+                (ey, ex, ez),
+                (-ey, ex, ez),
+                (ez, ex, ey),
+                (-ez, ex, ey),
+            ):
+                fc = center + n_vec
+                quad = np.array(
+                    [fc + u_vec + v_vec, fc - u_vec + v_vec, fc - u_vec - v_vec, fc + u_vec - v_vec]
+                )
+                unit = n_vec / np.linalg.norm(n_vec)
+                shade = (
+                    0.7
+                    + 0.3 * max(0.0, unit[2])
+                    + 0.15
+                    * math.cos(math.atan2(unit[1], unit[0]) - _SUN_AZIMUTH)
+                    * (1 - abs(unit[2]))
+                )
+                add_poly(owner, rank, quad, unit, tuple(min(255, int(ch * shade)) for ch in color))
+
+        fid = 0
+        for k, sig in enumerate(static.signals):
+            head = np.asarray(sig.head, np.float64)
+            pole = np.asarray(sig.pole, np.float64)
+            facing = np.asarray(sig.facing, np.float64)
+            side = np.array([-facing[1], facing[0]])
+            d = head[:2] - pole
+            length = float(np.hypot(*d))
+            centre.append(np.array([*(0.5 * (head[:2] + pole)), head[2]]))
+            radius.append(0.5 * length + 1.5)
+            depth_point.append(head)
+            if length > 0.05:
+                ax = d / length
+                mid = np.array([*(pole + 0.5 * d), head[2] + 0.5 * HEAD_HEIGHT + 0.12])
+                add_box(
+                    fid,
+                    0,
+                    mid,
+                    ax,
+                    np.array([-ax[1], ax[0]]),
+                    (0.5 * length + 0.1, 0.5 * ARM_THICKNESS, 0.5 * ARM_THICKNESS),
+                    _ARM,
+                )
+            add_box(
+                fid,
+                1,
+                head,
+                facing,
+                side,
+                (0.5 * HEAD_DEPTH, 0.5 * HEAD_WIDTH, 0.5 * HEAD_HEIGHT),
+                _HOUSING,
+            )
+            front = head + np.array([facing[0], facing[1], 0.0]) * (0.5 * HEAD_DEPTH + 0.01)
+            for state, dz in ((RED, LAMP_SPACING), (YELLOW, 0.0), (GREEN, -LAMP_SPACING)):
+                lamp_c.append(front + np.array([0.0, 0.0, dz]))
+                lamp_n.append(facing)
+                lamp_owner.append(fid)
+                lamp_state.append(state)
+                lamp_signal.append(k)
+            fid += 1
+        ang = math.pi / 8 + np.arange(8) * math.pi / 4
+        for sign in static.stop_signs:
+            center = np.asarray(sign.center, np.float64)
+            facing = np.array([sign.facing[0], sign.facing[1], 0.0])
+            side = np.array([-facing[1], facing[0], 0.0])
+            up = np.array([0.0, 0.0, 1.0])
+
+            def octagon(r: float, offset: float, center=center, facing=facing, side=side, up=up):
+                return (
+                    center[None, :]
+                    + facing[None, :] * offset
+                    + side[None, :] * (r * np.cos(ang))[:, None]
+                    + up[None, :] * (r * np.sin(ang))[:, None]
+                )
+
+            centre.append(center)
+            radius.append(STOP_PLATE_RADIUS + 0.2)
+            depth_point.append(center)
+            bx, bz = 0.5 * STOP_PLATE_RADIUS, 0.12 * STOP_PLATE_RADIUS
+            bar = np.array(
+                [center + facing * 0.01 + side * sx * bx + up * sz * bz for sx, sz in _BAR]
+            )
+            add_poly(fid, 0, octagon(STOP_PLATE_RADIUS, 0.0), facing, _SIGN_WHITE)
+            add_poly(fid, 1, octagon(0.86 * STOP_PLATE_RADIUS, 0.005), facing, _SIGN_RED)
+            # A white bar hints at the lettering.
+            add_poly(fid, 2, bar, facing, _SIGN_WHITE)
+            add_poly(fid, 0, octagon(STOP_PLATE_RADIUS, -0.005)[::-1], -facing, _SIGN_BACK)
+            fid += 1
+        self.num_fixtures = fid
+        self.centre = np.asarray(centre, np.float64).reshape(-1, 3)
+        self.radius = np.asarray(radius, np.float64)
+        self.depth_point = np.asarray(depth_point, np.float64).reshape(-1, 3)
+        self.poly_verts = np.asarray(verts, np.float64).reshape(-1, 8, 3)
+        self.poly_normal = np.asarray(normals, np.float64).reshape(-1, 3)
+        self.poly_color = colors
+        self.poly_owner = np.asarray(owners, np.intp)
+        self.poly_rank = np.asarray(ranks, np.intp)
+        self.lamp_centre = np.asarray(lamp_c, np.float64).reshape(-1, 3)
+        self.lamp_normal = np.asarray(lamp_n, np.float64).reshape(-1, 2)
+        self.lamp_owner = np.asarray(lamp_owner, np.intp)
+        self.lamp_state = lamp_state
+        self.lamp_signal = lamp_signal
 
 
 def _pack(rgb: np.ndarray) -> np.ndarray:

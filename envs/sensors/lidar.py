@@ -175,7 +175,7 @@ class Lidar:
 
     def _expand(self, a_idx, k_idx, start, end):
         """Every ray of every run: (a, c, k) arrays."""
-        counts = end - start
+        counts = np.maximum(end - start, 0)
         total = int(counts.sum())
         if total == 0:
             e = np.zeros(0, np.int64)
@@ -277,11 +277,12 @@ class Lidar:
         keep = t < geo["exit_range"][a_idx]
         a_r, k_r, s_r, e_r, t_r = a_idx[keep], k_idx[keep], start[keep], end[keep], t[keep]
         h_r = h[a_r, k_r]
-        face_end = np.where(
-            h_r >= hl, e_r, np.searchsorted(self.tan_el, (h_r - hl) / t_r, side="right")
-        )
+        with np.errstate(divide="ignore", invalid="ignore"):
+            face_top = np.where(t_r > 0, (h_r - hl) / t_r, np.inf)
+            split_tan = np.where(t_r > 0, (cfg.split_height - hl) / t_r, -np.inf)
+        face_end = np.where(h_r >= hl, e_r, np.searchsorted(self.tan_el, face_top, side="right"))
         face_end = np.clip(face_end, s_r, e_r)
-        c_split = np.searchsorted(self.tan_el, (cfg.split_height - hl) / t_r, side="right")
+        c_split = np.searchsorted(self.tan_el, split_tan, side="right")
         below = np.clip(np.minimum(face_end, c_split) - s_r, 0, None)
         above = face_end - s_r - below
         b0 = self._bins(xl, az[a_r], t_r, np.full(len(t_r), -np.inf))

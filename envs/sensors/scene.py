@@ -157,7 +157,10 @@ _CLOTHES = np.array(
     ],
     dtype=np.float64,
 )
+NUM_BANDS = 4  # colour bands per solid side
 _GLASS = (46, 56, 70)
+_TYRES = (34, 34, 36)
+_SHOES = (30, 28, 28)
 _SKIN = (222, 182, 150)
 _TROUSERS = (48, 50, 72)
 _BIKE = (44, 44, 48)
@@ -177,9 +180,10 @@ class Solids:
         height: Top above the ground [m].
         kind: :class:`SolidKind` code (int8).
         seg: Segmentation class (``SEG_OBJECT`` or ``SEG_OTHER``, uint8).
-        band_z: (n, 2) heights [m] splitting each side into three colour bands (e.g. a car's
-            body, windows, roof edge; a pedestrian's legs, torso, head).
-        band_rgb: (n, 3, 3) RGB colour of the bottom, middle and top band (float 0..255).
+        band_z: (n, 3) ascending heights [m] splitting each side into four colour bands (e.g. a
+            car's tyres, body, windows, roof edge; a pedestrian's shoes, legs, torso, head).
+        band_rgb: (n, 4, 3) RGB colour of each band from the bottom (float 0..255); the roof
+            takes the top band's colour.
         ident: Actor id (dynamic solids) or a static index (layout), for tests and colours.
     """
 
@@ -211,14 +215,14 @@ class Solids:
             z,
             np.zeros(0, np.int8),
             np.zeros(0, np.uint8),
-            np.zeros((0, 2)),
-            np.zeros((0, 3, 3)),
+            np.zeros((0, NUM_BANDS - 1)),
+            np.zeros((0, NUM_BANDS, 3)),
             np.zeros(0, np.int64),
         )
 
     @staticmethod
     def from_rows(rows: list[tuple]) -> Solids:
-        """Build from rows ``(x, y, yaw, hl, hw, h, kind, seg, z1, z2, rgb0, rgb1, rgb2, ident)``."""
+        """Build from rows ``(x, y, yaw, hl, hw, h, kind, seg, band_z (3,), band_rgb (4, 3), ident)``."""
         if not rows:
             return Solids.empty()
         cols = list(zip(*rows, strict=True))
@@ -231,16 +235,9 @@ class Solids:
             np.asarray(cols[5], np.float64),
             np.asarray(cols[6], np.int8),
             np.asarray(cols[7], np.uint8),
-            np.stack([np.asarray(cols[8], np.float64), np.asarray(cols[9], np.float64)], axis=1),
-            np.stack(
-                [
-                    np.asarray(cols[10], np.float64),
-                    np.asarray(cols[11], np.float64),
-                    np.asarray(cols[12], np.float64),
-                ],
-                axis=1,
-            ),
-            np.asarray(cols[13], np.int64),
+            np.asarray(cols[8], np.float64).reshape(-1, NUM_BANDS - 1),
+            np.asarray(cols[9], np.float64).reshape(-1, NUM_BANDS, 3),
+            np.asarray(cols[10], np.int64),
         )
 
     def take(self, idx: np.ndarray) -> Solids:
@@ -574,11 +571,8 @@ class StaticScene:
                     h,
                     SolidKind.BUILDING,
                     SEG_OTHER,
-                    3.5,
-                    h - 0.6,
-                    facade * 0.72,
-                    facade,
-                    np.minimum(facade * 1.15, 255),
+                    (0.4, 3.5, h - 0.6),
+                    (facade * 0.5, facade * 0.72, facade, np.minimum(facade * 1.15, 255)),
                     1_000_000 + k,
                 )
             )
@@ -594,11 +588,8 @@ class StaticScene:
                     h,
                     SolidKind.POLE,
                     SEG_OTHER,
-                    0.0,
-                    0.0,
-                    pole,
-                    pole,
-                    pole,
+                    (0.0, 0.0, 0.0),
+                    (pole,) * 4,
                     2_000_000 + k,
                 )
             )
@@ -635,8 +626,9 @@ def get_static_scene(town: Town, ground_px_per_m: float = 8.0) -> StaticScene:
 # --------------------------------------------------------------------------- dynamics
 def _car_row(x, y, yaw, hl, hw, h, kind, ident) -> tuple:
     paint = _PAINTS[int(ident) % len(_PAINTS)]
-    z1 = 0.55 * h if h < 2.0 else 0.46 * h
-    z2 = 0.9 * h if h < 2.0 else 0.73 * h
+    # Cars: tyres, body, windows, roof edge; vans and trucks have a taller body.
+    bands = (0.32, 0.55 * h, 0.9 * h) if h < 2.0 else (0.4, 0.46 * h, 0.73 * h)
+    glass = np.asarray(_GLASS, float)
     return (
         x,
         y,
@@ -646,17 +638,15 @@ def _car_row(x, y, yaw, hl, hw, h, kind, ident) -> tuple:
         h,
         kind,
         SEG_OBJECT,
-        z1,
-        z2,
-        paint,
-        np.asarray(_GLASS, float),
-        paint,
+        bands,
+        (np.asarray(_TYRES, float), paint, glass, paint),
         ident,
     )
 
 
 def _actor_rows(world: World) -> list[tuple]:
     rows = []
+    skin = np.asarray(_SKIN, float)
     for v in world.traffic.vehicles:
         x, y = float(v.position[0]), float(v.position[1])
         hl, hw = 0.5 * v.LENGTH, 0.5 * v.WIDTH
@@ -672,11 +662,8 @@ def _actor_rows(world: World) -> list[tuple]:
                     v.height,
                     SolidKind.CYCLIST,
                     SEG_OBJECT,
-                    0.75,
-                    1.45,
-                    np.asarray(_BIKE, float),
-                    shirt,
-                    np.asarray(_SKIN, float),
+                    (0.75, 1.45, v.height),
+                    (np.asarray(_BIKE, float), shirt, skin, skin),
                     v.actor_id,
                 )
             )
@@ -697,11 +684,8 @@ def _actor_rows(world: World) -> list[tuple]:
                     0.35,
                     SolidKind.PEDESTRIAN_DOWN,
                     SEG_OBJECT,
-                    0.0,
-                    0.0,
-                    shirt,
-                    shirt,
-                    shirt,
+                    (0.0, 0.0, 0.0),
+                    (shirt,) * 4,
                     p.actor_id,
                 )
             )
@@ -716,11 +700,8 @@ def _actor_rows(world: World) -> list[tuple]:
                     p.height,
                     SolidKind.PEDESTRIAN,
                     SEG_OBJECT,
-                    0.85,
-                    1.5,
-                    np.asarray(_TROUSERS, float),
-                    shirt,
-                    np.asarray(_SKIN, float),
+                    (0.08, 0.85, 1.5),
+                    (np.asarray(_SHOES, float), np.asarray(_TROUSERS, float), shirt, skin),
                     p.actor_id,
                 )
             )
@@ -728,10 +709,9 @@ def _actor_rows(world: World) -> list[tuple]:
         x, y = float(ob.position[0]), float(ob.position[1])
         hl, hw, h = 0.5 * ob.LENGTH, 0.5 * ob.WIDTH, ob.height
         label = getattr(ob, "label", "")
-        if "car" in label or "vehicle" in label:
+        if any(word in label for word in ("car", "van", "truck", "vehicle")):
             row = _car_row(x, y, ob.heading, hl, hw, h, SolidKind.OBSTACLE, ob.actor_id)
         else:
-            lo, mid, hi = _obstacle_colors(label)
             row = (
                 x,
                 y,
@@ -741,27 +721,24 @@ def _actor_rows(world: World) -> list[tuple]:
                 h,
                 SolidKind.OBSTACLE,
                 SEG_OBJECT,
-                h / 3,
-                2 * h / 3,
-                lo,
-                mid,
-                hi,
+                (h / 4, h / 2, 3 * h / 4),
+                _obstacle_colors(label),
                 ob.actor_id,
             )
         rows.append(row)
     return rows
 
 
-def _obstacle_colors(label: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _obstacle_colors(label: str) -> tuple[np.ndarray, ...]:
     """Band colours of a static obstacle from its label (cones and barriers are striped)."""
     orange, white = np.array((240, 110, 20), float), np.array((240, 240, 240), float)
     if "cone" in label:
-        return orange, white, orange
+        return orange, white, orange, orange
     if "barrier" in label or "barricade" in label:
         red = np.array((200, 30, 30), float)
-        return red, white, red
+        return red, white, red, white
     brown = np.array((120, 90, 60), float)
-    return brown, brown * 0.85, brown
+    return brown * 0.8, brown, brown * 0.85, brown
 
 
 @dataclass

@@ -1,0 +1,183 @@
+"""Videos and still frames of a route with its sensors (the library behind ``pcsg-bench render``).
+
+* :func:`render_route_video` drives a route and writes the env's debug view (top-down map with
+  route and actors | front camera | LiDAR BEV) as an mp4 with OpenCV.
+* :func:`render_route_frame` drives a route to frame ``K`` and writes PNGs of what the sensors and
+  labels show at that instant: the camera, the LiDAR BEV, both segmentations, the debug view, and
+  the scalar labels as JSON.
+
+Both drive with a registered agent (default ``route_follower``: follows the route and ignores
+traffic rules, so it also runs red lights) through :func:`pcsg_bench.rollout.run_episode`, so the
+frames are those an evaluation with the same seed sees. Frame ``K`` is the observation after
+``K`` env steps (frame 0: right after the reset).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import cv2
+import gymnasium as gym
+import numpy as np
+
+import pcsg_bench  # noqa: F401  (registers PCSGUrban-v0)
+from pcsg_bench.agents.registry import make_agent
+from pcsg_bench.envs.sensors.suite import colorize_bev, colorize_segmentation
+from pcsg_bench.envs.video import VideoWriter
+from pcsg_bench.rollout import run_episode
+
+__all__ = ["render_route_frame", "render_route_video"]
+
+
+def _make_env(suite: str, route: int | str, sensors: str, max_steps: int | None):
+    kwargs = {"max_episode_steps": int(max_steps)} if max_steps is not None else {}
+    return gym.make(
+        "PCSGUrban-v0",
+        suite=suite,
+        route=route,
+        sensors=sensors,
+        render_mode="rgb_array",
+        disable_env_checker=True,
+        **kwargs,
+    )
+
+
+def render_route_video(
+    suite: str,
+    route: int | str,
+    out_mp4: str | os.PathLike[str],
+    seed: int = 0,
+    sensors: str = "paper",
+    agent_name: str = "route_follower",
+    max_steps: int | None = None,
+    fps: float = 10.0,
+) -> Path:
+    """Drive one route and write the debug view of every step to an mp4.
+
+    Args:
+        suite: Route suite name (``smoke``, ``training``, ``town05-long-like``, ...).
+        route: Route id or index in the suite.
+        out_mp4: Output path (must end in ``.mp4``; parent folders are created).
+        seed: Reset seed (world and traffic).
+        sensors: Sensor preset (``paper`` or ``small``).
+        agent_name: Registered agent name or ``module:Class`` driving the route.
+        max_steps: Stop after this many env steps (default: until the route ends).
+        fps: Video frame rate [1/s] (the env runs at 10 Hz).
+
+    Returns:
+        The path of the written video (frames = steps + 1, the reset frame included).
+
+    Raises:
+        ValueError: Bad suite, route, preset, agent, path or ``max_steps``; or the agent failed.
+    """
+    if max_steps is not None and int(max_steps) < 1:
+        raise ValueError(f"max_steps must be >= 1, got {max_steps}")
+    agent = make_agent(agent_name)
+    writer = VideoWriter(out_mp4, fps=fps)
+    env = _make_env(suite, route, sensors, max_steps)
+    try:
+        result = run_episode(
+            env, agent, seed=seed, route=route, on_step=lambda e, _o, _i: writer.add(e.render())
+        )
+    finally:
+        env.close()
+    if result.error is not None:
+        raise ValueError(f"the agent failed on route {route!r}: {result.error}")
+    return writer.close()
+
+
+def render_route_frame(
+    suite: str,
+    route: int | str,
+    frame_k: int,
+    out_dir: str | os.PathLike[str],
+    seed: int = 0,
+    sensors: str = "paper",
+    agent_name: str = "route_follower",
+) -> dict[str, Path]:
+    """Drive a route to frame ``frame_k`` and write what the sensors and labels show there.
+
+    Files written in ``out_dir`` (created if needed): ``camera.png`` (the ``rgb`` observation),
+    ``lidar_bev.png`` (``lidar_bev``: points at or below the height split blue, above yellow),
+    ``seg_front.png`` and ``seg_topdown.png`` (4 classes: road purple, non-drivable magenta,
+    objects dark blue, other yellow), ``debug.png`` (the env's debug view) and ``labels.json``
+    (``traffic_light``, ``stop_sign``, ``stop_line``, route, seed, frame).
+
+    Args:
+        suite: Route suite name.
+        route: Route id or index in the suite.
+        frame_k: Frame to capture (observation after ``frame_k`` env steps; 0 = after reset).
+        out_dir: Output folder.
+        seed: Reset seed.
+        sensors: Sensor preset (``paper`` or ``small``).
+        agent_name: Registered agent name or ``module:Class`` driving the route.
+
+    Returns:
+        File name stem (``camera``, ``lidar_bev``, ``seg_front``, ``seg_topdown``, ``debug``,
+        ``labels``) → path.
+
+    Raises:
+        ValueError: Bad arguments, the agent failed, or the route ended before ``frame_k``.
+    """
+    if int(frame_k) < 0:
+        raise ValueError(f"frame_k must be >= 0, got {frame_k}")
+    frame_k = int(frame_k)
+    agent = make_agent(agent_name)
+    captured: dict = {}
+    calls = [0]
+
+    def on_step(env, obs, _info) -> None:
+        if calls[0] == frame_k:
+            base = env.unwrapped
+            captured.update(
+                obs=obs, labels=base.labels(), debug=env.render(), route_id=base.route.route_id
+            )
+        calls[0] += 1
+
+    env = _make_env(suite, route, sensors, max_steps=max(frame_k, 1))
+    try:
+        result = run_episode(env, agent, seed=seed, route=route, on_step=on_step)
+    finally:
+        env.close()
+    if result.error is not None:
+        raise ValueError(f"the agent failed on route {route!r}: {result.error}")
+    if not captured:
+        raise ValueError(
+            f"route {route!r} ended after {result.steps} steps, before frame {frame_k}"
+        )
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    obs, labels = captured["obs"], captured["labels"]
+    images = {
+        "camera": obs["rgb"],
+        "lidar_bev": colorize_bev(obs["lidar_bev"]),
+        "seg_front": colorize_segmentation(labels["seg_front"]),
+        "seg_topdown": colorize_segmentation(labels["seg_topdown"]),
+        "debug": captured["debug"],
+    }
+    paths: dict[str, Path] = {}
+    for name, rgb in images.items():
+        path = out / f"{name}.png"
+        if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1])):
+            raise OSError(f"could not write {path}")
+        paths[name] = path
+    line = labels["stop_line"]
+    info = {
+        "suite": suite,
+        "route": captured["route_id"],
+        "seed": int(seed),
+        "frame": frame_k,
+        "sensors": sensors,
+        "agent": agent_name,
+        "traffic_light": int(labels["traffic_light"]),
+        "stop_sign": int(labels["stop_sign"]),
+        "stop_line": None if np.isnan(line).any() else np.round(line.astype(float), 3).tolist(),
+    }
+    path = out / "labels.json"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(info, indent=2) + "\n")
+    os.replace(tmp, path)
+    paths["labels"] = path
+    return paths

@@ -1,0 +1,272 @@
+"""The leaderboard evaluator behind ``pcsg-bench evaluate``.
+
+Runs an agent on every route × evaluation seed of a suite and writes ``DIR/results.json`` in the
+CARLA leaderboard 1.0 layout (plus per-seed and aggregated blocks) after every route, so an
+interrupted evaluation resumes where it stopped (``resume=True``) and ends with the same records
+as an uninterrupted one. A route whose agent raises is recorded as failed with the error and the
+evaluation goes on. With ``video=True`` an mp4 of the debug view is written per route.
+
+Evaluation seed ``k`` of route ``i`` resets the env with seed ``1000 * k + i``: the same seeds give
+the same records (wall-clock durations aside), whatever the number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["EvalConfig", "evaluate", "plan_runs"]
+
+ENV_ID = "PCSGUrban-v0"
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """An evaluation.
+
+    Attributes:
+        routes: Route suite name (``town05-long-like``, ``town05-short-like``, ``smoke``, ...).
+        agent: Agent name (``expert``, ``random``, ``no-rules``, ``pcsg``...) or ``module:Class``.
+        out: Output directory (``results.json``, ``videos/``).
+        seeds: Number of evaluation seeds (0 … seeds-1).
+        checkpoint: Checkpoint directory for learned agents.
+        workers: Parallel worker processes.
+        resume: Skip the route × seed runs already in ``out/results.json``.
+        video: Write an mp4 per route × seed.
+        route_ids: Only these routes of the suite (``None``: all).
+        agent_kwargs: Extra keyword arguments for the agent's constructor.
+    """
+
+    routes: str
+    agent: str
+    out: str
+    seeds: int = 1
+    checkpoint: str | None = None
+    workers: int = 1
+    resume: bool = False
+    video: bool = False
+    route_ids: tuple[str, ...] | None = None
+    agent_kwargs: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        from pcsg_bench.envs.suites import get_suite
+
+        suite = get_suite(self.routes)  # raises with the valid names
+        if self.route_ids is not None:
+            for rid in self.route_ids:
+                suite.spec(rid)
+        if self.seeds < 1:
+            raise ValueError(f"seeds must be >= 1, got {self.seeds}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.checkpoint is not None and not Path(self.checkpoint).exists():
+            raise FileNotFoundError(f"checkpoint {self.checkpoint} does not exist")
+
+    def agent_arguments(self) -> dict:
+        """Constructor arguments of the agent."""
+        kwargs = dict(self.agent_kwargs)
+        if self.checkpoint is not None:
+            kwargs["checkpoint"] = self.checkpoint
+        return kwargs
+
+
+@dataclass(frozen=True)
+class Run:
+    """One route × seed of an evaluation."""
+
+    index: int
+    route_id: str
+    route_index: int
+    seed_index: int
+
+    @property
+    def reset_seed(self) -> int:
+        """The env reset seed of this run."""
+        return 1000 * self.seed_index + self.route_index
+
+
+def plan_runs(config: EvalConfig) -> list[Run]:
+    """Every route × seed of an evaluation, in a fixed order (seed-major)."""
+    from pcsg_bench.envs.suites import get_suite
+
+    suite = get_suite(config.routes)
+    ids = suite.route_ids
+    chosen = ids if config.route_ids is None else [r for r in ids if r in config.route_ids]
+    runs = []
+    for k in range(config.seeds):
+        for rid in chosen:
+            runs.append(Run(len(runs), rid, ids.index(rid), k))
+    return runs
+
+
+# ------------------------------------------------------------------------------ workers
+_STATE: dict[str, Any] = {}
+
+
+def _worker_init(config: EvalConfig) -> None:
+    os.environ["OMP_NUM_THREADS"] = "1"
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover - torch is a dependency
+        pass
+    _STATE.clear()
+    _STATE["config"] = config
+
+
+def _agent_and_env(config: EvalConfig):
+    if "agent" not in _STATE:
+        import gymnasium as gym
+
+        import pcsg_bench  # noqa: F401  (registers the env)
+        from pcsg_bench.agents.registry import make_agent
+
+        agent = make_agent(config.agent, **config.agent_arguments())
+        env = gym.make(
+            ENV_ID,
+            suite=config.routes,
+            sensors=getattr(agent, "sensors", None),
+            render_mode="rgb_array" if config.video else None,
+        )
+        _STATE["agent"], _STATE["env"] = agent, env
+    return _STATE["agent"], _STATE["env"]
+
+
+def _run_one(run: Run) -> dict:
+    """Drive one route × seed; returns the record's JSON (and the video path)."""
+    from pcsg_bench.leaderboard.results import Event, make_route_record
+    from pcsg_bench.rollout import run_episode
+
+    config: EvalConfig = _STATE["config"]
+    agent, env = _agent_and_env(config)
+    writer = None
+    video_path = None
+    if config.video:
+        from pcsg_bench.envs.video import VideoWriter
+
+        safe = run.route_id.replace("/", "_")
+        video_path = Path(config.out) / "videos" / f"{safe}_seed{run.seed_index}.mp4"
+        writer = VideoWriter(video_path, fps=10)
+    on_step = (lambda e, _o, _i: writer.add(e.render())) if writer is not None else None
+    result = run_episode(env, agent, seed=run.reset_seed, route=run.route_id, on_step=on_step)
+    if writer is not None and writer.frames:
+        writer.close()
+    s = result.summary
+    record = make_route_record(
+        index=run.index,
+        route_id=run.route_id,
+        seed=run.seed_index,
+        suite=config.routes,
+        agent=config.agent,
+        route_length_m=s["route_length"],
+        route_completion_pct=s["route_completion"],
+        route_completion_m=s["route_completion_m"],
+        completed=s["status"] == "Completed" and result.error is None,
+        outside_route_lanes_pct=s["outside_route_lanes_pct"]
+        if s["outside_route_lanes_m"] > 0
+        else 0.0,
+        outside_route_lanes_m=s["outside_route_lanes_m"]
+        if s["outside_route_lanes_pct"] > 0
+        else 0.0,
+        events=[Event.from_json(e) for e in result.events],
+        duration_game=result.duration_game,
+        duration_system=result.duration_system,
+        error=result.error,
+    )
+    return {
+        "record": record.to_json(),
+        "video": str(video_path) if video_path else None,
+        "sensors": getattr(agent, "sensors", None),
+    }
+
+
+# --------------------------------------------------------------------------------- main
+def evaluate(config: EvalConfig, progress: bool = True) -> Path:
+    """Run (or resume) an evaluation; returns the path of ``results.json``.
+
+    Raises:
+        FileExistsError: ``out`` holds results and ``resume`` is False.
+    """
+    from tqdm import tqdm
+
+    import pcsg_bench
+    from pcsg_bench.leaderboard.results import (
+        RESULTS_FILENAME,
+        RouteRecord,
+        load_results,
+        records_from_results,
+        write_results,
+    )
+
+    out = Path(config.out)
+    path = out / RESULTS_FILENAME
+    runs = plan_runs(config)
+    records: dict[int, RouteRecord] = {}
+    if path.exists():
+        if not config.resume:
+            raise FileExistsError(
+                f"{path} exists: pass --resume to continue that evaluation, or choose --out"
+            )
+        doc = load_results(path)
+        by_run = {(r.route_id, r.seed): r for r in records_from_results(doc)}
+        for run in runs:
+            rec = by_run.get((run.route_id, run.seed_index))
+            if rec is not None:
+                records[run.index] = rec
+    out.mkdir(parents=True, exist_ok=True)
+    todo = [run for run in runs if run.index not in records]
+    total_km = 0.0
+    bar = tqdm(
+        total=len(runs),
+        initial=len(runs) - len(todo),
+        desc="routes",
+        unit="route",
+        disable=not progress,
+        file=sys.stderr,
+    )
+    sensors_used: list[str] = []
+
+    def save(finished: bool) -> None:
+        ordered = [records[k] for k in sorted(records)]
+        write_results(
+            path,
+            ordered,
+            suite=config.routes,
+            agent=config.agent,
+            env_id=ENV_ID,
+            total=len(runs),
+            finished=finished,
+            sensors=sensors_used,
+            package_version=pcsg_bench.__version__,
+        )
+
+    pool = None
+    try:
+        if config.workers > 1 and len(todo) > 1:
+            ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+            pool = ctx.Pool(config.workers, initializer=_worker_init, initargs=(config,))
+            results = pool.imap_unordered(_run_one, todo)
+        else:
+            _worker_init(config)
+            results = map(_run_one, todo)
+        for item in results:
+            rec = RouteRecord.from_json(item["record"])
+            if item["sensors"] and item["sensors"] not in sensors_used:
+                sensors_used.append(item["sensors"])
+            records[rec.index] = rec
+            total_km += rec.route_completion_m / 1000.0
+            bar.update(1)
+            bar.set_postfix(km=f"{total_km:.2f}")
+            save(finished=False)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    save(finished=True)
+    return path
