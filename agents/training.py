@@ -564,6 +564,7 @@ def _plot_curves(history: list[dict], path: Path) -> None:
     """Draw the loss curves to ``path`` (PNG) with matplotlib's Agg canvas (headless, no pyplot)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
 
     epochs = [r["epoch"] for r in history]
     fig = Figure(figsize=(9, 3.6), dpi=100)
@@ -583,6 +584,7 @@ def _plot_curves(history: list[dict], path: Path) -> None:
     ax2.legend()
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")

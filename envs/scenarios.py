@@ -5,10 +5,10 @@ A scenario is attached to a route and triggered by the ego's progress along it â
 * ``S1``: obstacles (a broken-down car with cones) blocking the route's lane on a multi-lane
   road, placed at reset ``at`` route metres; the way around is the neighbour lane.
 * ``S3``: an occluded pedestrian: a van parked at the curb hides a pedestrian who steps out and
-  crosses the road at ``speed`` (default 3.8 m/s) when the ego is ``trigger`` metres
-  (default 12 m) from the crossing point ``at``.
-* ``S4``: a cyclist crossing the road just after the route's turn at junction ``junction``
-  (route order), released when the ego enters that junction.
+  crosses the road at ``speed`` (default 3.8 m/s) at route metres ``at``; released when an ego
+  keeping its speed would meet it in its lane (about 12 m ahead at urban speeds).
+* ``S4``: a cyclist crossing the road 14 m after the route's turn at junction ``junction`` (route
+  order), released (once the ego is in the turn) on the same collision course.
 * ``S7`` / ``S8`` / ``S9``: at signalised junction ``junction``, cross traffic runs its red light
   going straight / turning left / turning right across the ego's movement, timed to arrive
   with the ego.
@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pcsg_bench.envs.actors import ActorKind
-from pcsg_bench.envs.town import CCW_NEXT, OPPOSITE
+from pcsg_bench.envs.town import CCW_NEXT, OPPOSITE, Conflict
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.routes import Route
@@ -65,6 +65,9 @@ def validate_scenario(spec: dict, route: Route, town) -> None:
             raise ValueError(f"{kind} needs a signalised junction, junction {k} is {control}")
         if kind == "S10" and control == "signal":
             raise ValueError("S10 needs an unsignalised junction")
+        if kind in _RUNNER_MOVE or kind == "S10":
+            if not runner_candidates(town, route, k, kind):
+                raise ValueError(f"{kind}: no movement at junction {k} can cross the ego's path")
 
 
 class _Progress:
@@ -99,6 +102,9 @@ class Scenario:
     fired: bool = False
     fired_at: float | None = None
     actors: tuple = ()
+    meet: tuple | None = (
+        None  # runners: (approach lane, its zone middle, the ego's zone route metres)
+    )
 
 
 def _route_pose(route: Route, s: float) -> tuple[float, float, float, int]:
@@ -138,24 +144,40 @@ class ScenarioRunner:
         s = self.progress(self.world)
         for sc in self.scenarios:
             if sc.fired:
+                if sc.spec["type"] in _RUNNER_MOVE or sc.spec["type"] == "S10":
+                    self._time_runner(sc, s)
                 continue
             kind = sc.spec["type"]
-            if kind == "S3":
-                trigger = float(sc.spec.get("trigger", 12.0))
+            if kind in ("S3", "S4"):
+                # Released on a collision course: when the ego, keeping its speed (at least
+                # 3 m/s), would reach the crossing as the walker or cyclist reaches its lane.
+                if kind == "S4" and s < self._junction_start(sc.spec["junction"]):
+                    continue  # the cyclist waits until the ego has entered the turn
                 front = s + 0.5 * self.world.ego.LENGTH
-                if sc.spec["at"] - front <= trigger:
-                    self._release_pedestrian(sc)
-            elif kind == "S4":
-                k = sc.spec["junction"]
-                start = self._junction_start(k)
-                if s >= start:
-                    self._release_cyclist(sc, k)
+                at, reach = self._crossing_point(sc)
+                speed = float(sc.spec.get("speed", 3.8 if kind == "S3" else 4.0))
+                lead = max(self.world.ego.speed, 3.0) * reach / speed + 1.0
+                if at - front <= lead:
+                    if kind == "S3":
+                        self._release_pedestrian(sc)
+                    else:
+                        self._release_cyclist(sc, sc.spec["junction"])
             elif kind in _RUNNER_MOVE or kind == "S10":
                 k = sc.spec["junction"]
                 start = self._junction_start(k)
                 lead = float(sc.spec.get("trigger", 30.0))
                 if start - s <= lead:
                     self._release_runner(sc, k, start - s)
+
+    def _crossing_point(self, sc: Scenario) -> tuple[float, float]:
+        """Route metres of an S3/S4 crossing and the crosser's distance to the ego's lane centre."""
+        if sc.spec["type"] == "S3":
+            at, margin = float(sc.spec["at"]), 1.5
+        else:
+            end = float(self.route.dense_s[self.route.junction_spans()[sc.spec["junction"]][1]])
+            at, margin = min(end + 14.0, self.route.length - 1.0), 1.0
+        _x, _y, _h, right_curb, _left = self._crossing_geometry(at)
+        return at, right_curb + margin
 
     def _junction_start(self, k: int) -> float:
         return float(self.route.dense_s[self.route.junction_spans()[k][0]])
@@ -212,10 +234,8 @@ class ScenarioRunner:
     # ------------------------------------------------------------------------- S4
     def _release_cyclist(self, sc: Scenario, k: int) -> None:
         world = self.world
-        s_exit = float(self.route.dense_s[self.route.junction_spans()[k][1]]) + 14.0
-        x, y, h, right_curb, left_curb = self._crossing_geometry(
-            min(s_exit, self.route.length - 1.0)
-        )
+        at, _reach = self._crossing_point(sc)
+        x, y, h, right_curb, left_curb = self._crossing_geometry(at)
         start = _offset(x, y, h, -(right_curb + 1.0))
         end = _offset(x, y, h, left_curb + 1.5)
         bike = world.pedestrians.spawn_scripted(start, end, float(sc.spec.get("speed", 4.0)))
@@ -231,37 +251,14 @@ class ScenarioRunner:
         world = self.world
         town = world.town
         info = town.lane_info
-        j, arm, conn = self.route.junctions[k]
-        junction = town.junctions[j]
         kind = sc.spec["type"]
-        move = _RUNNER_MOVE.get(kind)
-        candidates = []
-        for c in junction.connectors:
-            ci = info[c]
-            if ci.from_arm in (arm,):
-                continue
-            if move is not None and ci.movement != move:
-                continue
-            if kind == "S10" and ci.from_arm == OPPOSITE[arm]:
-                continue  # crossing traffic comes from the side
-            zone = next(
-                (
-                    z
-                    for z in junction.conflicts.get(conn, ())
-                    if z.other == c and z.kind != "diverge"
-                ),
-                None,
-            )
-            if zone is not None:
-                candidates.append((zone, c))
+        candidates = runner_candidates(town, self.route, k, kind)
         if not candidates:
             self._fire(sc)  # nothing can conflict here (kept fired so it is not retried)
             return
-        # Prefer traffic from the ego's right, then the left (as CARLA's junction scenarios).
-        right_arm = _right_arm(arm)
-        candidates.sort(key=lambda zc: (info[zc[1]].from_arm != right_arm, zc[1]))
         zone, runner_conn = candidates[0]
         speed = float(sc.spec.get("speed", 8.0))
+        info = town.lane_info
         ego = world.ego
         v_ego = max(ego.speed, 4.0)
         t_meet = (ego_dist + zone.start) / v_ego
@@ -273,7 +270,55 @@ class ScenarioRunner:
             lane, s, speed=speed, desired_speed=speed, next_connector=runner_conn
         )
         v.ignores_rules = True
+        # Meet centre to centre in the middle of the conflict zone.
+        sc.meet = (
+            lane,
+            0.5 * (zone.other_start + zone.other_end),
+            self._junction_start(k) + 0.5 * (zone.start + zone.end),
+        )
         self._fire(sc, v)
+
+    def _time_runner(self, sc: Scenario, s_ego: float) -> None:
+        """Adapt a runner's speed, until it enters the junction, to reach the conflict with the ego."""
+        if not sc.actors or sc.meet is None:
+            return
+        v = sc.actors[0]
+        lane, zone_mid, s_zone_mid = sc.meet
+        if v.lane_uid != lane or v not in self.world.traffic.vehicles:
+            return
+        ego = self.world.ego
+        eta_ego = max(s_zone_mid - s_ego, 0.5) / max(ego.speed, 3.0)
+        dist = self.world.town.table.length[lane] - v.s + zone_mid
+        v.target_speed = float(np.clip(dist / eta_ego, 3.0, 14.0))
+
+
+def runner_candidates(town, route: Route, k: int, kind: str) -> list[tuple[Conflict, int]]:
+    """Connectors a S7-S10 runner can take to cut across the ego's movement at junction ``k``.
+
+    ``(conflict zone on the ego's connector, runner connector)``, preferring traffic from the
+    ego's right, then its left, as CARLA's junction scenarios do. S7/S8/S9 need a straight /
+    left / right movement; S10 any movement from a side arm.
+    """
+    info = town.lane_info
+    j, arm, conn = route.junctions[k]
+    junction = town.junctions[j]
+    move = _RUNNER_MOVE.get(kind)
+    out = []
+    for c in junction.connectors:
+        ci = info[c]
+        if ci.from_arm == arm or (move is not None and ci.movement != move):
+            continue
+        if kind == "S10" and ci.from_arm == OPPOSITE[arm]:
+            continue  # crossing traffic comes from the side
+        zone = next(
+            (z for z in junction.conflicts.get(conn, ()) if z.other == c and z.kind != "diverge"),
+            None,
+        )
+        if zone is not None:
+            out.append((zone, c))
+    right = _right_arm(arm)
+    out.sort(key=lambda zc: (info[zc[1]].from_arm != right, zc[1]))
+    return out
 
 
 def _right_arm(arm: str) -> str:

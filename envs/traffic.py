@@ -440,7 +440,10 @@ class TrafficManager:
 
     def _decide(self, v: BackgroundVehicle, t: float, dt: float) -> float:
         speed = v.speed
-        v0 = min(v.target_speed, self.lane_vmax[v.lane_uid])
+        # A scenario's rule breaker also ignores speed limits and curve speeds (it is timed to
+        # meet the ego; see pcsg_bench.envs.scenarios).
+        reckless = v.ignores_rules
+        v0 = v.target_speed if reckless else min(v.target_speed, self.lane_vmax[v.lane_uid])
         lookahead = max(40.0, speed * 3.5 + 20.0)
         lanes, offsets, blocked = self._path(v, lookahead)
         front = v.s + v.half_length
@@ -448,7 +451,7 @@ class TrafficManager:
         # Curves ahead: reach the lower limit by the start of the lane.
         for lane, off in zip(lanes[1:], offsets[1:], strict=True):
             vmax = self.lane_vmax[lane]
-            if speed > vmax:
+            if speed > vmax and not reckless:
                 d = max(off - front, 0.5)
                 a = min(a, (vmax * vmax - speed * speed) / (2.0 * d))
         # Leader on the path (and, while changing lanes, in the lane being left).

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from pcsg_bench.envs.routes import RouteSpec, build_route
-from pcsg_bench.envs.scenarios import validate_scenario
+from pcsg_bench.envs.scenarios import runner_candidates, validate_scenario
 from pcsg_bench.envs.towns import get_town
 
 TOWN = "town05-like"
@@ -84,7 +84,15 @@ def scenarios_for(town, route, rng):
         if control == "signal":
             if runners >= 3:
                 continue
-            spec = {"type": ["S7", "S8", "S9"][runners % 3], "junction": k}
+            # The rarer red-light runners first (right turners can only cut in where the exit
+            # has one lane), each type once per route, skipping types that cannot cross the
+            # ego's movement at this junction.
+            used_here = {s["type"] for s in specs}
+            order = [t for t in ("S9", "S8", "S7") if t not in used_here] or ["S7"]
+            feasible = [t for t in order if runner_candidates(town, route, k, t)]
+            if not feasible:
+                continue
+            spec = {"type": feasible[0], "junction": k}
         elif move != "straight" and not any(s["type"] == "S4" for s in specs):
             spec = {"type": "S4", "junction": k}
         else:

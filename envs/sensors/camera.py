@@ -11,7 +11,7 @@ Image coordinates: ``u`` to the right, ``v`` down, pixel ``(row, col)`` covers
 ``z`` (camera frame) projects to ``u = cx - f·Y/Z``, ``v = cy - f·(z - height)/Z``
 (:meth:`Camera.project`).
 
-How a frame is drawn (a few milliseconds at ``paper`` on one core):
+How a frame is drawn (about 2 ms at ``paper``, 1 ms at ``small`` on one core):
 
 1. **Sky and ground.** Rows above the horizon get a fixed sky gradient. Below it, one
    ``cv2.warpPerspective`` (nearest neighbour) maps the town's ground map of surface codes
@@ -26,7 +26,9 @@ How a frame is drawn (a few milliseconds at ``paper`` on one core):
    ground contact, and a farther solid can only show *above* the running minimum of the nearer
    solids' tops. That gives exact per-column occlusion, without a z-buffer; near-plane clipping is
    the ray's entry clamped to ``near``. Sides are shaded by their orientation to a fixed sun,
-   split into four colour bands (tyres / body / windows / roof edge, shoes / legs / torso / head).
+   split into four colour bands (tyres / body / windows / roof edge, shoes / legs / torso / head);
+   building facades get a grid of windows. The runs of all columns are painted at once as a
+   label image (a running sum over signed run starts and ends).
 3. **Fixtures** (traffic-light heads with the lit lamp in the current signal colour, mast arms,
    stop-sign plates as red octagons): small 3-D polygons clipped at the near plane, drawn far to
    near with ``cv2.fillConvexPoly`` and masked per column by the solids nearer than them.
@@ -116,7 +118,16 @@ class CameraConfig:
 SKY_BASE = 128
 SKY_LEVELS = 128
 SOLID_BASE = 256
-_LABELS_PER_SOLID = 4 * NUM_BANDS + 1  # 4 sides x bands, and the roof
+_ROOF = 4 * NUM_BANDS  # label offsets within a solid: 4 sides x bands, the roof, then
+_GLASS = _ROOF + 1  # the window glass of each side (buildings)
+_LABELS_PER_SOLID = _GLASS + 4
+# Building windows: a grid on the facade band (between BAND 2's bounds), floors of 3.2 m with
+# 1.4 m high windows from 0.9 m above each floor, columns of 1.6 m windows every 3.2 m.
+_FLOOR = 3.2
+_WINDOW_BOTTOM = 0.9
+_WINDOW_TOP = 2.3
+_WINDOW_COLUMN = 3.2
+_WINDOW_GLASS = np.array((66, 82, 104), np.float64)
 
 
 @dataclass
@@ -374,15 +385,69 @@ class Camera:
         np.maximum(ends, starts, out=ends)
         base = SOLID_BASE + idx * _LABELS_PER_SOLID
         fb = base + face * NUM_BANDS
-        labs = np.stack([base + 4 * NUM_BANDS, fb + 3, fb + 2, fb + 1, fb]).astype(np.int32).ravel()
+        labs = np.stack([base + _ROOF, fb + 3, fb + 2, fb + 1, fb]).astype(np.int32).ravel()
         cols = np.arange(W)[:, None]
         diff = np.zeros((H + 1) * W, np.int32)
         np.add.at(diff, (starts * W + cols).ravel(), labs)
         np.subtract.at(diff, (ends * W + cols).ravel(), labs)
+        self._windows(diff, solids, idx, zs, face, fz, starts[2], ends[2], xc, zc)
         # Runs of one column are disjoint: the running sum is the label inside a run, else 0.
         runs = np.cumsum(diff.reshape(H + 1, W)[:H], axis=0, dtype=np.int32)
         solid_rgb, solid_class = self._palette(solids, frame)
         return runs, solid_rgb, solid_class, zs, run_min
+
+    def _windows(self, diff, solids, idx, zs, face, fz, facade_start, facade_end, xc, zc) -> None:
+        """Cut the window grid into the visible facade band of every building hit.
+
+        Inside the facade band's run the running sum equals the facade label; adding
+        ``glass - facade`` over a window's rows (clipped to that run) turns them into glass.
+        """
+        W, cy = self.width, self.cy
+        sel = (solids.kind[idx] == SolidKind.BUILDING) & (facade_start < facade_end)
+        col, k = np.nonzero(sel)
+        if len(col) == 0:
+            return
+        sid = idx[col, k]
+        t = zs[col, k]
+        fc = face[col, k]
+        # Hit point in the building's frame -> position along the hit side from its corner.
+        c, s = np.cos(solids.yaw[sid]), np.sin(solids.yaw[sid])
+        ox, oy = xc - solids.x[sid], -solids.y[sid]
+        dx, dy = self._dirs[col, 0], self._dirs[col, 1]
+        hx = ox * c + oy * s + t * (dx * c + dy * s)
+        hy = -ox * s + oy * c + t * (dy * c - dx * s)
+        along = np.where(fc < 2, hy + solids.half_width[sid], hx + solids.half_length[sid])
+        phase = np.mod(along, _WINDOW_COLUMN) / _WINDOW_COLUMN
+        in_column = (phase > 0.25) & (phase < 0.75)
+        col, k, sid, fc, t = (
+            col[in_column],
+            k[in_column],
+            sid[in_column],
+            fc[in_column],
+            t[in_column],
+        )
+        if len(col) == 0:
+            return
+        lo_z = solids.band_z[sid, 1]  # facade band: [band_z[1], band_z[2])
+        hi_z = solids.band_z[sid, 2]
+        floors = math.ceil(max(float((hi_z - lo_z).max()), 0.0) / _FLOOR)
+        if floors == 0:
+            return
+        n = np.arange(floors)[None, :]
+        z_bot = lo_z[:, None] + n * _FLOOR + _WINDOW_BOTTOM
+        z_top = np.minimum(z_bot + (_WINDOW_TOP - _WINDOW_BOTTOM), hi_z[:, None] - 0.3)
+        f_z = fz[col, k][:, None]
+        r_start = np.ceil(cy - (z_top - zc) * f_z - 0.5)
+        r_end = np.ceil(cy - (z_bot - zc) * f_z - 0.5)
+        r_start = np.maximum(r_start, facade_start[col, k][:, None]).astype(np.intp)
+        r_end = np.minimum(r_end, facade_end[col, k][:, None]).astype(np.intp)
+        ok = r_start < r_end
+        base = SOLID_BASE + sid * _LABELS_PER_SOLID
+        delta = ((base + _GLASS + fc) - (base + fc * NUM_BANDS + 2)).astype(np.int32)
+        delta = np.broadcast_to(delta[:, None], ok.shape)[ok]
+        cc = np.broadcast_to(col[:, None], ok.shape)[ok]
+        np.add.at(diff, r_start[ok] * W + cc, delta)
+        np.subtract.at(diff, r_end[ok] * W + cc, delta)
 
     @staticmethod
     def _palette(solids: Solids, frame: SceneFrame) -> tuple[np.ndarray, np.ndarray]:
@@ -393,8 +458,9 @@ class Camera:
         shade = 0.62 + 0.38 * np.maximum(0.0, np.cos(normals - _SUN_AZIMUTH))  # (n, 4)
         sides = solids.band_rgb[:, None, :, :] * shade[:, :, None, None]  # (n, 4, B, 3)
         pal = np.empty((n, _LABELS_PER_SOLID, 3))
-        pal[:, :-1] = sides.reshape(n, 4 * NUM_BANDS, 3)
-        pal[:, -1] = solids.band_rgb[:, -1, :] * _ROOF_SHADE
+        pal[:, :_ROOF] = sides.reshape(n, 4 * NUM_BANDS, 3)
+        pal[:, _ROOF] = solids.band_rgb[:, -1, :] * _ROOF_SHADE
+        pal[:, _GLASS:] = _WINDOW_GLASS[None, None, :] * (0.55 + 0.45 * shade[:, :, None])
         solid_rgb = _pack(np.clip(pal.reshape(-1, 3), 0, 255).astype(np.uint8))
         solid_class = np.repeat(solids.seg, _LABELS_PER_SOLID)
         return solid_rgb, solid_class

@@ -542,6 +542,7 @@ LAMP_SPACING = 0.4
 ARM_THICKNESS = 0.14
 STOP_PLATE_RADIUS = 0.45  # circumradius of the octagon
 STOP_PLATE_Z = 2.05  # plate centre above the ground
+STOP_PLATE_OFFSET = 0.1  # plate in front of its post's axis (the post has a 0.06 m radius)
 
 
 class StaticScene:
@@ -606,9 +607,9 @@ class StaticScene:
                         SignalFixture(j.id, name, tuple(arm.signal_head), u, tuple(arm.signal_pole))
                     )
                 if arm.stop_sign is not None:
-                    self.stop_signs.append(
-                        StopSignFixture(j.id, name, (*arm.stop_sign, STOP_PLATE_Z), u)
-                    )
+                    x = arm.stop_sign[0] + u[0] * STOP_PLATE_OFFSET
+                    y = arm.stop_sign[1] + u[1] * STOP_PLATE_OFFSET
+                    self.stop_signs.append(StopSignFixture(j.id, name, (x, y, STOP_PLATE_Z), u))
         self.signal_xy = np.array([s.head[:2] for s in self.signals], np.float64).reshape(-1, 2)
         self.stop_xy = np.array([s.center[:2] for s in self.stop_signs], np.float64).reshape(-1, 2)
 

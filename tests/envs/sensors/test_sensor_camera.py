@@ -12,6 +12,7 @@ from pcsg_bench.envs.sensors.scene import (
     SEG_OBJECT,
     SEG_OTHER,
     SEG_ROAD,
+    get_static_scene,
 )
 from pcsg_bench.envs.sensors.suite import SensorSuite
 from pcsg_bench.envs.signals import GREEN, RED, YELLOW
@@ -29,12 +30,10 @@ def test_vehicle_ten_metres_ahead_is_centred_with_the_pinhole_size():
     ego = world.ego
     # The camera sits 1.3 m ahead of the footprint centre; put the car's rear face 10 m ahead.
     cam_s = 20.0 + cam.config.forward_offset
-    probe = world.traffic.new_vehicle(APPROACH_LANE, 60.0, speed=0.0)
-    length, width, height = probe.LENGTH, probe.WIDTH, probe.height
-    world.traffic.vehicles.remove(probe)
-    car = world.traffic.new_vehicle(APPROACH_LANE, cam_s + 10.0 + length / 2, speed=0.0)
-    assert (car.LENGTH, car.WIDTH, car.height) != (0, 0, 0)
+    car = world.traffic.new_vehicle(APPROACH_LANE, 40.0, speed=0.0)
     length, width, height = car.LENGTH, car.WIDTH, car.height
+    car.s = cam_s + 10.0 + length / 2
+    car.set_pose(*world.town.table.pose(APPROACH_LANE, car.s))
     assert abs(car.heading - ego.heading) < 1e-9
     seg = suite.labels(world)["seg_front"]
     rows, cols = np.nonzero(seg == SEG_OBJECT)
@@ -124,13 +123,24 @@ def test_stop_sign_is_a_red_octagon_facing_the_approach():
     assert arm.stop_sign is not None
     ego = world.ego
     c, s = math.cos(ego.heading), math.sin(ego.heading)
-    dx, dy = arm.stop_sign[0] - ego.rear_axle[0], arm.stop_sign[1] - ego.rear_axle[1]
+    sign = suite_static_sign(world)
+    dx, dy = sign.center[0] - ego.rear_axle[0], sign.center[1] - ego.rear_axle[1]
+    # The plate hangs in front of its post, facing the approach (south).
+    assert sign.center[1] < arm.stop_sign[1]
+    assert sign.facing == (0.0, -1.0)
     # A point on the red field, between the white rim and the white bar.
-    centre = np.array([[dx * c + dy * s, -dx * s + dy * c, 2.05 + 0.25]])
+    centre = np.array([[dx * c + dy * s, -dx * s + dy * c, sign.center[2] + 0.25]])
     u, v, _ = suite.camera.project(centre, ego.spec.rear_axle_offset)[0]
     rgb = suite.observe(world)["rgb"]
     assert tuple(rgb[int(v), int(u)]) == (200, 18, 22)
     assert suite.labels(world)["seg_front"][int(v), int(u)] == SEG_OTHER
+
+
+def suite_static_sign(world):
+    """The stop-sign fixture of the approach arm."""
+    static = get_static_scene(world.town)
+    jid = center_junction(world.town).id
+    return next(f for f in static.stop_signs if f.junction == jid and f.arm == APPROACH_ARM)
 
 
 def test_near_plane_clips_an_object_at_the_lens():
