@@ -144,8 +144,6 @@ class ScenarioRunner:
         s = self.progress(self.world)
         for sc in self.scenarios:
             if sc.fired:
-                if sc.spec["type"] in _RUNNER_MOVE or sc.spec["type"] == "S10":
-                    self._time_runner(sc, s)
                 continue
             kind = sc.spec["type"]
             if kind in ("S3", "S4"):
@@ -260,36 +258,19 @@ class ScenarioRunner:
         speed = float(sc.spec.get("speed", 8.0))
         info = town.lane_info
         ego = world.ego
+        # Placed so that, both keeping their speeds, the centres meet in the middle of the
+        # conflict zone (a collision course only for an ego that does not react).
         v_ego = max(ego.speed, 4.0)
-        t_meet = (ego_dist + zone.start) / v_ego
+        t_meet = (ego_dist + 0.5 * (zone.start + zone.end)) / v_ego
         lane = info[runner_conn].predecessors[0]
         length = town.table.length[lane]
-        back = speed * t_meet - zone.other_start  # distance before its stop line
+        back = speed * t_meet - 0.5 * (zone.other_start + zone.other_end)  # before its stop line
         s = float(np.clip(length - back, 5.0, length - 3.0))
         v = world.traffic.new_vehicle(
             lane, s, speed=speed, desired_speed=speed, next_connector=runner_conn
         )
         v.ignores_rules = True
-        # Meet centre to centre in the middle of the conflict zone.
-        sc.meet = (
-            lane,
-            0.5 * (zone.other_start + zone.other_end),
-            self._junction_start(k) + 0.5 * (zone.start + zone.end),
-        )
         self._fire(sc, v)
-
-    def _time_runner(self, sc: Scenario, s_ego: float) -> None:
-        """Adapt a runner's speed, until it enters the junction, to reach the conflict with the ego."""
-        if not sc.actors or sc.meet is None:
-            return
-        v = sc.actors[0]
-        lane, zone_mid, s_zone_mid = sc.meet
-        if v.lane_uid != lane or v not in self.world.traffic.vehicles:
-            return
-        ego = self.world.ego
-        eta_ego = max(s_zone_mid - s_ego, 0.5) / max(ego.speed, 3.0)
-        dist = self.world.town.table.length[lane] - v.s + zone_mid
-        v.target_speed = float(np.clip(dist / eta_ego, 3.0, 14.0))
 
 
 def runner_candidates(town, route: Route, k: int, kind: str) -> list[tuple[Conflict, int]]:

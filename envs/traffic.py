@@ -561,7 +561,12 @@ class TrafficManager:
             tt = np.minimum(times, t_stop)
             ds = speed * tt + 0.5 * a * tt * tt
         else:
-            vmax = max(speed, min(v.target_speed, self.lane_vmax[v.lane_uid]))
+            cap = (
+                v.target_speed
+                if v.ignores_rules
+                else min(v.target_speed, self.lane_vmax[v.lane_uid])
+            )
+            vmax = max(speed, cap)
             t_top = (vmax - speed) / a if a > 1e-6 else 0.0
             tt = np.minimum(times, t_top)
             ds = speed * tt + 0.5 * max(a, 0.0) * tt * tt + vmax * np.maximum(times - t_top, 0.0)

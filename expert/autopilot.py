@@ -394,6 +394,12 @@ class Expert(Agent):
                 continue
             if not cfg.yield_to_traffic or a.speed < 0.2:
                 continue
+            # A road user behind us going our way will follow us: it is not ours to yield to.
+            rel_x = (a.position[0] - ex) * math.cos(ego.heading) + (a.position[1] - ey) * math.sin(
+                ego.heading
+            )
+            if rel_x < 0.0 and math.cos(a.heading - ego.heading) > 0.5:
+                continue
             # Forecast: does it enter the corridor while the ego is there?
             if isinstance(a, BackgroundVehicle):
                 fx, fy, _ = world.traffic.forecast(a, times)
@@ -412,14 +418,13 @@ class Expert(Agent):
             ti, ci = np.nonzero(hit)
             for tk, ck in zip(ti, ci, strict=True):
                 s_pt = float(path_s[ck])
+                stop_at = s_pt - rad - 1.0
                 if s_pt < front - 1.0:
                     continue  # behind our front: not in our way
                 t_in = (s_pt - front) / v_ego - cfg.conflict_window
                 t_out = (s_pt - s_ego + 0.5 * ego.LENGTH) / v_ego + cfg.conflict_window
                 if t_in <= times[tk] <= t_out:
-                    stops.append(
-                        (s_pt - rad - 1.0, flag, "yield_pedestrian" if flag else "yield_vehicle")
-                    )
+                    stops.append((stop_at, flag, "yield_pedestrian" if flag else "yield_vehicle"))
                     break
         return leader
 
