@@ -212,6 +212,55 @@ def _cmd_dataset_info(args: argparse.Namespace) -> None:
     print(dataset_info(args.dir))
 
 
+# ------------------------------------------------------------------------------ train
+def _cmd_train(args: argparse.Namespace) -> None:
+    from pcsg_bench.agents.training import train, train_config_from_args
+
+    options = {k: v for k, v in vars(args).items() if k not in ("command", "func")}
+    config = train_config_from_args(**options)
+    best = train(config)
+    print(f"best checkpoint: {best}")
+    print(
+        f"evaluate it with: pcsg-bench evaluate --routes town05-long-like --agent {config.agent} "
+        f"--checkpoint {best} --out runs/{config.agent}"
+    )
+
+
+# ----------------------------------------------------------------------------- render
+def _cmd_render(args: argparse.Namespace) -> None:
+    from pcsg_bench.envs.snapshots import render_route_frame, render_route_video
+
+    suite, route_id = _split_route(args.route)
+    route = route_id if route_id is not None else 0
+    if args.frame is not None:
+        files = render_route_frame(
+            suite,
+            route,
+            args.frame,
+            args.out,
+            seed=args.seed,
+            sensors=args.sensors,
+            agent_name=args.agent,
+        )
+        for path in files.values():
+            print(path)
+        return
+    if not str(args.out).endswith(".mp4"):
+        raise CLIError(
+            f"--out must be an .mp4 file for a video (or give --frame K for PNGs), got {args.out}"
+        )
+    path = render_route_video(
+        suite,
+        route,
+        args.out,
+        seed=args.seed,
+        sensors=args.sensors,
+        agent_name=args.agent,
+        max_steps=args.max_steps,
+    )
+    print(path)
+
+
 # ----------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
@@ -378,6 +427,47 @@ def build_parser() -> argparse.ArgumentParser:
     )
     col.add_argument("--quiet", action="store_true", help="no progress bar")
     col.set_defaults(func=_cmd_collect)
+
+    tr = sub.add_parser(
+        "train",
+        help="train P-CSG or LateFusion on a dataset (CPU or GPU)",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench train --agent pcsg --data data/small --preset small --epochs 10 --out runs/pcsg",
+            "pcsg-bench train --agent pcsg --data data/small --no-penalty --out runs/pcsg-nopen",
+            "pcsg-bench train --agent pcsg --data data/small --no-csg --out runs/pcsg-nocsg",
+            "pcsg-bench train --agent pcsg --data data/small --lambda-red 0.7 --out runs/pcsg-l07",
+            "pcsg-bench train --agent late_fusion --data data/small --out runs/lf",
+            "pcsg-bench train --agent pcsg --data data/small --epochs 20 --out runs/pcsg --resume",
+        ),
+    )
+    from pcsg_bench.agents.training import add_train_arguments
+
+    add_train_arguments(tr)
+    tr.set_defaults(func=_cmd_train)
+
+    rd = sub.add_parser(
+        "render",
+        help="video or PNG snapshots of a route with its sensors",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench render --route smoke/stop-right --out run.mp4",
+            "pcsg-bench render --route town05-long-like/00 --frame 860 --out frames/",
+            "pcsg-bench render --route smoke/signal-left --agent expert --sensors small --out run.mp4",
+        ),
+    )
+    rd.add_argument("--route", required=True, help="route id (or a suite: its first route)")
+    rd.add_argument("--out", required=True, help="an .mp4 path, or a folder with --frame")
+    rd.add_argument(
+        "--frame", type=int, default=None, help="write PNGs of this frame (steps after reset)"
+    )
+    rd.add_argument("--agent", default="expert", help="who drives (default expert)")
+    rd.add_argument("--sensors", default="paper", choices=["paper", "small"], help="sensor preset")
+    rd.add_argument("--seed", type=int, default=0, help="reset seed (default 0)")
+    rd.add_argument(
+        "--max-steps", type=_positive_int, default=None, help="stop the video after this many steps"
+    )
+    rd.set_defaults(func=_cmd_render)
 
     ds = sub.add_parser(
         "dataset",

@@ -41,3 +41,164 @@ def test_bad_input_is_one_line_and_status_2(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["drive", "--episodes", "0"])
     assert exc.value.code == 2
+
+
+def test_routes_show_writes_a_map(tmp_path, capsys):
+    out = tmp_path / "route.png"
+    assert main(["routes", "show", "town05-long-like/00", "--out", str(out)]) == 0
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape[0] > 100
+    assert "S1" in capsys.readouterr().out
+
+
+def test_evaluate_and_leaderboard(tmp_path, capsys):
+    for agent in ("expert", "no-rules"):
+        assert (
+            main(
+                [
+                    "evaluate",
+                    "--routes",
+                    "smoke",
+                    "--agent",
+                    agent,
+                    "--out",
+                    str(tmp_path / agent),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
+    out = capsys.readouterr().out
+    assert "DS" in out and "expert" in out
+    assert (
+        main(
+            [
+                "leaderboard",
+                str(tmp_path / "expert"),
+                str(tmp_path / "no-rules"),
+                "--out",
+                str(tmp_path / "report"),
+                "--maps",
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "report" / "leaderboard.md").read_text().count("expert") >= 1
+    assert (tmp_path / "report" / "scores.png").exists()
+    assert len(list((tmp_path / "report" / "maps").glob("*.png"))) == 4
+
+
+def test_collect_dataset_info_train_and_evaluate_a_checkpoint(tmp_path, capsys):
+    data, run = tmp_path / "data", tmp_path / "run"
+    assert (
+        main(
+            [
+                "collect",
+                "--suite",
+                "smoke",
+                "--episodes",
+                "1",
+                "--out",
+                str(data),
+                "--sensors",
+                "small",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert main(["dataset", "info", str(data)]) == 0
+    assert "frames" in capsys.readouterr().out
+    assert (
+        main(
+            [
+                "train",
+                "--agent",
+                "pcsg",
+                "--data",
+                str(data),
+                "--preset",
+                "small",
+                "--epochs",
+                "1",
+                "--batch-size",
+                "8",
+                "--out",
+                str(run),
+                "--val-towns",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
+    assert (run / "best" / "config.json").exists()
+    assert (
+        main(
+            [
+                "evaluate",
+                "--routes",
+                "smoke",
+                "--route",
+                "smoke/signal-left",
+                "--agent",
+                "pcsg",
+                "--checkpoint",
+                str(run / "best"),
+                "--out",
+                str(tmp_path / "ev"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert "pcsg" in capsys.readouterr().out
+    assert (
+        main(["train", "--agent", "pcsg", "--data", str(tmp_path / "missing"), "--out", str(run)])
+        == 2
+    )
+
+
+def test_render_video_and_frames(tmp_path):
+    video = tmp_path / "run.mp4"
+    assert (
+        main(
+            [
+                "render",
+                "--route",
+                "smoke/stop-right",
+                "--out",
+                str(video),
+                "--max-steps",
+                "30",
+                "--sensors",
+                "small",
+            ]
+        )
+        == 0
+    )
+    cap = cv2.VideoCapture(str(video))
+    assert cap.get(cv2.CAP_PROP_FRAME_COUNT) == 31
+    frames = tmp_path / "frames"
+    assert (
+        main(
+            [
+                "render",
+                "--route",
+                "smoke/stop-right",
+                "--frame",
+                "5",
+                "--out",
+                str(frames),
+                "--sensors",
+                "small",
+            ]
+        )
+        == 0
+    )
+    assert {p.name for p in frames.iterdir()} >= {
+        "camera.png",
+        "lidar_bev.png",
+        "seg_front.png",
+        "seg_topdown.png",
+    }
+    assert main(["render", "--route", "smoke/stop-right", "--out", str(tmp_path / "x.avi")]) == 2

@@ -1,0 +1,95 @@
+"""The expert drives the smoke and training routes almost perfectly; its switches work."""
+
+import gymnasium as gym
+import numpy as np
+
+import pcsg_bench  # noqa: F401
+from pcsg_bench.envs.signals import RED
+from pcsg_bench.envs.suites import get_suite
+from pcsg_bench.expert.autopilot import Expert, ExpertConfig, no_rules_expert
+from pcsg_bench.rollout import run_episode
+from tests.conftest import force_signal
+
+
+def drive_suite(suite: str, route_ids, agent_factory):
+    env = gym.make("PCSGUrban-v0", suite=suite)
+    results = [
+        run_episode(env, agent_factory(), seed=k, route=rid) for k, rid in enumerate(route_ids)
+    ]
+    env.close()
+    return results
+
+
+def test_expert_on_smoke_and_20_training_routes(capsys):
+    results = drive_suite("smoke", get_suite("smoke").route_ids, Expert)
+    results += drive_suite("training", get_suite("training").route_ids[:20], Expert)
+    completed = sum(r.summary["status"] == "Completed" for r in results)
+    totals = {}
+    for r in results:
+        for k, v in r.summary["infractions"].items():
+            totals[k] = totals.get(k, 0) + v
+    collisions = (
+        totals["collisions_pedestrian"] + totals["collisions_vehicle"] + totals["collisions_layout"]
+    )
+    with capsys.disabled():
+        print(f"\nexpert: {completed}/{len(results)} routes completed, infractions {totals}")
+    assert completed >= 0.95 * len(results)
+    assert totals["red_light"] == 0 and totals["stop_infraction"] == 0
+    assert collisions <= 1
+    assert all(r.error is None for r in results)
+
+
+def test_expert_stops_for_red_and_reports_the_hazard():
+    env = gym.make(
+        "PCSGUrban-v0",
+        suite="smoke",
+        route="smoke/signal-left",
+        vehicle_density=0.0,
+        pedestrian_density=0.0,
+    ).unwrapped
+    obs, _ = env.reset(seed=0)
+    j, arm, _ = env.route.junctions[0]
+    force_signal(env.world, j, arm, RED, hold=30.0)
+    expert = Expert()
+    expert.bind(env)
+    expert.reset(env.route.public_info())
+    waited = False
+    for _ in range(250):
+        obs, *_ = env.step(expert.act(obs))
+        if env.world.ego.speed < 0.05 and env.world.time > 10.0:
+            waited = True
+            assert expert.hazards[2] == 1  # red-light hazard flag
+            stop = env.world.upcoming_stop(30.0)
+            assert stop is not None and 0.0 <= stop[2] <= 3.0  # stopped just before the line
+            break
+    assert waited
+    assert env.criteria.counts["red_light"] == 0
+
+
+def test_no_rules_runs_lights_and_stops():
+    results = drive_suite("smoke", get_suite("smoke").route_ids, no_rules_expert)
+    stop = sum(r.summary["infractions"]["stop_infraction"] for r in results)
+    assert stop >= 1
+    assert no_rules_expert().config.obey_lights is False
+
+
+def test_violation_rate_makes_an_imperfect_expert():
+    env = gym.make(
+        "PCSGUrban-v0",
+        suite="smoke",
+        route="smoke/stop-right",
+        vehicle_density=0.0,
+        pedestrian_density=0.0,
+    )
+    good = run_episode(env, Expert(), seed=0)
+    bad = run_episode(env, Expert(violation_rate=1.0), seed=0)
+    assert good.summary["infractions"]["stop_infraction"] == 0
+    assert bad.summary["infractions"]["stop_infraction"] == 1
+
+
+def test_config_validation():
+    import pytest
+
+    with pytest.raises(ValueError, match="violation_rate"):
+        ExpertConfig(violation_rate=2.0)
+    assert np.isclose(Expert(cruise_speed=5.0).config.cruise_speed, 5.0)

@@ -1,0 +1,151 @@
+"""The recorder: exact round trips, waypoint/label semantics, resume after kill -9, DART noise."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pcsg_bench.dataset import read_episode
+from pcsg_bench.envs.frame import world_to_ego
+from pcsg_bench.expert.recorder import CollectConfig, collect, plan_episodes, record_episode
+
+
+def test_round_trip_and_waypoints(tmp_path):
+    cfg = CollectConfig(out=str(tmp_path / "ds"), suite="smoke", episodes=1, sensors="small")
+    info = collect(cfg, progress=False)
+    (episode,) = info["episodes"]
+    stored = read_episode(tmp_path / "ds" / episode["file"])
+    again, _meta = record_episode(cfg, plan_episodes(cfg, 1)[0])
+    assert stored.keys() == again.keys()
+    for name in stored:
+        np.testing.assert_array_equal(
+            stored[name], again[name], err_msg=name
+        )  # deterministic, bit-exact
+    # Waypoints of frame t: poses of frames t+1..t+4 in frame t's ego frame.
+    pose, wp = stored["pose"].astype(np.float64), stored["waypoints"]
+    for t in range(len(pose) - 4):
+        expected = world_to_ego(pose[t + 1 : t + 5, :2], pose[t, :2], float(pose[t, 2]))
+        np.testing.assert_allclose(wp[t], expected, atol=1e-4)
+    assert stored["rgb"].dtype == np.uint8 and stored["lidar_bev"].shape[1:] == (2, 128, 128)
+    assert np.all(np.isin(stored["seg_front"], [0, 1, 2, 3]))
+
+
+def test_red_light_frames_label_the_light_and_line():
+    # The expert waits at the signal of smoke/signal-left on some seeds; find such frames.
+    for seed in range(12):
+        cfg = CollectConfig(out="unused", suite="smoke", episodes=1, sensors="small", seed=seed)
+        frames, _meta = record_episode(cfg, plan_episodes(cfg, 1)[0])
+        waiting = (frames["measurements"][:, 0] < 0.05) & (frames["hazards"][:, 2] == 1)
+        if waiting.any():
+            break
+    else:
+        pytest.fail("the expert never waited at a red light in 12 seeds")
+    assert np.all(frames["traffic_light"][waiting] == 0)
+    lines = frames["stop_line"][waiting]
+    assert np.all(np.isfinite(lines))
+    assert np.all(lines[:, :, 0] > 0.0)  # ahead of the ego
+    assert np.all(lines[:, :, 0] < 10.0)
+
+
+def test_noise_changes_driving_but_not_the_labels():
+    base = CollectConfig(out="unused", suite="smoke", episodes=1, sensors="small")
+    noisy = CollectConfig(out="unused", suite="smoke", episodes=1, sensors="small", noise=0.3)
+    plan = plan_episodes(base, 1)[0]
+    a, _ = record_episode(base, plan)
+    b, _ = record_episode(noisy, plan)
+    assert not np.array_equal(a["pose"], b["pose"])  # the executed controls differ
+    # Labels are the clean expert's: its throttle/brake stay in the expert's ranges.
+    assert np.all(b["control"][:, 1] <= 0.75 + 1e-6)
+
+
+def test_drop_infractions_and_flagging(tmp_path):
+    cfg = CollectConfig(
+        out=str(tmp_path / "kept"),
+        suite="smoke",
+        episodes=2,
+        sensors="small",
+        rule_violation_rate=1.0,
+    )
+    info = collect(cfg, progress=False)
+    assert info["totals"]["flagged_episodes"] >= 1
+    drop = CollectConfig(
+        out=str(tmp_path / "dropped"),
+        suite="smoke",
+        episodes=2,
+        sensors="small",
+        rule_violation_rate=1.0,
+        drop_infractions=True,
+    )
+    info2 = collect(drop, progress=False)
+    assert info2["totals"]["episodes"] < info["totals"]["episodes"]
+
+
+def test_existing_output_needs_resume(tmp_path):
+    cfg = CollectConfig(out=str(tmp_path / "ds"), suite="smoke", episodes=1, sensors="small")
+    collect(cfg, progress=False)
+    with pytest.raises(FileExistsError, match="--resume"):
+        collect(cfg, progress=False)
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="exactly one"):
+        CollectConfig(out="x")
+    with pytest.raises(ValueError, match="its towns"):
+        CollectConfig(out="x", episodes=1, towns=("town05-like",))
+
+
+def _collect_cmd(out: Path, *extra: str) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "pcsg_bench.cli",
+        "collect",
+        "--suite",
+        "training",
+        "--episodes",
+        "6",
+        "--workers",
+        "2",
+        "--sensors",
+        "small",
+        "--out",
+        str(out),
+        "--quiet",
+        *extra,
+    ]
+
+
+def _snapshot(root: Path) -> dict:
+    files = {p.name: p.read_bytes() for p in sorted((root / "episodes").glob("*.npz"))}
+    info = json.loads((root / "info.json").read_text())
+    stats = (root / "stats.json").read_bytes()
+    return {"files": files, "info": info, "stats": stats}
+
+
+def test_killed_collection_resumes_to_the_same_dataset(tmp_path):
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    full = tmp_path / "full"
+    subprocess.run(_collect_cmd(full), check=True, env=env)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(_collect_cmd(killed), env=env, start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        done = list((killed / "episodes").glob("*.npz")) if (killed / "episodes").exists() else []
+        if len(done) >= 2:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the collector and its workers, mid-way
+    proc.wait()
+    partial = len(list((killed / "episodes").glob("*.npz")))
+    assert 2 <= partial < 6, f"expected a partial collection, found {partial} episodes"
+    subprocess.run(_collect_cmd(killed, "--resume"), check=True, env=env)
+    a, b = _snapshot(full), _snapshot(killed)
+    assert a["files"] == b["files"]
+    assert a["info"] == b["info"]
+    assert a["stats"] == b["stats"]
