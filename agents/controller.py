@@ -1,7 +1,8 @@
 """Waypoints → [steer, throttle, brake]: the TransFuser (2021) PID controller used by P-CSG.
 
 Lateral: the aim point is the mean of the first two predicted waypoints; the steering error is the
-angle to it divided by 90° (positive = aim to the RIGHT), fed to the turn PID (1.25/0.75/0.3).
+angle to it divided by 90° (positive = aim to the RIGHT), fed to the turn PID (1.25/0.75/0.3,
+window 2 s).
 Longitudinal: desired speed v̂ = 2·‖w1 − w0‖ (= ‖w1 − w0‖ / 0.5 s); brake when v̂ < 0.4 m/s or
 speed / v̂ > 1.1; otherwise throttle = speed PID (5.0/0.5/1.0) on clip(v̂ − speed, 0, 0.25),
 clipped to [0, 0.75]; throttle is 0 while braking.
@@ -70,11 +71,12 @@ class ControllerConfig:
         turn_kp: Turn PID proportional gain [-].
         turn_ki: Turn PID integral gain [-].
         turn_kd: Turn PID derivative gain [-].
-        turn_n: Turn PID window [steps].
+        turn_n: Turn PID window [steps]: TransFuser's n = 40 at CARLA's 20 Hz is a 2 s window;
+            the env steps at 10 Hz, so 20 steps keep those 2 s.
         speed_kp: Speed PID proportional gain [1/(m/s)].
         speed_ki: Speed PID integral gain [1/(m/s)].
         speed_kd: Speed PID derivative gain [1/(m/s)].
-        speed_n: Speed PID window [steps].
+        speed_n: Speed PID window [steps] (2 s at 10 Hz, as ``turn_n``).
         waypoint_dt: Time between predicted waypoints [s]; v̂ = ‖w1 − w0‖ / dt.
         brake_speed: Brake when the desired speed is below this [m/s].
         brake_ratio: Brake when speed / desired speed exceeds this [-].
@@ -85,11 +87,11 @@ class ControllerConfig:
     turn_kp: float = 1.25
     turn_ki: float = 0.75
     turn_kd: float = 0.3
-    turn_n: int = 40
+    turn_n: int = 20
     speed_kp: float = 5.0
     speed_ki: float = 0.5
     speed_kd: float = 1.0
-    speed_n: int = 40
+    speed_n: int = 20
     waypoint_dt: float = 0.5
     brake_speed: float = 0.4
     brake_ratio: float = 1.1

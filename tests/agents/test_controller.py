@@ -42,7 +42,9 @@ def test_aim_point_to_the_right_gives_positive_steer() -> None:
     # aim = (3, −1.5): error = atan2(1.5, 3) / 90° (clockwise angle, normalised).
     a = math.degrees(math.atan2(1.5, 3.0)) / 90.0
     assert action[0] > 0
-    assert action[0] == pytest.approx(1.25 * a + 0.75 * a / 40 + 0.3 * a, rel=1e-6)
+    n = ctrl.config.turn_n  # 2 s window: 20 steps at the env's 10 Hz
+    assert n == 20
+    assert action[0] == pytest.approx(1.25 * a + 0.75 * a / n + 0.3 * a, rel=1e-6)
     ctrl.reset()
     left = right * np.array([1.0, -1.0])
     assert ctrl.control(left, speed=3.0)[0] == pytest.approx(-action[0], rel=1e-6)
@@ -59,8 +61,8 @@ def test_throttle_desired_speed_and_cap() -> None:
     # Speed PID on clip(4 − 0, 0, 0.25) = 0.25 → 5·0.25 + … > 0.75 → capped.
     assert action.tolist() == pytest.approx([0.0, 0.75, 0.0])
     ctrl.reset()
-    action = ctrl.control(wp, speed=3.95)  # delta 0.05: 5·.05 + .5·.05/40 + 1·.05
-    assert action[1] == pytest.approx(0.25 + 0.000625 + 0.05, rel=1e-5)
+    action = ctrl.control(wp, speed=3.95)  # delta 0.05: 5·.05 + .5·.05/20 + 1·.05
+    assert action[1] == pytest.approx(0.25 + 0.00125 + 0.05, rel=1e-5)
     assert action[2] == 0.0
 
 
