@@ -17,7 +17,7 @@ import time
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
-from pcsg_bench.expert.recorder import CollectConfig, collect  # noqa: E402
+from pcsg_bench.expert.recorder import CollectConfig, collect
 
 
 def measure(preset: str, workers: int, episodes: int) -> tuple[float, int, float]:
