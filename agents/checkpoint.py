@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -25,6 +24,7 @@ from torch import nn
 from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.model import PCSG
+from pcsg_bench.atomic import atomic_write
 
 FORMAT_VERSION = 1
 CONFIG_FILE = "config.json"
@@ -57,20 +57,6 @@ def build_model(kind: str, config: Any) -> nn.Module:
     if kind not in MODEL_KINDS:
         raise ValueError(f"unknown model kind {kind!r}; valid: {sorted(MODEL_KINDS)}")
     return MODEL_KINDS[kind][1](config)
-
-
-def _atomic_write(path: Path, write: Callable[[Any], None], mode: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def save_checkpoint(
@@ -114,8 +100,8 @@ def save_checkpoint(
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu() for k, v in model.state_dict().items()}
-    _atomic_write(out / WEIGHTS_FILE, lambda f: torch.save(state, f), "wb")
-    _atomic_write(out / CONFIG_FILE, lambda f: f.write(text + "\n"), "w")
+    atomic_write(out / WEIGHTS_FILE, lambda f: torch.save(state, f), "wb")
+    atomic_write(out / CONFIG_FILE, lambda f: f.write(text + "\n"), "w")
     return out
 
 

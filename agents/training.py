@@ -50,7 +50,6 @@ import json
 import math
 import os
 import random
-import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -68,6 +67,7 @@ from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig, LateFusi
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.loss import PCSGLoss
 from pcsg_bench.agents.pcsg.model import PCSG
+from pcsg_bench.atomic import atomic_write_bytes
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.torch_dataset import DrivingDataset
 from pcsg_bench.envs.sensors import get_sensor_preset
@@ -342,21 +342,6 @@ def add_train_arguments(parser: argparse.ArgumentParser) -> None:
 # ---------------------------------------------------------------------------------- helpers
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory + rename."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _json_text(obj: Any) -> str:
     return json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n"
 
@@ -588,7 +573,7 @@ def _plot_curves(history: list[dict], path: Path) -> None:
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
-    _atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _load_state(path: Path) -> dict:
@@ -690,7 +675,7 @@ def _train(config: TrainConfig) -> Path:
             "continue it, or choose another output directory"
         )
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write_bytes(
+    atomic_write_bytes(
         out / TRAIN_CONFIG_FILE,
         _json_text(
             {
@@ -821,7 +806,7 @@ def _train(config: TrainConfig) -> Path:
         if is_best:
             save_checkpoint(out / BEST_DIR, model, model_config, metadata)
         save_checkpoint(out / LAST_DIR, model, model_config, metadata)
-        _atomic_write_bytes(
+        atomic_write_bytes(
             out / METRICS_FILE,
             "".join(
                 json.dumps(r, sort_keys=True, allow_nan=False) + "\n" for r in history
@@ -844,7 +829,7 @@ def _train(config: TrainConfig) -> Path:
             },
             buf,
         )
-        _atomic_write_bytes(out / STATE_FILE, buf.getvalue())
+        atomic_write_bytes(out / STATE_FILE, buf.getvalue())
         model.train()
         if config.progress:
             val_txt = (

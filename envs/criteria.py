@@ -38,6 +38,7 @@ from pcsg_bench.envs.actors import ActorKind
 from pcsg_bench.envs.routes import Route
 from pcsg_bench.envs.signals import RED
 from pcsg_bench.envs.town import ARM_DIRECTIONS
+from pcsg_bench.leaderboard.metrics import INFRACTION_KEYS
 from pcsg_bench.leaderboard.results import make_event
 
 if TYPE_CHECKING:
@@ -151,20 +152,7 @@ class RouteCriteria:
         self.index = 0
         self.route_completion = 0.0
         self.status = RouteStatus.RUNNING
-        self.counts = {
-            k: 0
-            for k in (
-                "collisions_pedestrian",
-                "collisions_vehicle",
-                "collisions_layout",
-                "red_light",
-                "stop_infraction",
-                "outside_route_lanes",
-                "route_dev",
-                "route_timeout",
-                "vehicle_blocked",
-            )
-        }
+        self.counts = dict.fromkeys(INFRACTION_KEYS, 0)
         self.events: list[dict] = []
         self.driven = 0.0
         self.outside_m = 0.0

@@ -9,6 +9,7 @@ the route, signal states and actors on top, so a frame costs a few milliseconds.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import TYPE_CHECKING
 
@@ -23,7 +24,14 @@ if TYPE_CHECKING:
     from pcsg_bench.envs.routes import Route
     from pcsg_bench.envs.world import World
 
-__all__ = ["COLORS", "MapRasterizer", "get_map", "render_topdown"]
+__all__ = [
+    "COLORS",
+    "MapRasterizer",
+    "MarkingGeometry",
+    "get_map",
+    "marking_geometry",
+    "render_topdown",
+]
 
 # BGR colours.
 COLORS = {
@@ -150,53 +158,80 @@ class MapRasterizer:
             img, [self.to_px(points)], False, color, thick, lineType=cv2.LINE_AA, shift=_SHIFT
         )
 
-    def _dashed(
-        self, img, points: np.ndarray, color, width_m: float, dash: float = 3.0, gap: float = 6.0
-    ) -> None:
-        seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
-        d = 0.0
-        while d < cum[-1]:
-            e = min(d + dash, cum[-1])
-            s = np.linspace(d, e, 4)
-            pts = np.stack(
-                [np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1
-            )
-            self._line(img, pts, color, width_m)
-            d += dash + gap
-
     def _draw_markings(self, img: np.ndarray) -> None:
-        town = self.town
-        table = town.table
-        for road in town.roads:
-            self._line(img, road.centerline, COLORS["center"], 0.15)
-            for direction in (0, 1):
-                for pos in range(road.n_lanes - 1):
-                    for uid in road.lanes[direction][pos]:
-                        pts = table.polyline(uid)
-                        d = np.gradient(pts, axis=0)
-                        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-                        right = np.stack([d[:, 1], -d[:, 0]], axis=1)
-                        self._dashed(
-                            img, pts + right * 0.5 * table.width[uid], COLORS["marking"], 0.12
-                        )
-        for j in town.junctions:
-            for arm in j.arms.values():
-                self._line(img, arm.stop_line, COLORS["marking"], 0.4)
-        for cw in town.crosswalks:
-            poly = cw.polygon
-            a, b = poly[0], poly[3]  # along the crossing direction
-            across = b - a
-            L = float(np.linalg.norm(across))
-            u = across / max(L, 1e-9)
-            depth = poly[1] - poly[0]
-            for k in np.arange(0.3, L - 0.3, 1.0):
-                p = a + u * k
-                self._fill(
-                    img,
-                    [np.array([p, p + u * 0.5, p + u * 0.5 + depth, p + depth])],
-                    COLORS["marking"],
-                )
+        m = marking_geometry(self.town)
+        for line in m.center_lines:
+            self._line(img, line, COLORS["center"], 0.15)
+        for dash in m.lane_dashes:
+            self._line(img, dash, COLORS["marking"], 0.12)
+        for line in m.stop_lines:
+            self._line(img, line, COLORS["marking"], 0.4)
+        self._fill(img, m.zebra, COLORS["marking"])
+
+
+@dataclass(frozen=True)
+class MarkingGeometry:
+    """A town's road markings as world-frame geometry, shared by every rasteriser.
+
+    Attributes:
+        center_lines: One polyline per road (the yellow centre line).
+        lane_dashes: Short polylines of the dashed lines between lanes of the same direction.
+        stop_lines: One segment per junction arm.
+        zebra: Crosswalk stripe polygons.
+    """
+
+    center_lines: tuple[np.ndarray, ...]
+    lane_dashes: tuple[np.ndarray, ...]
+    stop_lines: tuple[np.ndarray, ...]
+    zebra: tuple[np.ndarray, ...]
+
+
+def _dashes(points: np.ndarray, dash: float = 3.0, gap: float = 6.0) -> list[np.ndarray]:
+    """Cut a polyline into ``dash``-long pieces separated by ``gap`` [m]."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    out, d = [], 0.0
+    while d < cum[-1]:
+        s = np.linspace(d, min(d + dash, cum[-1]), 4)
+        out.append(
+            np.stack([np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1)
+        )
+        d += dash + gap
+    return out
+
+
+@lru_cache(maxsize=16)
+def marking_geometry(town: Town) -> MarkingGeometry:
+    """The (per-process cached) marking geometry of a town."""
+    table = town.table
+    dashes: list[np.ndarray] = []
+    for road in town.roads:
+        for direction in (0, 1):
+            for pos in range(road.n_lanes - 1):
+                for uid in road.lanes[direction][pos]:
+                    pts = table.polyline(uid)
+                    d = np.gradient(pts, axis=0)
+                    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+                    right = np.stack([d[:, 1], -d[:, 0]], axis=1)
+                    dashes += _dashes(pts + right * 0.5 * table.width[uid])
+    zebra = []
+    for cw in town.crosswalks:
+        poly = cw.polygon
+        a, b = poly[0], poly[3]  # along the crossing direction
+        across = b - a
+        length = float(np.linalg.norm(across))
+        u = across / max(length, 1e-9)
+        depth = poly[1] - poly[0]
+        for k in np.arange(0.3, length - 0.3, 1.0):
+            p = a + u * k
+            zebra.append(np.array([p, p + u * 0.5, p + u * 0.5 + depth, p + depth]))
+    stops = [arm.stop_line for j in town.junctions for arm in j.arms.values()]
+    return MarkingGeometry(
+        center_lines=tuple(road.centerline for road in town.roads),
+        lane_dashes=tuple(dashes),
+        stop_lines=tuple(stops),
+        zebra=tuple(zebra),
+    )
 
 
 @lru_cache(maxsize=8)
@@ -305,6 +340,12 @@ def render_debug(world: World, route: Route | None = None, sensors=None) -> np.n
     return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
 
 
+def _label(img: np.ndarray, text: str, org: tuple[int, int], scale: float = 0.6) -> None:
+    """White text with a dark outline, readable on any map colour."""
+    for color, thick in (((0, 0, 0), 3), ((255, 255, 255), 1)):
+        cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, thick, cv2.LINE_AA)
+
+
 def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
     """World position a scenario is anchored at (its route point or junction entry)."""
     if "at" in spec:
@@ -336,36 +377,14 @@ def draw_route_map(
     for spec in route.scenarios:
         c = m.world_to_pixel(np.array(scenario_anchor(route, spec))).astype(int)
         cv2.circle(img, (int(c[0]), int(c[1])), 7, (0, 140, 255), 2, cv2.LINE_AA)
-        cv2.putText(
-            img,
-            spec["type"],
-            (int(c[0]) + 8, int(c[1]) - 6),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.6,
-            (0, 0, 0),
-            3,
-            cv2.LINE_AA,
-        )
-        cv2.putText(
-            img,
-            spec["type"],
-            (int(c[0]) + 8, int(c[1]) - 6),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.6,
-            (255, 255, 255),
-            1,
-            cv2.LINE_AA,
-        )
+        _label(img, spec["type"], (int(c[0]) + 8, int(c[1]) - 6))
     lo = m.world_to_pixel(route.dense.min(axis=0) - margin)
     hi = m.world_to_pixel(route.dense.max(axis=0) + margin)
     x0, x1 = int(max(lo[0], 0)), int(min(hi[0], img.shape[1]))
     y0, y1 = int(max(hi[1], 0)), int(min(lo[1], img.shape[0]))
     crop = img[y0:y1, x0:x1]
     title = f"{route.route_id}  {route.length:.0f} m, {len(route.junctions)} junctions"
-    cv2.putText(crop, title, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 3, cv2.LINE_AA)
-    cv2.putText(
-        crop, title, (8, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (255, 255, 255), 1, cv2.LINE_AA
-    )
+    _label(crop, title, (8, 22))
     from pathlib import Path
 
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)

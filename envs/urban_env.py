@@ -21,17 +21,6 @@ __all__ = ["PCSGUrbanEnv", "RewardConfig", "UrbanEnvConfig"]
 
 MAX_SPEED_OBS = 40.0  # [m/s] upper bound of the speed measurement
 TARGET_RANGE = 200.0  # [m] the target point is clipped to ±TARGET_RANGE
-INFRACTION_KEYS = (
-    "collisions_pedestrian",
-    "collisions_vehicle",
-    "collisions_layout",
-    "red_light",
-    "stop_infraction",
-    "outside_route_lanes",
-    "route_dev",
-    "route_timeout",
-    "vehicle_blocked",
-)
 
 
 @dataclass(frozen=True)

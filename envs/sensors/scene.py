@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 
 from pcsg_bench.envs.actors import ActorKind
-from pcsg_bench.envs.render import carriageway_polygons, rect
+from pcsg_bench.envs.render import carriageway_polygons, marking_geometry, rect
 from pcsg_bench.envs.town import ARM_DIRECTIONS, Town
 
 if TYPE_CHECKING:
@@ -440,55 +440,20 @@ class GroundMap:
         thick = max(1, round(width_m * self.ppm))
         cv2.polylines(img, [self._px(points)], False, code, thick, cv2.LINE_8, _SHIFT)
 
-    def _dashed(self, img, points: np.ndarray, code: int, width_m: float, dash=3.0, gap=6.0):
-        seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(seg)])
-        d = 0.0
-        while d < cum[-1]:
-            e = min(d + dash, cum[-1])
-            s = np.linspace(d, e, 4)
-            pts = np.stack(
-                [np.interp(s, cum, points[:, 0]), np.interp(s, cum, points[:, 1])], axis=1
-            )
-            self._line(img, pts, code, width_m)
-            d += dash + gap
-
     def _draw(self) -> np.ndarray:
         town = self.town
         img = np.full((self.height, self.width), Surface.GRASS, np.uint8)
         self._fill(img, town.sidewalks, Surface.SIDEWALK)
         self._fill(img, town.parking_strips, Surface.PARKING)
         self._fill(img, carriageway_polygons(town), Surface.ROAD)
-        table = town.table
-        for road in town.roads:
-            self._line(img, road.centerline, Surface.CENTER_LINE, 0.2)
-            for direction in (0, 1):
-                for pos in range(road.n_lanes - 1):
-                    for uid in road.lanes[direction][pos]:
-                        pts = table.polyline(uid)
-                        d = np.gradient(pts, axis=0)
-                        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-                        right = np.stack([d[:, 1], -d[:, 0]], axis=1)
-                        self._dashed(
-                            img, pts + right * 0.5 * table.width[uid], Surface.LANE_MARKING, 0.15
-                        )
-        for cw in town.crosswalks:
-            poly = cw.polygon
-            a = poly[0]
-            across = poly[3] - poly[0]
-            length = float(np.linalg.norm(across))
-            u = across / max(length, 1e-9)
-            depth = poly[1] - poly[0]
-            for k in np.arange(0.3, length - 0.3, 1.0):
-                p = a + u * k
-                self._fill(
-                    img,
-                    [np.array([p, p + u * 0.5, p + u * 0.5 + depth, p + depth])],
-                    Surface.CROSSWALK,
-                )
-        for j in town.junctions:
-            for arm in j.arms.values():
-                self._line(img, arm.stop_line, Surface.STOP_LINE, 0.4)
+        m = marking_geometry(town)
+        for line in m.center_lines:
+            self._line(img, line, Surface.CENTER_LINE, 0.2)
+        for dash in m.lane_dashes:
+            self._line(img, dash, Surface.LANE_MARKING, 0.15)
+        self._fill(img, m.zebra, Surface.CROSSWALK)
+        for line in m.stop_lines:
+            self._line(img, line, Surface.STOP_LINE, 0.4)
         self._fill(img, [rect(*b[:5]) for b in town.buildings], Surface.BUILDING)
         self._fill(img, [rect(*c) for c in town.parked_cars], Surface.PARKED_CAR)
         for px, py, r, _h in town.poles:

@@ -30,12 +30,12 @@ import math
 import numbers
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pcsg_bench.atomic import write_json_atomic
 from pcsg_bench.leaderboard.metrics import (
     INFRACTION_KEYS,
     METRICS_VERSION,
@@ -789,31 +789,6 @@ def build_results(
             "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
         },
     }
-
-
-def write_json_atomic(path: str | os.PathLike[str], data: Any) -> Path:
-    """Write ``data`` as JSON to ``path`` atomically (temp file in the same folder + os.replace).
-
-    Raises:
-        ValueError: when ``data`` holds NaN/inf or non-JSON types.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # Serialise first so an unserialisable document never leaves a partial temp file.
-    text = json.dumps(data, indent=4, sort_keys=True, allow_nan=False)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def write_results(
