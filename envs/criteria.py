@@ -176,6 +176,11 @@ class RouteCriteria:
         return self.status != RouteStatus.RUNNING
 
     @property
+    def off_road(self) -> bool:
+        """Whether the ego was off-road or against the traffic at the last update."""
+        return self._outside
+
+    @property
     def outside_pct(self) -> float:
         """Off-road driving in % of the driven distance."""
         return 100.0 * self.outside_m / self.driven if self.driven > 1e-6 else 0.0

@@ -17,8 +17,12 @@ Lanes are highway-env lanes (``StraightLane``, ``CircularLane``) plus :class:`Tu
 registered in a highway-env ``RoadNetwork``. Node names: ``j{J}{arm}i`` is the stop line of arm
 ``arm`` of junction ``J`` (end of incoming lanes), ``j{J}{arm}o`` the start of its outgoing lanes,
 ``r{R}{d}p{k}`` an intermediate node of road ``R`` in direction ``d``. Lane ids on a road count
-from the centre line (0 = inner lane) to the curb; connectors keep the lane count of their
-roads, or are a single lane from the curb lane (right turns) or the inner lane (left turns).
+from the centre line (0 = inner lane) to the curb. Straight connectors keep every lane of their
+road (lane k to lane k); a turn is one connector lane, from the curb lane (right turns) or the
+inner lane (left turns) into the same side of the exit. Dual turns from lanes shared with
+straight traffic would cross the neighbouring straight movement inside the junction, and the
+traffic logic follows explicit lane successors (``LaneInfo.successors``), so it does not rely on
+highway-env's lane ids staying constant from one edge to the next.
 """
 
 from __future__ import annotations

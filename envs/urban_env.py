@@ -337,8 +337,7 @@ class PCSGUrbanEnv(gym.Env):
                 r[kind] += getattr(cfg, kind)
             elif kind in ("route_dev", "vehicle_blocked", "route_timeout"):
                 r["route_failure"] += cfg.route_failure
-        outside, wrong = self.criteria.is_outside(self.world.ego)
-        if outside or wrong:
+        if self.criteria.off_road:
             r["outside_route_lanes"] = (
                 cfg.outside_route_lanes * self.world.ego.speed * self.world.dt
             )
