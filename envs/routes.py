@@ -15,7 +15,6 @@ into a :class:`Route` on its town.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -173,11 +172,6 @@ class Route:
     def sparse_option(self) -> np.ndarray:
         """Road option of each sparse goal."""
         return self.dense_option[self.sparse_index]
-
-    @property
-    def sparse_length(self) -> float:
-        """Sum of straight-line distances between sparse goals [m] (LB1.0's route length)."""
-        return float(np.sum(np.linalg.norm(np.diff(self.sparse, axis=0), axis=1)))
 
     def public_info(self) -> dict:
         """What an agent may know of the route (as CARLA's ``set_global_plan``)."""
@@ -495,9 +489,3 @@ def random_route_spec(town: Town, spec: RouteSpec) -> RouteSpec:
     raise ValueError(
         f"could not draw a random route of {spec.min_length}-{spec.max_length} m in {town.name}"
     )
-
-
-def route_heading_error(route: Route, index: int, yaw: float) -> float:
-    """Absolute heading difference between a yaw and the route at a dense index [rad]."""
-    d = yaw - float(route.dense_heading[index])
-    return abs((d + math.pi) % (2 * math.pi) - math.pi)

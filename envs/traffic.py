@@ -34,7 +34,7 @@ import numpy as np
 
 from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle
 from pcsg_bench.envs.signals import RED, YELLOW
-from pcsg_bench.envs.town import ARM_DIRECTIONS, CCW_NEXT, OPPOSITE, Conflict
+from pcsg_bench.envs.town import CCW_NEXT, OPPOSITE, Conflict
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
@@ -144,7 +144,6 @@ class TrafficManager:
         self._road_samples = np.flatnonzero(
             np.isin(self.table.glane, np.asarray(self.town.road_lanes(), dtype=np.int64))
         )
-        self._arm_dirs = ARM_DIRECTIONS
         self._spawn_budget_t = -INF
         self._target = 0
 
@@ -165,13 +164,6 @@ class TrafficManager:
                 _Entry(s - extent, s + extent, 0.0, actor)
             )
             self.static_entries[lane].sort(key=lambda e: e.rear)
-
-    def remove_static(self, actor) -> None:
-        """Remove a static obstacle from the buckets."""
-        for lane in list(self.static_entries):
-            self.static_entries[lane] = [
-                e for e in self.static_entries[lane] if e.actor is not actor
-            ]
 
     def new_vehicle(
         self,
