@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pcsg_bench.envs.actors import ActorKind
+from pcsg_bench.envs.contacts import Footprint, footprint, penetration
 from pcsg_bench.envs.town import CCW_NEXT, OPPOSITE, Conflict
 
 if TYPE_CHECKING:
@@ -270,7 +271,17 @@ class ScenarioRunner:
             lane, s, speed=speed, desired_speed=speed, next_connector=runner_conn
         )
         v.ignores_rules = True
+        self._clear_spawn_area(v)
         self._fire(sc, v)
+
+    def _clear_spawn_area(self, runner) -> None:
+        """Remove background vehicles the runner would appear inside (solids never overlap)."""
+        traffic = self.world.traffic
+        area = footprint(runner)
+        area = Footprint(area.x, area.y, area.yaw, area.half_length + 1.0, area.half_width + 0.5)
+        for other in list(traffic.vehicles):
+            if other is not runner and penetration(area, footprint(other)).depth > 0.0:
+                traffic.remove_vehicle(other)
 
 
 def runner_candidates(town, route: Route, k: int, kind: str) -> list[tuple[Conflict, int]]:

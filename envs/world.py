@@ -4,9 +4,17 @@
 the signal controller, the traffic and pedestrian managers, static props, the ego and the
 episode's random generator (every random choice draws from it, so the same seed and the same
 controls give the same episode). :meth:`World.step` advances pedestrians, background vehicles and
-the ego by ``dt``, then detects the ego's collisions (new contact with a solid stops the ego at its
-previous pose; pedestrians are knocked down) and collisions among background actors (counted for
-traffic health).
+the ego by ``dt``, then resolves the ego's contacts and detects collisions among background
+actors (counted for traffic health).
+
+Solids are solid, as in CARLA: no step ends with the ego inside a vehicle, cyclist, obstacle,
+building, pole or parked car. A step that would take it into one, by a new or a continuing
+contact, does not happen (the ego stays at its pre-step pose with speed 0), so a driver that keeps
+pushing against a stopped car stays behind it and is ended by the blocked criterion; something
+that moves into the ego pushes it out along the contact normal. The vehicle touched is stopped,
+and a background vehicle pointing into the ego (or into another vehicle) stays stopped while they
+touch. Pedestrians are knocked down. Contacts are reported every step; the route criteria turn
+them into LB1.0's de-duplicated collision events.
 """
 
 from __future__ import annotations
@@ -15,10 +23,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from highway_env import utils as hw_utils
 from highway_env.road.road import Road
 
-from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle, StaticObstacle
+from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle, Pedestrian, StaticObstacle
+from pcsg_bench.envs.contacts import footprint, penetration
 from pcsg_bench.envs.ego import EgoSpec, EgoVehicle
 from pcsg_bench.envs.lanes import LaneHit
 from pcsg_bench.envs.pedestrians import PedestrianConfig, PedestrianManager
@@ -108,6 +116,34 @@ def _rect_polygon(x: float, y: float, length: float, width: float, yaw: float) -
     hl, hw = 0.5 * length, 0.5 * width
     pts = [(-hl, -hw), (-hl, hw), (hl, hw), (hl, -hw), (-hl, -hw)]
     return np.array([(x + px * c - py * s, y + px * s + py * c) for px, py in pts])
+
+
+CONTACT_CLEARANCE = 0.01  # [m] left between the ego and a solid it was pushed out of
+
+
+@dataclass(frozen=True)
+class _EgoPose:
+    """The ego's state before a step, to put it back when it drives into a solid."""
+
+    x: float
+    y: float
+    heading: float
+    speed: float
+    odometer: float
+
+    @classmethod
+    def of(cls, ego: EgoVehicle) -> _EgoPose:
+        return cls(
+            float(ego.position[0]), float(ego.position[1]), ego.heading, ego.speed, ego.odometer
+        )
+
+    def restore(self, ego: EgoVehicle, dt: float) -> None:
+        """Back to this pose, stopped: the step's motion did not happen."""
+        ego.position[0], ego.position[1], ego.heading = self.x, self.y, self.heading
+        ego.accel = -self.speed / dt
+        ego.yaw_rate = 0.0
+        ego.speed = 0.0
+        ego.odometer = self.odometer
 
 
 class World:
@@ -289,19 +325,13 @@ class World:
         self.pedestrians.step(dt)
         self.traffic.step(dt)
         if ego is not None:
-            prev = (
-                float(ego.position[0]),
-                float(ego.position[1]),
-                ego.heading,
-                ego.speed,
-                ego.odometer,
-            )
+            prev = _EgoPose.of(ego)
             ego.step(dt)
         self.time += dt
         if ego is not None:
+            self.ego_collisions = self._ego_collisions(prev)
             x, y = float(ego.position[0]), float(ego.position[1])
             self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
-            self.ego_collisions = self._ego_collisions(prev)
             if ego.speed < 0.1:
                 ego.stopped_since = self.time if ego.stopped_since is None else ego.stopped_since
             else:
@@ -337,44 +367,77 @@ class World:
                 out.append(s)
         return out
 
-    def _ego_collisions(
-        self, prev: tuple[float, float, float, float, float]
-    ) -> list[tuple[object, str, str]]:
+    def _ego_collisions(self, prev: _EgoPose) -> list[tuple[object, str, str]]:
+        """Contacts of the step just integrated; no step ends with the ego inside a solid.
+
+        Pedestrians are knocked down (the ego loses 30 % of its speed and drives on, as before).
+        Any other contact, new or continuing, is with a solid: the ego is put back to its
+        pre-step pose with speed 0, as a car in CARLA is stopped by what it drives into, and a
+        driver that keeps pushing stays there until the blocked criterion ends the route. Where
+        something else moved into the ego, the ego is pushed out along the contact normal.
+        Every contact is returned (the criteria de-duplicate them into events).
+        """
         ego = self.ego
-        poly = ego.polygon()
+        me = footprint(ego)
         hits = []
         contacts = set()
+        solid = False
         for other in self._ego_candidates():
-            if not hw_utils.are_polygons_intersecting(
-                poly, other.polygon(), np.zeros(2), np.zeros(2)
-            )[0]:
+            if penetration(me, footprint(other)).depth <= 0.0:
                 continue
             kind = getattr(other, "kind", ActorKind.LAYOUT)
             aid = int(other.actor_id)
             contacts.add(aid)
             hits.append((other, kind, TYPE_IDS.get(kind, "static.prop")))
-        resolved = []
-        new_solid = False
-        for other, kind, type_id in hits:
-            aid = int(other.actor_id)
-            resolved.append((other, kind, type_id))
-            if kind == ActorKind.PEDESTRIAN:
-                other.down_until = self.time + 5.0  # knocked down; removed after 5 s
+            if isinstance(other, Pedestrian):
+                # Walkers, and the scripted cyclists of S4, are knocked down and removed after 5 s.
+                other.down_until = self.time + 5.0
                 other.collidable = False
                 other.crossing = False
-                ego.speed *= 0.7
-            elif aid not in self._ego_contacts:
-                new_solid = True
-                if isinstance(other, BackgroundVehicle):
-                    other.crashed_until = self.time + 3.0
-                    other.speed = 0.0
-        if new_solid:
-            # A new contact with a solid: the ego stops where it was before the step.
-            ego.position[0], ego.position[1], ego.heading = prev[0], prev[1], prev[2]
-            ego.speed = 0.0
-            ego.odometer = prev[4]
+                if kind == ActorKind.PEDESTRIAN:
+                    ego.speed *= 0.7
+                    continue
+            solid = True
+            if isinstance(other, BackgroundVehicle):
+                self._hold_after_contact(other, new=aid not in self._ego_contacts)
+        if solid:
+            prev.restore(ego, self.dt)
+            self._separate_ego()
         self._ego_contacts = contacts
-        return resolved
+        return hits
+
+    def _hold_after_contact(self, v: BackgroundVehicle, new: bool) -> None:
+        """Stop a vehicle the ego touched; one pointing at the ego stays stopped while in contact."""
+        ego = self.ego
+        if new:
+            v.crashed_until = self.time + 3.0
+            v.speed = 0.0
+            # A scenario's rule breaker that hit the ego is a normal driver again: it sees the
+            # ego from now on instead of pushing on along its script.
+            v.ignores_rules = False
+        dx, dy = ego.position[0] - v.position[0], ego.position[1] - v.position[1]
+        if dx * math.cos(v.heading) + dy * math.sin(v.heading) > 0.0:
+            v.crashed_until = max(v.crashed_until, self.time + self.dt)
+            v.speed = 0.0
+
+    def _solids_near_ego(self) -> list[object]:
+        return [o for o in self._ego_candidates() if not isinstance(o, Pedestrian)]
+
+    def _separate_ego(self, iterations: int = 4) -> None:
+        """Push the ego out of any solid still overlapping it (one that moved into the ego)."""
+        ego = self.ego
+        for _ in range(iterations):
+            me = footprint(ego)
+            deepest = None
+            for other in self._solids_near_ego():
+                pen = penetration(me, footprint(other))
+                if pen.depth > 0.0 and (deepest is None or pen.depth > deepest.depth):
+                    deepest = pen
+            if deepest is None:
+                return
+            push = deepest.depth + CONTACT_CLEARANCE
+            ego.position[0] += push * deepest.nx
+            ego.position[1] += push * deepest.ny
 
     def _background_collisions(self) -> None:
         vs = self.traffic.vehicles
@@ -387,16 +450,22 @@ class World:
             close = np.argwhere(np.triu(d < reach[:, None] + reach[None, :], 1))
             for i, k in close:
                 a, b = vs[int(i)], vs[int(k)]
-                if hw_utils.are_polygons_intersecting(
-                    a.polygon(), b.polygon(), np.zeros(2), np.zeros(2)
-                )[0]:
-                    key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
-                    contacts.add(key)
-                    if key not in self._bg_contacts:
-                        self.background_crashes += 1
-                        self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
-                        for v in (a, b):
-                            v.crashed_until = self.time + 2.0
+                if penetration(footprint(a), footprint(b)).depth <= 0.0:
+                    continue
+                key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
+                contacts.add(key)
+                if key not in self._bg_contacts:
+                    self.background_crashes += 1
+                    self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
+                    for v in (a, b):
+                        v.crashed_until = self.time + 2.0
+                # Whoever points into the other stays put while they touch: the one ahead
+                # drives out of the contact, nobody drives through.
+                for v, o in ((a, b), (b, a)):
+                    dx, dy = o.position[0] - v.position[0], o.position[1] - v.position[1]
+                    if dx * math.cos(v.heading) + dy * math.sin(v.heading) > 0.0:
+                        v.crashed_until = max(v.crashed_until, self.time + self.dt)
+                        v.speed = 0.0
         for v in vs:
             if v.speed < 0.5:
                 continue
@@ -407,9 +476,7 @@ class World:
                     and abs(p.position[0] - x) < 0.5 * v.diagonal + 0.3
                     and abs(p.position[1] - y) < 0.5 * v.diagonal + 0.3
                 ):
-                    if hw_utils.are_polygons_intersecting(
-                        v.polygon(), p.polygon(), np.zeros(2), np.zeros(2)
-                    )[0]:
+                    if penetration(footprint(v), footprint(p)).depth > 0.0:
                         self.pedestrian_hits_by_traffic += 1
                         self.crash_log.append(
                             (

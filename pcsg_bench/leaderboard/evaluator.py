@@ -8,6 +8,11 @@ evaluation goes on. With ``video=True`` an mp4 of the debug view is written per 
 
 Evaluation seed ``k`` of route ``i`` resets the env with seed ``1000 * k + i``: the same seeds give
 the same records (wall-clock durations aside), whatever the number of workers.
+
+``results.json`` records the :data:`~pcsg_bench.benchmark_version.BENCHMARK_VERSION` it was
+written with; resuming a file of another benchmark version is refused (its records were driven
+in a different simulated world and cannot be mixed with new ones), as is resuming a file whose
+scores do not match its infractions (:func:`~pcsg_bench.leaderboard.results.load_results`).
 """
 
 from __future__ import annotations
@@ -191,10 +196,13 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
 
     Raises:
         FileExistsError: ``out`` holds results and ``resume`` is False.
+        ValueError: ``resume`` is True but ``out`` holds results of another benchmark version
+            (choose another ``out``), or results that do not load.
     """
     from tqdm import tqdm
 
     import pcsg_bench
+    from pcsg_bench.benchmark_version import BENCHMARK_VERSION
     from pcsg_bench.leaderboard.results import (
         RESULTS_FILENAME,
         RouteRecord,
@@ -213,6 +221,12 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
                 f"{path} exists: pass --resume to continue that evaluation, or choose --out"
             )
         doc = load_results(path)
+        if doc.benchmark_version != BENCHMARK_VERSION:
+            raise ValueError(
+                f"{path} holds results of benchmark version {doc.benchmark_version}, but this is "
+                f"benchmark version {BENCHMARK_VERSION}: they cannot be resumed into one "
+                "evaluation; choose another --out (or delete the old results)"
+            )
         by_run = {(r.route_id, r.seed): r for r in records_from_results(doc)}
         for run in runs:
             rec = by_run.get((run.route_id, run.seed_index))

@@ -4,6 +4,12 @@ Every number is recomputed from the route records with :mod:`pcsg_bench.leaderbo
 (so a plain CARLA LB1.0 results.json can be compared too): per-seed globals, then mean ± N−1 std
 over seeds, as in the paper's Table I. Plots use matplotlib's object API on the Agg canvas
 (headless; pyplot and its global backend are never touched).
+
+Only results of one benchmark version are ranked together (``meta.benchmark_version``, see
+:mod:`pcsg_bench.benchmark_version`): :func:`leaderboard_table` and :func:`make_report` raise a
+ValueError listing every input and its version otherwise, since a score measured in another
+simulated world is not comparable. Records whose scores contradict their infractions are
+already rejected by :func:`~pcsg_bench.leaderboard.results.load_results`.
 """
 
 from __future__ import annotations
@@ -26,7 +32,13 @@ from pcsg_bench.leaderboard.metrics import (
     aggregate_seeds,
     metrics_by_seed,
 )
-from pcsg_bench.leaderboard.results import Event, ResultsDocument, RouteRecord, load_results
+from pcsg_bench.leaderboard.results import (
+    RESULTS_FILENAME,
+    Event,
+    ResultsDocument,
+    RouteRecord,
+    load_results,
+)
 
 
 @dataclass(frozen=True)
@@ -100,6 +112,7 @@ class LeaderboardRow:
         n_records: number of route × seed records.
         metrics: flat metric name → mean ± std over seeds.
         per_seed: the globals of each seed.
+        benchmark_version: the benchmark version of the results (the same for every row).
     """
 
     agent: str
@@ -108,19 +121,66 @@ class LeaderboardRow:
     n_records: int
     metrics: Mapping[str, MeanStd]
     per_seed: Mapping[int, GlobalMetrics]
+    benchmark_version: int = 1
+
+
+def _input_name(doc: ResultsDocument) -> str:
+    return str(doc.path.parent if doc.path.name == RESULTS_FILENAME else doc.path)
+
+
+def check_benchmark_versions(
+    results: Sequence[ResultsDocument], names: Sequence[str | os.PathLike[str]] | None = None
+) -> int:
+    """The common benchmark version of ``results``; refuses to mix versions.
+
+    Args:
+        results: the loaded documents.
+        names: how to name each document in the error (default: its folder, or the file when
+            it is not called ``results.json``).
+
+    Returns:
+        The benchmark version shared by every document.
+
+    Raises:
+        ValueError: when ``results`` is empty, ``names`` has another length, or the documents
+            have different versions (one line listing each input and its version, e.g.
+            ``cannot rank results of different benchmark versions: runs/a (v1), runs/b (v2);
+            re-evaluate the older runs``).
+    """
+    if not results:
+        raise ValueError("no results documents to rank")
+    if names is None:
+        labels = [_input_name(d) for d in results]
+    elif len(names) != len(results):
+        raise ValueError(f"{len(names)} names for {len(results)} results documents")
+    else:
+        labels = [os.fspath(n) for n in names]
+    versions = {d.benchmark_version for d in results}
+    if len(versions) > 1:
+        listed = ", ".join(
+            f"{name} (v{d.benchmark_version})" for name, d in zip(labels, results, strict=True)
+        )
+        raise ValueError(
+            f"cannot rank results of different benchmark versions: {listed}; "
+            "re-evaluate the older runs"
+        )
+    return versions.pop()
 
 
 def leaderboard_table(results: Sequence[ResultsDocument]) -> list[LeaderboardRow]:
     """Rows comparing agents, sorted by mean driving score (best first, ties by name).
 
     Documents of the same agent and suite (e.g. seeds evaluated in separate runs) are merged.
+    All documents must have the same benchmark version (:func:`check_benchmark_versions`).
 
     Raises:
-        ValueError: when ``results`` is empty, a group mixes env ids, a route × seed appears
-            twice for one agent, or a document has no records.
+        ValueError: when ``results`` is empty, the documents have different benchmark versions,
+            a group mixes env ids, a route × seed appears twice for one agent, or a document has
+            no records.
     """
     if not results:
         raise ValueError("leaderboard_table needs at least one results document")
+    version = check_benchmark_versions(results)
     groups: dict[tuple[str, str], list[ResultsDocument]] = {}
     for doc in results:
         if not doc.records:
@@ -154,6 +214,7 @@ def leaderboard_table(results: Sequence[ResultsDocument]) -> list[LeaderboardRow
                 n_records=len(records),
                 metrics=aggregate_seeds(per_seed),
                 per_seed=per_seed,
+                benchmark_version=version,
             )
         )
     rows.sort(key=lambda r: (-r.metrics["driving_score"].mean, r.agent))
@@ -223,11 +284,13 @@ def csv_text(rows: Sequence[LeaderboardRow], columns: Sequence[Column] = ALL_COL
 def markdown_report(rows: Sequence[LeaderboardRow]) -> str:
     """The full ``leaderboard.md``: paper columns, further LB1.0 metrics, route outcomes."""
     suites = ", ".join(sorted({r.suite or "(unnamed)" for r in rows}))
+    versions = ", ".join(f"v{v}" for v in sorted({r.benchmark_version for r in rows}))
     return "\n".join(
         [
             "# Leaderboard",
             "",
-            f"Suite: {suites}. Metrics `{METRICS_VERSION}`: CARLA leaderboard 1.0 definitions; "
+            f"Suite: {suites}. Benchmark version {versions}. "
+            f"Metrics `{METRICS_VERSION}`: CARLA leaderboard 1.0 definitions; "
             "each cell is mean ± N−1 std over evaluation seeds of the per-seed global. "
             "DS = mean of per-route RC × penalty; infractions per km are pooled over the driven "
             "km (RC/100 × dense route length).",
@@ -436,9 +499,14 @@ def make_report(
             :func:`plot_route_map` and the town image (the report does not know the towns).
 
     Raises:
-        FileNotFoundError / ValueError: from :func:`load_results` and :func:`leaderboard_table`.
+        FileNotFoundError / ValueError: from :func:`load_results` and :func:`leaderboard_table`;
+            a ValueError naming each of ``result_dirs`` and its version when their benchmark
+            versions differ.
     """
+    result_dirs = list(result_dirs)
     docs = [load_results(p) for p in result_dirs]
+    if docs:
+        check_benchmark_versions(docs, result_dirs)
     rows = leaderboard_table(docs)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

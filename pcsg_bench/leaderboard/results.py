@@ -21,6 +21,18 @@ Where pcsg-bench differs (documented in :mod:`pcsg_bench.leaderboard.metrics`):
     * ``global_record.infractions`` are *pooled* per-km rates over driven km (RC/100 × L), not
       LB1.0's sum of per-route rates.
     * Messages carry pcsg-bench world coordinates (x east, y north, z = 0), not CARLA's.
+
+Scores are never taken on trust: every :class:`RouteRecord` (built, or parsed from a file)
+recomputes its penalty from its infraction lists with LB1.0's multiplicative rule
+(:func:`~pcsg_bench.leaderboard.metrics.infraction_penalty`, the off-road factor from
+``outside_route_lanes_pct``, i.e. the off-road message's percentage for a plain LB1.0 record)
+and its DS as ``max(RC × P, 0)``, and raises :class:`InconsistentScoresError` (a ValueError
+naming the record, its route and seed, the stored and the expected value) on a mismatch, on a
+``Completed`` status with RC ≠ 100, or on an off-road percentage its message contradicts. An
+edited ``score_penalty`` therefore fails :func:`load_results` instead of changing the ranking.
+
+``meta.benchmark_version`` records the :data:`~pcsg_bench.benchmark_version.BENCHMARK_VERSION`
+that produced the file (1 when absent, :attr:`ResultsDocument.benchmark_version`).
 """
 
 from __future__ import annotations
@@ -36,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from pcsg_bench.atomic import write_json_atomic
+from pcsg_bench.benchmark_version import BENCHMARK_VERSION, LEGACY_BENCHMARK_VERSION
 from pcsg_bench.leaderboard.metrics import (
     INFRACTION_KEYS,
     METRICS_VERSION,
@@ -49,6 +62,7 @@ from pcsg_bench.leaderboard.metrics import (
     RouteOutcome,
     aggregate_seeds,
     global_metrics,
+    infraction_penalty,
     metrics_by_seed,
     route_scores,
 )
@@ -77,6 +91,13 @@ ENTRY_STARTED = "Started"
 ENTRY_FINISHED = "Finished"
 ENTRY_MISSING_DATA = "Finished with missing data"
 ENTRY_AGENT_ERRORS = "Finished with agent errors"
+
+SCORE_REL_TOL = 1e-6
+"""Relative tolerance of the recomputed penalty and DS (files hold full-precision floats)."""
+SCORE_ABS_TOL = 1e-9
+"""Absolute tolerance of the recomputed penalty and DS."""
+OFFROAD_PCT_ROUNDING = 0.005
+"""Largest rounding error of the percentage in an LB1.0 off-road message (``round(pct, 2)``)."""
 
 _COLLISION_KEYS = ("collisions_pedestrian", "collisions_vehicle", "collisions_layout")
 _KEYS_NEEDING_OTHER = (*_COLLISION_KEYS, "red_light", "stop_infraction")
@@ -189,6 +210,23 @@ def _mapping(name: str, value: Any) -> Mapping[str, Any]:
     if not isinstance(value, Mapping):
         raise ValueError(f"{name} must be a JSON object, got {type(value).__name__}")
     return value
+
+
+def _close(value: float, expected: float) -> bool:
+    return abs(value - expected) <= SCORE_ABS_TOL + SCORE_REL_TOL * abs(expected)
+
+
+def _record_label(index: int, route_id: str, seed: int) -> str:
+    return f"record {index} (route {route_id!r}, seed {seed})"
+
+
+class InconsistentScoresError(ValueError):
+    """A record's stored scores contradict what its infractions and RC give (LB1.0's rule).
+
+    Raised by :class:`Scores` (DS ≠ RC × P) and :class:`RouteRecord` (P or DS ≠ the values
+    recomputed from the infraction lists, ``Completed`` with RC ≠ 100, an off-road percentage
+    without or against its message). The message is one line naming the record and both values.
+    """
 
 
 @dataclass(frozen=True)
@@ -315,7 +353,12 @@ def make_event(
 
 @dataclass(frozen=True)
 class Scores:
-    """LB1.0 ``scores`` of one route: RC [%], penalty P, DS = max(RC × P, 0) [%]."""
+    """LB1.0 ``scores`` of one route: RC [%], penalty P, DS = max(RC × P, 0) [%].
+
+    Raises:
+        ValueError: on a value out of range; :class:`InconsistentScoresError` when DS is not
+            ``max(RC × P, 0)``.
+    """
 
     score_route: float
     score_penalty: float
@@ -330,7 +373,10 @@ class Scores:
         if not 0.0 <= p <= 1.0:
             raise ValueError(f"scores.score_penalty must be in [0, 1], got {p!r}")
         if abs(ds - max(rc * p, 0.0)) > 1e-6 * max(1.0, abs(ds)):
-            raise ValueError(f"scores.score_composed {ds!r} != max(score_route * score_penalty, 0)")
+            raise InconsistentScoresError(
+                f"score_composed {ds!r} does not match max(score_route × score_penalty, 0) "
+                f"(expected {max(rc * p, 0.0):.10g})"
+            )
         object.__setattr__(self, "score_route", rc)
         object.__setattr__(self, "score_penalty", p)
         object.__setattr__(self, "score_composed", ds)
@@ -380,6 +426,9 @@ class RouteMeta:
 @dataclass(frozen=True)
 class RouteRecord:
     """One route × seed result: an LB1.0 ``_checkpoint.records[]`` entry plus pcsg-bench fields.
+
+    Construction validates every field and recomputes the scores from the infraction lists and
+    RC with LB1.0's rule (see :meth:`_check_scores`), so a record with edited scores cannot exist.
 
     Attributes:
         index: position of the run in the evaluation (unique within a results file).
@@ -453,6 +502,63 @@ class RouteRecord:
         object.__setattr__(self, "events", events)
         if self.error is not None:
             _str("error", self.error)
+        self._check_scores()
+
+    def _check_scores(self) -> None:
+        """Recompute P and DS from the infraction lists and RC (LB1.0's rule); raise on a mismatch.
+
+        The off-road factor uses ``outside_route_lanes_pct``, which must agree with the off-road
+        message (LB1.0 writes ``round(pct, 2)`` there). When the record knows the percentage only
+        to the message's precision (always so for a plain LB1.0 record: LB1.0 scores with the
+        exact percentage but writes only the rounded one), any penalty within that rounding is
+        accepted.
+
+        Raises:
+            InconsistentScoresError: naming the record, the stored and the expected value.
+            ValueError: on an off-road message that is not in the LB1.0 format.
+        """
+        label = _record_label(self.index, self.route_id, self.seed)
+        rc, p, ds = self.scores.score_route, self.scores.score_penalty, self.scores.score_composed
+        if self.status == STATUS_COMPLETED and rc != 100.0:
+            raise InconsistentScoresError(
+                f"{label}: status {STATUS_COMPLETED!r} needs score_route 100, got {rc!r}"
+            )
+        offroad = self.infractions["outside_route_lanes"]
+        pct = self.outside_route_lanes_pct
+        message_pct = math.fsum(parse_outside_lanes_message(msg)[1] for msg in offroad)
+        rounding = OFFROAD_PCT_ROUNDING * len(offroad)
+        if not offroad and pct > 0.0:
+            raise InconsistentScoresError(
+                f"{label}: outside_route_lanes_pct {pct!r} but no outside_route_lanes message"
+            )
+        if offroad and abs(pct - message_pct) > rounding + SCORE_ABS_TOL:
+            raise InconsistentScoresError(
+                f"{label}: outside_route_lanes_pct {pct!r} does not match its off-road message "
+                f"({message_pct!r}%)"
+            )
+        counts = self.infraction_counts
+        if offroad and pct == message_pct:
+            # Only the message's rounded percentage is known: P may lie anywhere in its range.
+            low = infraction_penalty(counts, min(100.0, pct + rounding))
+            high = infraction_penalty(counts, max(0.0, pct - rounding))
+            expected_p = min(max(p, low), high)
+            middle = infraction_penalty(counts, pct)
+            spread = max(high - middle, middle - low)
+            expected_text = f"{middle:.10g} ± {spread:.2g}, its off-road % being rounded"
+        else:
+            expected_p = infraction_penalty(counts, pct)
+            expected_text = f"{expected_p:.10g}"
+        if not _close(p, expected_p):
+            raise InconsistentScoresError(
+                f"{label}: score_penalty {p!r} does not match its infractions "
+                f"(expected {expected_text})"
+            )
+        expected_ds = max(rc * expected_p, 0.0)
+        if not _close(ds, expected_ds):
+            raise InconsistentScoresError(
+                f"{label}: score_composed {ds!r} does not match score_route × score_penalty "
+                f"(expected {expected_ds:.10g})"
+            )
 
     @property
     def infraction_counts(self) -> dict[str, int]:
@@ -506,10 +612,13 @@ class RouteRecord:
 
         For an LB1.0 record the pcsg-bench fields default to: seed 0, suite/agent ``""``,
         ``route_completion_m = RC/100 × L``, ``outside_route_lanes_pct`` from the off-road
-        message (0 without one), no events, no error.
+        message (0 without one), no events, no error. The stored scores are checked against
+        the infraction lists and RC (LB1.0's rule), as for every :class:`RouteRecord`.
 
         Raises:
             ValueError: naming the first malformed or missing field.
+            InconsistentScoresError: when the stored scores contradict the record (the message
+                names the record's index, route and seed, the stored and the expected value).
         """
         data = _mapping("record", data)
         for key in ("index", "route_id", "status", "infractions", "scores", "meta"):
@@ -523,7 +632,13 @@ class RouteRecord:
         for key in ("route_length", "duration_game", "duration_system"):
             if key not in m:
                 raise ValueError(f"meta is missing {key!r}")
-        scores = Scores(s["score_route"], s["score_penalty"], s["score_composed"])
+        index = _int("index", data["index"])
+        route_id = _str("route_id", data["route_id"])
+        seed = _int("seed", data.get("seed", 0))
+        try:
+            scores = Scores(s["score_route"], s["score_penalty"], s["score_composed"])
+        except InconsistentScoresError as exc:
+            raise InconsistentScoresError(f"{_record_label(index, route_id, seed)}: {exc}") from exc
         meta = RouteMeta(m["route_length"], m["duration_game"], m["duration_system"])
         infractions = _mapping("infractions", data["infractions"])
         if "route_completion_m" in data:
@@ -539,13 +654,13 @@ class RouteRecord:
         if not isinstance(events, list):
             raise ValueError("events must be a list")
         return cls(
-            index=data["index"],
-            route_id=data["route_id"],
+            index=index,
+            route_id=route_id,
             status=data["status"],
             infractions=infractions,
             scores=scores,
             meta=meta,
-            seed=data.get("seed", 0),
+            seed=seed,
             suite=data.get("suite", ""),
             agent=data.get("agent", ""),
             route_completion_m=rc_m,
@@ -719,6 +834,9 @@ def build_results(
 ) -> dict[str, Any]:
     """The results.json document as a dict (pure; :func:`write_results` writes it).
 
+    ``meta`` records the suite, agent, env id, package version, ``metrics_version`` and
+    ``benchmark_version`` (:data:`~pcsg_bench.benchmark_version.BENCHMARK_VERSION`).
+
     Args:
         records: the route × seed records so far.
         suite: route suite name; every record must carry it.
@@ -784,6 +902,7 @@ def build_results(
             "env_id": env_id,
             "package_version": package_version,
             "metrics_version": METRICS_VERSION,
+            "benchmark_version": BENCHMARK_VERSION,
             "seeds": sorted({r.seed for r in ordered}),
             "route_length": "dense route length [m]",
             "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
@@ -838,6 +957,8 @@ class ResultsDocument:
         eligible: LB1.0 ``eligible``.
         progress: LB1.0 ``_checkpoint.progress`` as (done, total).
         data: the raw JSON document.
+        benchmark_version: from ``meta.benchmark_version``; 1 when absent (files written before
+            the field existed, plain LB1.0 files).
     """
 
     path: Path
@@ -849,6 +970,7 @@ class ResultsDocument:
     eligible: bool
     progress: tuple[int, int]
     data: Mapping[str, Any]
+    benchmark_version: int = LEGACY_BENCHMARK_VERSION
 
 
 def resolve_results_path(path: str | os.PathLike[str]) -> Path:
@@ -875,7 +997,8 @@ def records_from_results(results: ResultsDocument | Mapping[str, Any]) -> list[R
 
     Raises:
         ValueError: when ``_checkpoint.records`` is missing or a record is malformed (naming
-            the record's position and route id).
+            the record's position and route id), or :class:`InconsistentScoresError` when a
+            record's stored scores contradict its infractions (naming its index, route and seed).
     """
     if isinstance(results, ResultsDocument):
         return list(results.records)
@@ -887,6 +1010,8 @@ def records_from_results(results: ResultsDocument | Mapping[str, Any]) -> list[R
     for i, raw in enumerate(checkpoint["records"]):
         try:
             out.append(RouteRecord.from_json(raw))
+        except InconsistentScoresError:
+            raise  # already names the record, its route and seed
         except ValueError as exc:
             rid = raw.get("route_id") if isinstance(raw, Mapping) else None
             raise ValueError(f"record {i} (route_id {rid!r}): {exc}") from exc
@@ -896,9 +1021,13 @@ def records_from_results(results: ResultsDocument | Mapping[str, Any]) -> list[R
 def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
     """Read and validate a results.json (a file, or a folder holding ``results.json``).
 
+    Every record's scores are recomputed from its infractions (see :class:`RouteRecord`), so an
+    edited score is an error here, not a different ranking.
+
     Raises:
         FileNotFoundError: when the file does not exist.
-        ValueError: naming the file and the problem (bad JSON, missing LB1.0 fields, bad record).
+        ValueError: naming the file and the problem (bad JSON, missing LB1.0 fields, bad record,
+            scores that do not match their infractions, a bad ``meta.benchmark_version``).
     """
     p = resolve_results_path(path)
     try:
@@ -909,6 +1038,8 @@ def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
         raise ValueError(f"{p}: the top level must be a JSON object")
     try:
         records = records_from_results(data)
+    except InconsistentScoresError as exc:
+        raise InconsistentScoresError(f"{p}: {exc}") from exc
     except ValueError as exc:
         raise ValueError(f"{p}: {exc}") from exc
     meta = data.get("meta") if isinstance(data.get("meta"), Mapping) else {}
@@ -919,6 +1050,9 @@ def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
         or not all(isinstance(v, int) and not isinstance(v, bool) for v in progress)
     ):
         raise ValueError(f"{p}: _checkpoint.progress must be [done, total], got {progress!r}")
+    version = meta.get("benchmark_version", LEGACY_BENCHMARK_VERSION)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise ValueError(f"{p}: meta.benchmark_version must be an int >= 1, got {version!r}")
     agent = meta.get("agent") or _common([r.agent for r in records])
     if not agent:
         agent = p.parent.name if p.name == RESULTS_FILENAME else p.stem
@@ -932,4 +1066,5 @@ def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
         eligible=bool(data.get("eligible", False)),
         progress=(progress[0], progress[1]),
         data=data,
+        benchmark_version=version,
     )

@@ -24,7 +24,13 @@ def test_routes_list(capsys):
 def test_drive_writes_a_video(tmp_path, capsys):
     video = tmp_path / "run.mp4"
     assert (
-        main(["drive", "--suite", "smoke", "--route", "smoke/stop-right", "--video", str(video)])
+        main(
+            [
+                "drive",
+                *("--suite", "smoke", "--route", "smoke/stop-right", "--agent", "expert"),
+                *("--video", str(video)),
+            ]
+        )
         == 0
     )
     out = capsys.readouterr().out

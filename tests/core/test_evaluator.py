@@ -9,8 +9,10 @@ import time
 
 import pytest
 
-from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate, plan_runs
-from pcsg_bench.leaderboard.results import load_results
+from pcsg_bench.atomic import write_json_atomic
+from pcsg_bench.benchmark_version import BENCHMARK_VERSION
+from pcsg_bench.leaderboard.evaluator import ENV_ID, EvalConfig, evaluate, plan_runs
+from pcsg_bench.leaderboard.results import build_results, load_results, make_route_record
 
 WALL_CLOCK = ("duration_system",)
 
@@ -80,6 +82,38 @@ def test_existing_results_need_resume_and_bad_names_fail(tmp_path):
         EvalConfig(routes="nope", agent="expert", out="x")
     with pytest.raises(FileNotFoundError, match="checkpoint"):
         EvalConfig(routes="smoke", agent="pcsg", out="x", checkpoint=str(tmp_path / "missing"))
+
+
+def test_resume_refuses_results_of_another_benchmark_version(tmp_path):
+    old = make_route_record(
+        index=0,
+        route_id="smoke/signal-left",
+        seed=0,
+        suite="smoke",
+        agent="expert",
+        route_length_m=200.0,
+        route_completion_pct=100.0,
+        route_completion_m=200.0,
+        completed=True,
+        outside_route_lanes_pct=0.0,
+        outside_route_lanes_m=0.0,
+        events=[],
+        duration_game=30.0,
+        duration_system=1.0,
+    )
+    data = build_results([old], suite="smoke", agent="expert", env_id=ENV_ID, total=2)
+    del data["meta"]["benchmark_version"]  # written before the field existed: version 1
+    path = write_json_atomic(tmp_path / "old" / "results.json", data)
+    before = path.read_bytes()
+    cfg = EvalConfig(routes="smoke", agent="expert", out=str(path.parent), resume=True)
+    with pytest.raises(ValueError) as info:
+        evaluate(cfg, progress=False)
+    assert str(info.value) == (
+        f"{path} holds results of benchmark version 1, but this is benchmark version "
+        f"{BENCHMARK_VERSION}: they cannot be resumed into one evaluation; choose another --out "
+        "(or delete the old results)"
+    )
+    assert path.read_bytes() == before
 
 
 def test_killed_evaluation_resumes_to_the_same_records(tmp_path):

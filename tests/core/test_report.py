@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 
 import numpy as np
 import pytest
 
+from pcsg_bench.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.leaderboard.report import (
     PAPER_COLUMNS,
+    check_benchmark_versions,
     format_table,
     leaderboard_table,
     load_results,
@@ -100,6 +103,48 @@ def test_duplicate_runs_across_folders_are_rejected(tmp_path):
         leaderboard_table([load_results(dirs[0]), load_results(dirs[0])])
 
 
+def set_benchmark_version(folder, version: int | None) -> None:
+    """Rewrite ``folder/results.json`` as if written by another benchmark version (None: v1)."""
+    path = folder / "results.json"
+    data = json.loads(path.read_text())
+    if version is None:
+        del data["meta"]["benchmark_version"]
+    else:
+        data["meta"]["benchmark_version"] = version
+    path.write_text(json.dumps(data))
+
+
+def test_results_of_different_benchmark_versions_are_not_ranked_together(tmp_path, monkeypatch):
+    a1, a2, b = write_agents(tmp_path)
+    set_benchmark_version(b, None)  # written before the field existed: version 1
+    docs = [load_results(d) for d in (a1, a2, b)]
+    assert [d.benchmark_version for d in docs] == [BENCHMARK_VERSION, BENCHMARK_VERSION, 1]
+    message = (
+        f"cannot rank results of different benchmark versions: {a1} (v2), {a2} (v2), {b} (v1); "
+        "re-evaluate the older runs"
+    )
+    with pytest.raises(ValueError) as info:
+        leaderboard_table(docs)
+    assert str(info.value) == message
+    assert check_benchmark_versions(docs[:2]) == BENCHMARK_VERSION
+    # make_report names the inputs as given (here relative to the working directory).
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError) as info:
+        make_report(["A1", "B"], tmp_path / "report")
+    assert str(info.value) == (
+        "cannot rank results of different benchmark versions: A1 (v2), B (v1); "
+        "re-evaluate the older runs"
+    )
+    assert not (tmp_path / "report").exists()
+    # Equal versions rank, old or new alike.
+    set_benchmark_version(a1, 1)
+    set_benchmark_version(a2, 1)
+    rows = leaderboard_table([load_results(d) for d in (a1, a2, b)])
+    assert [(r.agent, r.benchmark_version) for r in rows] == [("A", 1), ("B", 1)]
+    files = make_report([a1, a2, b], tmp_path / "report")
+    assert "Benchmark version v1." in files.markdown.read_text()
+
+
 def test_make_report_writes_the_files(tmp_path):
     seen = []
     files = make_report(write_agents(tmp_path), tmp_path / "report", route_map_fn=seen.append)
@@ -108,6 +153,7 @@ def test_make_report_writes_the_files(tmp_path):
         data = png.read_bytes()
         assert data[:8] == PNG_MAGIC and len(data) > 5000
     md = files.markdown.read_text()
+    assert f"Benchmark version v{BENCHMARK_VERSION}." in md
     assert "| Agent | Seeds | DS % ↑ | RC % ↑ | IS ↑ | Coll. pedestrian /km ↓" in md
     a_line = next(line for line in md.splitlines() if line.startswith("| A |"))
     # per-seed RC = (100 + rc) / 2 = 70, 75, 80; vehicle collisions/km = mean(1/1.4, 1/1.5, 1/1.6).

@@ -8,10 +8,12 @@ import re
 import numpy as np
 import pytest
 
+from pcsg_bench.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.leaderboard import metrics as m
 from pcsg_bench.leaderboard.results import (
     LB_LABELS,
     Event,
+    InconsistentScoresError,
     OtherActor,
     RouteRecord,
     blocked_message,
@@ -360,6 +362,7 @@ def test_per_seed_and_aggregated_blocks():
         "env_id": "PCSGUrban-v0",
         "package_version": "9.9.9",
         "metrics_version": m.METRICS_VERSION,
+        "benchmark_version": BENCHMARK_VERSION,
         "seeds": [0, 1],
         "route_length": "dense route length [m]",
         "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
@@ -448,3 +451,179 @@ def test_agent_name_falls_back_to_folder_for_plain_lb10_files(tmp_path):
     (folder / "results.json").write_text(json.dumps(data))
     doc = load_results(folder)
     assert doc.agent == "transfuser_run" and doc.suite == "mini" and doc.env_id == ""
+
+
+def tampered(path, edit) -> None:
+    """Write the suite records to ``path`` and apply ``edit`` to the raw document."""
+    data = build_results(suite_records(), suite="mini", agent="agent_a", env_id="e")
+    edit(data)
+    path.write_text(json.dumps(data))
+
+
+def test_tampered_penalty_is_rejected_on_load(tmp_path):
+    path = tmp_path / "results.json"
+
+    def cheat(data):  # forget record 1's collision and off-road, keeping DS = RC × P
+        s = data["_checkpoint"]["records"][1]["scores"]
+        s["score_penalty"], s["score_composed"] = 1.0, s["score_route"]
+
+    tampered(path, cheat)
+    # r1 seed 0: one vehicle collision (0.6) and 8 % off-road (0.92).
+    with pytest.raises(ValueError) as info:
+        load_results(path)
+    assert str(info.value) == (
+        f"{path}: record 1 (route 'r1', seed 0): score_penalty 1.0 does not match its "
+        "infractions (expected 0.552 ± 3e-05, its off-road % being rounded)"
+    )
+    assert isinstance(info.value, InconsistentScoresError)
+    with pytest.raises(InconsistentScoresError, match=r"record 1 \(route 'r1', seed 0\)"):
+        records_from_results(json.loads(path.read_text()))
+
+
+def test_tampered_driving_score_is_rejected_on_load(tmp_path):
+    path = tmp_path / "results.json"
+
+    def cheat(data):
+        data["_checkpoint"]["records"][0]["scores"]["score_composed"] = 100.0
+
+    tampered(path, cheat)
+    with pytest.raises(
+        ValueError,
+        match=r"results\.json: record 0 \(route 'r0', seed 0\): score_composed 100\.0 does not "
+        r"match max\(score_route × score_penalty, 0\) \(expected 70\)",
+    ):
+        load_results(path)
+
+    def cheat_both(data):  # a consistent-looking pair that still ignores the red light
+        s = data["_checkpoint"]["records"][0]["scores"]
+        s["score_penalty"], s["score_composed"] = 1.0, 100.0
+
+    tampered(path, cheat_both)
+    with pytest.raises(ValueError, match=r"score_penalty 1\.0 does not match .*expected 0\.7\)"):
+        load_results(path)
+
+
+def test_completed_needs_full_route_completion_and_offroad_pct_its_message(tmp_path):
+    path = tmp_path / "results.json"
+
+    def short_completed(data):
+        s = data["_checkpoint"]["records"][2]["scores"]
+        s["score_route"] = s["score_composed"] = 97.0
+
+    tampered(path, short_completed)
+    with pytest.raises(
+        ValueError, match=r"record 2 \(route 'r0', seed 1\): status 'Completed' needs score_route"
+    ):
+        load_results(path)
+
+    def hide_offroad(data):  # zero the off-road % and raise P to match, message kept
+        r = data["_checkpoint"]["records"][1]
+        r["outside_route_lanes_pct"] = 0.0
+        r["scores"]["score_penalty"] = 0.6
+        r["scores"]["score_composed"] = r["scores"]["score_route"] * 0.6
+
+    tampered(path, hide_offroad)
+    with pytest.raises(
+        ValueError, match=r"outside_route_lanes_pct 0\.0 does not match its off-road"
+    ):
+        load_results(path)
+
+
+def lb10_offroad_record(score_penalty: float) -> dict:
+    """A plain LB1.0 record: LB1.0 scores with the exact off-road % but writes it rounded."""
+    exact_pct = 17.2711
+    return {
+        "index": 0,
+        "route_id": "RouteScenario_3",
+        "status": "Completed",
+        "infractions": {
+            **{k: [] for k in m.INFRACTION_KEYS},
+            "red_light": [red_light_message(971, 341.25, 209.1, 0.104)],
+            "outside_route_lanes": [outside_lanes_message(9.0, exact_pct)],
+        },
+        "meta": {"duration_game": 60.0, "duration_system": 70.0, "route_length": 52.1},
+        "scores": {
+            "score_composed": 100.0 * score_penalty,
+            "score_penalty": score_penalty,
+            "score_route": 100.0,
+        },
+    }
+
+
+def test_consistent_plain_lb10_record_with_rounded_offroad_pct_loads():
+    exact = 0.7 * (1 - 17.2711 / 100)
+    r = RouteRecord.from_json(lb10_offroad_record(exact))
+    assert r.outside_route_lanes_pct == 17.27  # what the message says
+    assert r.scores.score_penalty == exact
+    with pytest.raises(
+        InconsistentScoresError,
+        match=r"record 0 \(route 'RouteScenario_3', seed 0\): score_penalty 0\.7 does not match "
+        r"its infractions \(expected 0\.57911 ± 3\.5e-05, its off-road % being rounded\)",
+    ):
+        RouteRecord.from_json(lb10_offroad_record(0.7))
+
+
+def test_round_trip_with_full_precision_floats_loads_exactly(tmp_path):
+    pl = {"id": 1, "type": "traffic.traffic_light"}
+    events = [make_event("red_light", t, (1.0, t), pl) for t in (1.0, 2.0, 3.0)]
+    events += [make_event("collisions_layout", 4.0, (0.3, 0.7), {"id": 9, "type": "static.prop"})]
+    recs = [
+        record(
+            0,
+            route_id="a",
+            rc=100.0 / 3.0,
+            completed=False,
+            events=events,
+            offroad_m=0.1,
+            offroad_pct=100.0 / 3.0,
+        ),
+        record(1, route_id="b", rc=99.5, completed=True, offroad_m=2.0, offroad_pct=0.004999),
+        record(
+            2,
+            route_id="c",
+            rc=12.345678901234567,
+            completed=False,
+            offroad_m=1e-3,
+            offroad_pct=1e-7,
+        ),
+    ]
+    path = write_results(tmp_path / "results.json", recs, suite="mini", agent="agent_a", env_id="e")
+    doc = load_results(path)
+    assert list(doc.records) == recs
+    assert [r.to_json() for r in doc.records] == [r.to_json() for r in recs]
+    assert doc.benchmark_version == BENCHMARK_VERSION
+    # Every record the project builds survives a JSON round trip, rounding edges included.
+    rng = np.random.default_rng(0)
+    kinds = ["collisions_pedestrian", "collisions_vehicle", "collisions_layout", "red_light"]
+    for i, pct in enumerate([0.125, 0.005, 99.995, 100.0, *rng.uniform(0, 100, 200)]):
+        other = {"id": 1, "type": "walker.pedestrian"}
+        evs = [make_event(kinds[j % 4], float(j), (0, 0), other) for j in range(i % 7)]
+        r = record(
+            i,
+            rc=float(rng.uniform(0, 100)),
+            completed=False,
+            events=evs,
+            offroad_m=1.0,
+            offroad_pct=float(pct),
+        )
+        assert RouteRecord.from_json(json.loads(json.dumps(r.to_json()))) == r
+
+
+def test_benchmark_version_is_written_and_read_back(tmp_path):
+    path = write_results(
+        tmp_path / "results.json", suite_records(), suite="mini", agent="agent_a", env_id="e"
+    )
+    data = json.loads(path.read_text())
+    assert data["meta"]["benchmark_version"] == BENCHMARK_VERSION == 2
+    assert load_results(path).benchmark_version == 2
+    del data["meta"]["benchmark_version"]  # files written before the field existed
+    path.write_text(json.dumps(data))
+    assert load_results(path).benchmark_version == 1
+    del data["meta"]  # a plain LB1.0 file
+    path.write_text(json.dumps(data))
+    assert load_results(path).benchmark_version == 1
+    for bad in ("2", 0, True, 1.5):
+        data["meta"] = {"benchmark_version": bad}
+        path.write_text(json.dumps(data))
+        with pytest.raises(ValueError, match=r"results\.json: meta\.benchmark_version must be"):
+            load_results(path)
