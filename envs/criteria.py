@@ -10,13 +10,18 @@ Implements, with LB1.0's constants (REFERENCE.md §Metrics):
   collision within 3 m of a registered one (forgotten once the ego is > 5 m away) and the same
   actor within 5 s.
 * **Red light**: the ego's rear segment (−0.8·half-length to −(half-length + 1) m behind the
-  centre, swept over the step) crosses the stop line of a red light on the ego's approach
-  (heading within 90°); each light counts once in a row.
-* **Stop sign**: the ego entered a stop zone (the last ``STOP_ZONE`` metres of the approach
-  lanes) and left it without ever going below 0.1 m/s.
-* **Off-road**: distance driven with the centre farther than ``lane_width / 2 + 1.3`` m from every
-  lane centre, or in a lane of the opposite direction outside junctions; reported in % of the
-  driven distance.
+  centre, swept over the step) crosses the *entry line* of a junction arm while its light is red,
+  heading into the junction; each light counts once in a row. The entry line is the stop line
+  extended over the whole width of the arm, sidewalks included (:class:`Approach`): a car cannot
+  run a light by driving at the curb, on the sidewalk or in the oncoming lane.
+* **Stop sign**: the ego's centre crossed the inner edge of a stop-controlled approach's *zone*
+  (the last ``stop_zone`` metres before the stop line and half a car length past it, over the
+  whole width of the arm) into the junction without having been below 0.1 m/s inside the zone.
+* **Off-road** (LB1.0's ``OutsideRouteLanesTest``): the ego is outside the lanes when its centre is
+  farther than ``lane_width / 2 + 1.3`` m from every lane centre, or in a lane of the opposite
+  direction outside junctions. Whenever the ego passes dense route points, the route metres it
+  advanced count towards the total and, if it is outside the lanes at that moment, towards the
+  off-road metres; the percentage is off-road / total route progress (not the odometer).
 * **Route deviation** (ends the route): the nearest of the next 6 dense points is >= 30 m away, or
   the distance driven while >= 15 m from the route exceeds 30 % of the route length.
 * **Agent blocked** (ends the route): speed < 0.1 m/s for more than 180 s.
@@ -115,15 +120,60 @@ class CriteriaConfig:
                 raise ValueError(f"CriteriaConfig.{name} must be positive")
 
 
-def _segments_intersect(p1, p2, q1, q2) -> bool:
-    """Whether segments p1-p2 and q1-q2 intersect (touching counts)."""
+@dataclass(frozen=True)
+class Approach:
+    """A junction arm seen by a driver heading into the junction, in the arm's own frame.
 
-    def orient(a, b, c) -> float:
-        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    ``along`` is the distance from the junction centre along the arm (the stop line is at
+    ``r_stop``), ``across`` the offset to the right of a driver heading in (the incoming lanes are
+    at ``0 … n_lanes × lane_width``, the oncoming ones at negative offsets). The checks span
+    ``|across| <= half_width``: both carriageways, parking strips and sidewalks.
 
-    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
-    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
-    return (d1 * d2 <= 0) and (d3 * d4 <= 0)
+    Attributes:
+        junction: Junction id.
+        arm: Arm name.
+        cx: Junction centre x [m].
+        cy: Junction centre y [m].
+        ux: x of the unit vector from the centre out along the arm.
+        uy: y of that vector.
+        r_stop: Distance from the centre to the stop line [m].
+        half_width: Half the width the checks cover: curb + sidewalk [m].
+    """
+
+    junction: int
+    arm: str
+    cx: float
+    cy: float
+    ux: float
+    uy: float
+    r_stop: float
+    half_width: float
+
+    @classmethod
+    def of(cls, town, junction: int, arm: str) -> Approach:
+        j = town.junctions[junction]
+        ux, uy = ARM_DIRECTIONS[arm]
+        half = j.arms[arm].curb + town.spec.sidewalk_width
+        return cls(junction, arm, j.center[0], j.center[1], ux, uy, j.r_stop, half)
+
+    def local(self, x: float, y: float) -> tuple[float, float]:
+        """``(along, across)`` of a world point."""
+        dx, dy = x - self.cx, y - self.cy
+        # The right of a driver heading in (along -u) is (-uy, ux).
+        return dx * self.ux + dy * self.uy, -dx * self.uy + dy * self.ux
+
+    def heading_in(self, yaw: float) -> bool:
+        """Whether a heading points into the junction (within 90° of the inward direction)."""
+        return math.cos(yaw) * self.ux + math.sin(yaw) * self.uy < 0.0
+
+    def crosses(self, p: tuple[float, float], q: tuple[float, float], r: float) -> bool:
+        """Whether the segment ``p → q`` crosses the line ``along = r`` inward, within the width."""
+        a0, c0 = self.local(*p)
+        a1, c1 = self.local(*q)
+        if not (a0 >= r > a1):
+            return False
+        f = (a0 - r) / (a0 - a1) if a0 != a1 else 0.0
+        return abs(c0 + f * (c1 - c0)) <= self.half_width
 
 
 def collision_key(kind: str) -> str:
@@ -162,8 +212,11 @@ class RouteCriteria:
         self._collisions: list[tuple[float, float]] = []
         self._last_actor: tuple[int, float] | None = None
         self._last_light: tuple[int, str] | None = None
-        self._stop_zone: tuple[int, str] | None = None
-        self._stop_served = False
+        self._stop_zone: tuple[int, str] | None = None  # the zone the ego is in
+        self._served_zone: tuple[int, str] | None = None  # the zone where it last stopped
+        self._prev_center: tuple[float, float] | None = None
+        self._approach_cache: dict[tuple[int, str], Approach] = {}
+        self.progress_m = 0.0  # route metres passed (OutsideRouteLanesTest's total)
         self._outside = False
         self._prev_tail: tuple[float, float] | None = None
         self._prev_odometer = world.ego.odometer
@@ -182,8 +235,8 @@ class RouteCriteria:
 
     @property
     def outside_pct(self) -> float:
-        """Off-road driving in % of the driven distance."""
-        return 100.0 * self.outside_m / self.driven if self.driven > 1e-6 else 0.0
+        """Route progress made outside the lanes, in % of the route progress (LB1.0)."""
+        return 100.0 * self.outside_m / self.progress_m if self.progress_m > 1e-9 else 0.0
 
     @property
     def route_completion_m(self) -> float:
@@ -211,9 +264,10 @@ class RouteCriteria:
         self._prev_odometer = ego.odometer
         self.driven += step_dist
         new += self._update_collisions(x, y)
-        new += self._update_red_light(ego)
-        new += self._update_stop(ego)
-        new += self._update_offroad(ego, x, y, step_dist)
+        approaches = self._approaches(x, y)
+        new += self._update_red_light(ego, approaches)
+        new += self._update_stop(ego, approaches)
+        new += self._update_offroad(ego, x, y)
         self._update_completion(x, y)
         # Route ends.
         goal = self._dense[-1]
@@ -240,11 +294,20 @@ class RouteCriteria:
 
     def _update_completion(self, x: float, y: float) -> None:
         n = len(self._dense)
+        before = self.index
         for i in range(self.index + 1, min(self.index + 1 + self.config.rc_window, n)):
             wx, wy = self._dense[i]
             fx, fy = self._fwd[i]
             if (x - wx) * fx + (y - wy) * fy > 0.0:
                 self.index = i
+        if self.index != before:
+            # OutsideRouteLanesTest: the route metres just passed count in the total, and in the
+            # off-road metres when the ego is outside its lanes (or in a wrong one) right now.
+            advanced = float(self.route.dense_s[self.index] - self.route.dense_s[before])
+            self.progress_m += advanced
+            if self._outside:
+                self.outside_m += advanced
+                self.counts["outside_route_lanes"] = 1
         self.route_completion = 100.0 * float(self.route.dense_s[self.index]) / self.route.length
 
     def _deviated(self, x: float, y: float, step_dist: float) -> bool:
@@ -280,7 +343,18 @@ class RouteCriteria:
             out.append(self._event(collision_key(kind), (x, y), {"id": aid, "type": type_id}))
         return out
 
-    def _update_red_light(self, ego) -> list[dict]:
+    def _approaches(self, x: float, y: float) -> list[Approach]:
+        """The junction arms whose stop line lies within ``red_light_distance`` + 20 m."""
+        out = []
+        for j, name, _arm in self.world.nearby_arms(x, y, self.config.red_light_distance + 20.0):
+            key = (j, name)
+            ap = self._approach_cache.get(key)
+            if ap is None:
+                ap = self._approach_cache[key] = Approach.of(self.town, j, name)
+            out.append(ap)
+        return out
+
+    def _update_red_light(self, ego, approaches: list[Approach]) -> list[dict]:
         hl = 0.5 * ego.LENGTH
         c, s = math.cos(ego.heading), math.sin(ego.heading)
         x, y = float(ego.position[0]), float(ego.position[1])
@@ -290,72 +364,73 @@ class RouteCriteria:
         self._prev_tail = tail_far
         out = []
         world = self.world
-        for j, name, arm in world.nearby_arms(x, y, self.config.red_light_distance + 20.0):
-            if arm.signal_head is None:
+        for ap in approaches:
+            j, name = ap.junction, ap.arm
+            if self.town.junctions[j].arms[name].signal_head is None:
                 continue
-            line = arm.stop_line
-            mid = line.mean(axis=0)
-            if math.hypot(mid[0] - x, mid[1] - y) > self.config.red_light_distance:
+            if (j, name) == self._last_light or not ap.heading_in(ego.heading):
                 continue
-            u = ARM_DIRECTIONS[name]
-            if -(c * u[0] + s * u[1]) <= 0.0:  # not heading into the junction from this arm
+            if not ap.crosses(prev, tail_close, ap.r_stop):
                 continue
             if world.signals.state(j, name, world.time) != RED:
                 continue
-            if (j, name) == self._last_light:
-                continue
-            if _segments_intersect(prev, tail_close, tuple(line[0]), tuple(line[1])):
-                self._last_light = (j, name)
-                light_id = 100000 + j * 10 + "ENWS".index(name)
-                out.append(
-                    self._event(
-                        "red_light", (x, y), {"id": light_id, "type": "traffic.traffic_light"}
-                    )
-                )
+            self._last_light = (j, name)
+            light_id = 100000 + j * 10 + "ENWS".index(name)
+            out.append(
+                self._event("red_light", (x, y), {"id": light_id, "type": "traffic.traffic_light"})
+            )
         return out
 
-    def stop_zone(self) -> tuple[int, str] | None:
-        """The stop-sign approach whose zone the ego is in, if any."""
-        info = self.town.lane_info
-        table = self.town.table
-        for hit in self.world.ego_lane_hits:
-            if abs(hit.lateral) > table.width[hit.lane] / 2:
+    def _stop_zone_of(self, ego, approaches: list[Approach]) -> Approach | None:
+        """The stop-controlled approach whose zone holds the ego's centre, heading in."""
+        x, y = float(ego.position[0]), float(ego.position[1])
+        inner = 0.5 * ego.LENGTH
+        for ap in approaches:
+            if not self.town.junctions[ap.junction].arms[ap.arm].stop_controlled:
                 continue
-            li = info[hit.lane]
-            if li.ends_at is not None:
-                j, arm = li.ends_at
-                if (
-                    self.town.junctions[j].arms[arm].stop_controlled
-                    and hit.s >= table.length[hit.lane] - self.config.stop_zone
-                ):
-                    return (j, arm)
-            elif li.kind == "connector" and hit.s <= 0.5 * self.world.ego.LENGTH:
-                arm = self.town.junctions[li.junction].arms[li.from_arm]
-                if arm.stop_controlled:
-                    return (li.junction, li.from_arm)
+            along, across = ap.local(x, y)
+            if (
+                ap.r_stop - inner <= along <= ap.r_stop + self.config.stop_zone
+                and abs(across) <= ap.half_width
+                and ap.heading_in(ego.heading)
+            ):
+                return ap
         return None
+
+    def stop_zone(self) -> tuple[int, str] | None:
+        """The stop-sign approach ``(junction, arm)`` whose zone the ego is in, if any."""
+        ego = self.world.ego
+        ap = self._stop_zone_of(
+            ego, self._approaches(float(ego.position[0]), float(ego.position[1]))
+        )
+        return None if ap is None else (ap.junction, ap.arm)
 
     @property
     def stop_pending(self) -> bool:
         """Whether the ego is inside a stop zone it has not served yet (the ``stop_sign`` label)."""
-        return self._stop_zone is not None and not self._stop_served
+        return self._stop_zone is not None and self._stop_zone != self._served_zone
 
-    def _update_stop(self, ego) -> list[dict]:
-        zone = self.stop_zone()
+    def _update_stop(self, ego, approaches: list[Approach]) -> list[dict]:
+        """Serve a stop zone below ``stop_speed``; entering the junction unserved is an infraction."""
+        x, y = float(ego.position[0]), float(ego.position[1])
+        prev = self._prev_center or (x, y)
+        self._prev_center = (x, y)
         out = []
-        if zone != self._stop_zone:
-            if self._stop_zone is not None and not self._stop_served:
-                j, arm = self._stop_zone
-                stop_id = 200000 + j * 10 + "ENWS".index(arm)
-                out.append(
-                    self._event(
-                        "stop_infraction", ego.position, {"id": stop_id, "type": "traffic.stop"}
-                    )
-                )
-            self._stop_zone = zone
-            self._stop_served = False
-        if zone is not None and ego.speed < self.config.stop_speed:
-            self._stop_served = True
+        inner = 0.5 * ego.LENGTH
+        for ap in approaches:
+            if not self.town.junctions[ap.junction].arms[ap.arm].stop_controlled:
+                continue
+            if not (ap.heading_in(ego.heading) and ap.crosses(prev, (x, y), ap.r_stop - inner)):
+                continue
+            if self._served_zone != (ap.junction, ap.arm):
+                stop_id = 200000 + ap.junction * 10 + "ENWS".index(ap.arm)
+                other = {"id": stop_id, "type": "traffic.stop"}
+                out.append(self._event("stop_infraction", (x, y), other))
+            self._served_zone = None
+        zone = self._stop_zone_of(ego, approaches)
+        self._stop_zone = None if zone is None else (zone.junction, zone.arm)
+        if self._stop_zone is not None and ego.speed < self.config.stop_speed:
+            self._served_zone = self._stop_zone
         return out
 
     def is_outside(self, ego) -> tuple[bool, bool]:
@@ -373,19 +448,16 @@ class RouteCriteria:
         d = abs((ego.heading - h.heading + math.pi) % (2 * math.pi) - math.pi)
         return False, d > math.pi / 2
 
-    def _update_offroad(self, ego, x: float, y: float, step_dist: float) -> list[dict]:
+    def _update_offroad(self, ego, x: float, y: float) -> list[dict]:
+        """Whether the ego is outside its lanes now (the metres are counted by route progress)."""
         outside, wrong = self.is_outside(ego)
         bad = outside or wrong
         out = []
-        if bad:
-            self.outside_m += step_dist
-            if not self._outside:
-                ev = make_event("outside_route_lanes", self.world.time, (x, y)).to_json()
-                self.events.append(ev)
-                out.append(ev)
+        if bad and not self._outside:
+            ev = make_event("outside_route_lanes", self.world.time, (x, y)).to_json()
+            self.events.append(ev)
+            out.append(ev)
         self._outside = bad
-        if self.outside_m > 0:
-            self.counts["outside_route_lanes"] = 1
         return out
 
     def summary(self) -> dict:

@@ -1,5 +1,7 @@
 """Leaderboard criteria: scripted egos commit each infraction exactly once; routes end right."""
 
+import math
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -7,8 +9,12 @@ import pytest
 import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
 from pcsg_bench.envs.criteria import RouteCriteria, RouteStatus
-from pcsg_bench.envs.signals import RED
-from tests.conftest import force_signal
+from pcsg_bench.envs.pedestrians import PedestrianConfig
+from pcsg_bench.envs.routes import RouteSpec, build_route
+from pcsg_bench.envs.signals import GREEN, RED
+from pcsg_bench.envs.traffic import TrafficConfig
+from pcsg_bench.envs.world import World, WorldConfig
+from tests.conftest import center_junction, force_signal, tiny_town
 
 
 def make_env(route: str):
@@ -170,3 +176,140 @@ def test_collision_deduplication():
     world.time += 10.0
     world.ego_collisions = [(a, "pedestrian", "walker.pedestrian")]
     assert [e["type"] for e in crit._update_collisions(20.0, 0.0)] == ["collisions_pedestrian"]
+
+
+# ------------------------------------------------------------------ whole-approach sweeps
+def _straight_route(town, junction, arm: str, before: float):
+    """A route entering ``junction`` from ``arm`` ``before`` m ahead of the stop line, straight."""
+    lane = junction.arms[arm].in_lanes[-1]  # the curb lane
+    info = town.lane_info[lane]
+    road = town.roads[info.road]
+    s = road.length - before if info.direction == 0 else before
+    spec = RouteSpec("sweep", town.name, start=(info.road, info.direction, 0, s), turns="S")
+    return build_route(town, spec)
+
+
+def _sweep_world(town):
+    cfg = WorldConfig(
+        traffic=TrafficConfig(vehicle_density=0.0), pedestrians=PedestrianConfig(density=0.0)
+    )
+    world = World(town, cfg, seed=0)
+    # No lamp posts or sign posts: this is about the criteria, and a car on the sidewalk would
+    # otherwise (rightly) stop at the first post.
+    world.layout = []
+    world._layout_grid = {}
+    return world
+
+
+def _drive_offset(world, route, offset: float, speed: float, stop_for: float = 0.0):
+    """Drive straight through the route's junction ``offset`` m left of the lane centre at a
+    constant ``speed``; with ``stop_for`` > 0, stand that long 3 m before the stop line first.
+    Returns every event."""
+    x0, y0 = route.dense[0]
+    h = float(route.dense_heading[0])
+    lx, ly = -math.sin(h), math.cos(h)
+    world.spawn_ego(route.lanes[0], route.spans[0][0], speed=speed)
+    ego = world.ego
+    ego.position[:] = (x0 + offset * lx, y0 + offset * ly)
+    world.ego_lane_hits = world.town.table.locate(x0 + offset * lx, y0 + offset * ly, 4.5)
+    criteria = RouteCriteria(route, world)
+    j = world.town.junctions[route.junctions[0][0]]
+    line = float(route.dense_s[route.junction_spans()[0][0]])
+    events, stood = [], 0.0
+    for _ in range(3000):
+        rx, ry = ego.rear_axle
+        along = (rx - x0) * math.cos(h) + (ry - y0) * math.sin(h)
+        look = max(8.0, 1.2 * ego.speed)
+        ax = x0 + (along + look) * math.cos(h) + offset * lx
+        ay = y0 + (along + look) * math.sin(h) + offset * ly
+        alpha = (math.atan2(ay - ry, ax - rx) - ego.heading + math.pi) % (2 * math.pi) - math.pi
+        wheel = math.atan(2.0 * ego.spec.wheelbase * math.sin(alpha) / look)
+        steer = float(np.clip(-wheel / math.radians(ego.spec.max_wheel_angle_deg), -1, 1))
+        target = speed
+        if stop_for > 0 and stood < stop_for and along + ego.spec.rear_axle_offset > line - 6.0:
+            target = 0.0
+            stood += world.dt if ego.speed < 0.05 else 0.0
+        err = target - ego.speed
+        throttle = float(np.clip(0.5 + err, 0, 1)) if target > 0 else 0.0
+        brake = float(np.clip(-err, 0, 1)) if target == 0 or err < -0.5 else 0.0
+        world.step((steer, throttle, brake))
+        events += criteria.update()
+        if math.hypot(ego.position[0] - j.center[0], ego.position[1] - j.center[1]) > 25.0 and (
+            along > line
+        ):
+            break
+    return events
+
+
+@pytest.mark.parametrize("speed", [3.0, 8.0, 14.0, 20.0])
+def test_every_red_light_crossing_counts_once_whatever_the_offset(speed):
+    town = tiny_town("signal", seed=3)
+    junction = center_junction(town)
+    for offset in (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0):
+        world = _sweep_world(town)
+        route = _straight_route(town, junction, "W", before=35.0)
+        force_signal(world, junction.id, "W", RED, hold=35.0 / speed + 8.0)
+        events = _drive_offset(world, route, offset, speed)
+        kinds = [e["type"] for e in events]
+        assert kinds.count("red_light") == 1, (offset, speed, kinds)
+        assert "stop_infraction" not in kinds
+
+
+def test_no_red_light_on_green_whatever_the_offset():
+    town = tiny_town("signal", seed=3)
+    junction = center_junction(town)
+    for offset in (-3.0, 0.0, 3.0):
+        world = _sweep_world(town)
+        route = _straight_route(town, junction, "W", before=35.0)
+        force_signal(world, junction.id, "W", GREEN, hold=15.0)
+        kinds = [e["type"] for e in _drive_offset(world, route, offset, 8.0)]
+        assert "red_light" not in kinds, (offset, kinds)
+
+
+@pytest.mark.parametrize("speed", [3.0, 8.0, 14.0, 20.0])
+def test_every_unserved_stop_counts_once_whatever_the_offset(speed):
+    town = tiny_town("all_way_stop", seed=3)
+    junction = center_junction(town)
+    for offset in (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0):
+        world = _sweep_world(town)
+        route = _straight_route(town, junction, "W", before=35.0)
+        kinds = [e["type"] for e in _drive_offset(world, route, offset, speed)]
+        assert kinds.count("stop_infraction") == 1, (offset, speed, kinds)
+        assert "red_light" not in kinds
+
+
+def test_a_full_stop_in_the_zone_serves_the_sign_whatever_the_offset():
+    town = tiny_town("all_way_stop", seed=3)
+    junction = center_junction(town)
+    for offset in (-3.0, -1.0, 0.0, 2.0, 3.0):
+        world = _sweep_world(town)
+        route = _straight_route(town, junction, "W", before=35.0)
+        kinds = [e["type"] for e in _drive_offset(world, route, offset, 6.0, stop_for=1.0)]
+        assert "stop_infraction" not in kinds, (offset, kinds)
+
+
+def test_off_road_percentage_is_route_progress_outside_the_lanes():
+    """Known answer: outside the lanes for exactly the route metres 40-70 of the first 100."""
+    env = make_env("smoke/stop-right")
+    env.reset(seed=0)
+    crit = env.criteria
+    route = env.route
+    outside = {"now": False}
+    crit.is_outside = lambda ego: (outside["now"], False)  # the lane test is tested elsewhere
+    ego = env.world.ego
+    for i in range(1, 101):
+        # Teleport along the route: the ego passes dense point i each step.
+        ego.position[:] = route.dense[i] + 0.01 * np.array(
+            [math.cos(route.dense_heading[i]), math.sin(route.dense_heading[i])]
+        )
+        ego.heading = float(route.dense_heading[i])
+        outside["now"] = 40 < i <= 70
+        crit.update()
+    assert crit.progress_m == pytest.approx(float(route.dense_s[100]))
+    assert crit.outside_m == pytest.approx(float(route.dense_s[70] - route.dense_s[40]))
+    assert crit.outside_pct == pytest.approx(100.0 * crit.outside_m / crit.progress_m)
+    # Standing still off-road adds nothing: the measure is route progress, not the odometer.
+    outside["now"] = True
+    for _ in range(20):
+        crit.update()
+    assert crit.outside_m == pytest.approx(float(route.dense_s[70] - route.dense_s[40]))
