@@ -87,6 +87,9 @@ class BackgroundVehicle(IDMVehicle):
         self.crashed_until = -1.0
         self.accel = 0.0
         self.lane_change_cooldown = 0.0
+        self.static_wait_since: float | None = None  # standing behind a static obstacle since [s]
+        # The lane change in progress: (lane left, target lane, lateral shift, connector before).
+        self.lane_change_undo: tuple[int, int, float, int | None] | None = None
         self.ignores_rules = (
             False  # scenario vehicles: no lights, signs or yielding, blind to the ego
         )

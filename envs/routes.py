@@ -15,6 +15,7 @@ into a :class:`Route` on its town.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -95,6 +96,84 @@ class RouteSpec:
             raise ValueError(f"RouteSpec {self.route_id!r}: end_s must be positive")
         if not 0 < self.min_length <= self.max_length:
             raise ValueError(f"RouteSpec {self.route_id!r}: need 0 < min_length <= max_length")
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable form, every field (:meth:`from_dict` gives the spec back)."""
+        return {
+            "route_id": self.route_id,
+            "town": self.town,
+            "start": None if self.start is None else list(self.start),
+            "turns": self.turns,
+            "end_s": self.end_s,
+            "seed": self.seed,
+            "min_length": self.min_length,
+            "max_length": self.max_length,
+            "scenarios": [dict(sc) for sc in self.scenarios],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RouteSpec:
+        """The spec of a :meth:`to_dict` dict (e.g. read back from JSON).
+
+        ``route_id`` and ``town`` are required, other keys take their defaults; ``start``
+        becomes a tuple, each scenario a new dict.
+
+        Raises:
+            ValueError: Not a dict, a missing or unknown key, a value of the wrong type, or a
+                spec that fails validation (one line).
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"a route spec must be a JSON object, got {type(data).__name__}")
+        rid = data.get("route_id")
+        # Worded as __post_init__'s messages, which follow for the checks it does.
+        name = f"RouteSpec {rid!r}" if isinstance(rid, str) else "RouteSpec"
+        unknown = sorted(set(data) - _ROUTE_SPEC_KEYS)
+        if unknown:
+            raise ValueError(f"{name}: unknown keys {unknown}")
+        for key in ("route_id", "town"):
+            if not isinstance(data.get(key), str) or not data[key]:
+                raise ValueError(f"{name}: {key!r} must be a non-empty string")
+        start = data.get("start")
+        if start is not None:
+            if not (
+                isinstance(start, (list, tuple))
+                and len(start) == 4
+                and all(_is_int(v) for v in start[:3])
+                and _is_number(start[3])
+            ):
+                raise ValueError(
+                    f"{name}: 'start' must be [road, direction, lane, s], got {start!r}"
+                )
+            start = (int(start[0]), int(start[1]), int(start[2]), start[3])
+        seed = data.get("seed")
+        if seed is not None and not _is_int(seed):
+            raise ValueError(f"{name}: 'seed' must be an integer or null, got {seed!r}")
+        if not isinstance(data.get("turns", ""), str):
+            raise ValueError(f"{name}: 'turns' must be a string of L, R and S")
+        for key in ("end_s", "min_length", "max_length"):
+            if key in data and not _is_number(data[key]):
+                raise ValueError(f"{name}: {key!r} must be a number, got {data[key]!r}")
+        scenarios = data.get("scenarios", [])
+        if not isinstance(scenarios, (list, tuple)) or not all(
+            isinstance(sc, dict) for sc in scenarios
+        ):
+            raise ValueError(f"{name}: 'scenarios' must be a list of objects")
+        values = {k: v for k, v in data.items() if k not in ("start", "scenarios")}
+        return cls(**values, start=start, scenarios=tuple(dict(sc) for sc in scenarios))
+
+
+_ROUTE_SPEC_KEYS = frozenset(
+    ("route_id", "town", "start", "turns", "end_s", "seed", "min_length", "max_length", "scenarios")
+)
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: object) -> bool:
+    """A finite int or float (bools are ints in Python but not numbers here)."""
+    return (_is_int(value) or isinstance(value, float)) and math.isfinite(value)
 
 
 @dataclass

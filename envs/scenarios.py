@@ -204,10 +204,18 @@ class ScenarioRunner:
 
     # ------------------------------------------------------------------------- S3
     def _crossing_geometry(self, s_route: float) -> tuple[float, float, float, float, float]:
-        """Pose on the route and the lateral distances to its right and left curbs."""
+        """Pose on the centre of the route's lane and the lateral distances to its curbs.
+
+        The lane's own centre, not the dense route point: during a lane change the route runs
+        between two lanes, and the curbs are where they are.
+        """
         world = self.world
         x, y, h, i = _route_pose(self.route, s_route)
         lane = int(self.route.dense_lane[i])
+        table = world.town.table
+        hit = next((t for t in table.locate(x, y, max_lateral=4.0) if t.lane == lane), None)
+        if hit is not None:
+            x, y, h = table.pose(lane, hit.s)
         info = world.town.lane_info[lane]
         w = world.town.table.width[lane]
         curb = world.town.roads[info.road].curb if info.road >= 0 else w

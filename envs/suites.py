@@ -9,16 +9,27 @@ Built in:
 
 Register your own with :func:`register_suite`; the evaluation suites of the leaderboard
 (``town05-long-like``, ``town05-short-like``) are registered by :mod:`pcsg_bench.leaderboard`.
+A suite file (:mod:`pcsg_bench.envs.suite_files`) is accepted wherever a suite name is: its path
+loads it, registers its town and its suite, and returns it.
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 from pcsg_bench.envs.routes import Route, RouteSpec, build_route
 from pcsg_bench.envs.towns import TRAINING_TOWNS, get_town
 
-__all__ = ["RouteSuite", "get_route", "get_suite", "list_suites", "register_suite"]
+__all__ = [
+    "RouteSuite",
+    "get_route",
+    "get_suite",
+    "is_suite_path",
+    "list_suites",
+    "register_suite",
+]
 
 
 @dataclass(frozen=True)
@@ -91,17 +102,64 @@ def register_suite(suite: RouteSuite, overwrite: bool = False) -> None:
     _SUITES[suite.name] = suite
 
 
-def get_suite(name: str) -> RouteSuite:
-    """A registered suite by name.
+def is_suite_path(name: str | os.PathLike[str]) -> bool:
+    """Whether ``name`` means a suite file: it ends in ``.json`` or is an existing file."""
+    text = os.fspath(name)
+    return text.endswith(".json") or os.path.isfile(text)
+
+
+def get_suite(name: str | os.PathLike[str]) -> RouteSuite:
+    """A registered suite by name, or the suite of a suite file by path.
+
+    A registered name wins over a file of the same name. A suite file is read once per process
+    (by resolved path); loading registers its town (:func:`~pcsg_bench.envs.towns.register_town`)
+    and its suite under the file's suite name, so worker processes that get the path load the
+    same suite.
 
     Raises:
-        ValueError: Unknown name (the message lists the registered suites).
+        ValueError: Unknown name (the message lists the registered suites), a bad suite file,
+            or a file whose town or suite name is taken by a different one.
+        FileNotFoundError: A ``.json`` path that does not exist.
     """
     _ensure_leaderboard_suites()
+    key = os.fspath(name)
+    hit = _SUITES.get(key)
+    if hit is not None:
+        return hit
+    if is_suite_path(key):
+        return _load_suite_file(key)
+    raise ValueError(
+        f"unknown route suite {key!r}; valid suites: {sorted(_SUITES)} (or a suite file .json)"
+    )
+
+
+_FILE_SUITES: dict[Path, RouteSuite] = {}
+
+
+def _load_suite_file(path: str) -> RouteSuite:
+    resolved = Path(path).resolve()
+    hit = _FILE_SUITES.get(resolved)
+    if hit is not None:
+        return hit
+    # Imported here: the file format builds on RouteSuite, defined above.
+    from pcsg_bench.envs.suite_files import load_suite_file
+    from pcsg_bench.envs.towns import register_town
+
+    generated = load_suite_file(path)
+    suite = generated.suite
     try:
-        return _SUITES[name]
-    except KeyError:
-        raise ValueError(f"unknown route suite {name!r}; valid suites: {sorted(_SUITES)}") from None
+        register_town(generated.town)
+    except ValueError as exc:
+        raise ValueError(f"suite file {path}: {exc}") from None
+    current = _SUITES.get(suite.name)
+    if current is not None and current != suite:
+        raise ValueError(
+            f"suite file {path}: a different route suite named {suite.name!r} is already "
+            "registered (rename the suite in the file)"
+        )
+    _SUITES[suite.name] = suite
+    _FILE_SUITES[resolved] = suite
+    return suite
 
 
 def list_suites() -> list[RouteSuite]:

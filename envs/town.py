@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 from highway_env.road.lane import AbstractLane, LineType, StraightLane
@@ -161,8 +161,49 @@ class TownSpec:
             raise ValueError("TownSpec building heights must be positive and ordered")
 
     def to_dict(self) -> dict:
-        """JSON-serialisable form."""
+        """JSON-serialisable form (:meth:`from_dict` gives the spec back)."""
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TownSpec:
+        """The spec of a :meth:`to_dict` dict (e.g. read back from JSON).
+
+        Missing keys take their defaults; lists become tuples (``control_weights``).
+
+        Raises:
+            ValueError: Not a dict, an unknown key, a value of the wrong type, or a spec that
+                fails validation (one line naming the field).
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"a town spec must be a JSON object, got {type(data).__name__}")
+        known = {f.name: f for f in fields(cls)}
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ValueError(f"unknown town spec keys {unknown}")
+        values = {}
+        for key, value in data.items():
+            # Annotations are strings (postponed evaluation): "int", "float", "bool", ...
+            kind = known[key].type
+            if kind == "str":
+                ok = isinstance(value, str)
+            elif kind == "bool":
+                ok = isinstance(value, bool)
+            elif kind == "int":
+                ok = isinstance(value, int) and not isinstance(value, bool)
+            elif kind == "float":
+                ok = _is_number(value)
+            else:  # control_weights: a sequence of numbers
+                ok = isinstance(value, (list, tuple)) and all(_is_number(v) for v in value)
+                value = tuple(value) if ok else value
+            if not ok:
+                raise ValueError(f"town spec {key!r} has the wrong type: {value!r}")
+            values[key] = value
+        return cls(**values)
+
+
+def _is_number(value: object) -> bool:
+    """A finite int or float (JSON numbers; bools are ints in Python but not numbers here)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass
@@ -589,8 +630,14 @@ class _Builder:
         if s.require_all_controls:
             missing = [c for c in CONTROL_KINDS if c not in controls]
             order = rng.permutation(len(nodes))
-            for c, k in zip(missing, order, strict=False):
-                controls[k] = c
+            # A missing control goes to a junction whose control occurs elsewhere too: taking
+            # a town's only junction of a kind would lose that kind. With the same draw, towns
+            # that had every control this way before are unchanged.
+            for k in order:
+                if not missing:
+                    break
+                if controls.count(controls[k]) > 1:
+                    controls[k] = missing.pop(0)
         for jid, (n, control) in enumerate(zip(nodes, controls, strict=True)):
             arms_n = self.neighbours(n)
             nv, cv = self.street_lanes(n, "N")

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle
+from pcsg_bench.envs.contacts import Footprint, footprint, penetration
 from pcsg_bench.envs.signals import RED, YELLOW
 from pcsg_bench.envs.town import CCW_NEXT, OPPOSITE, Conflict
 
@@ -64,6 +65,10 @@ class TrafficConfig:
         gap_margin: Extra time a yielding vehicle leaves before a priority vehicle arrives [s].
         turn_left_prob: Probability of turning left at a junction (when possible).
         turn_right_prob: Probability of turning right at a junction (when possible).
+        static_pass_range: A static obstacle this close ahead in the lane makes a vehicle move to
+            a free neighbour lane, however slow it is [m].
+        static_patience: A vehicle standing behind a static obstacle for longer than this (no
+            neighbour lane, or never a gap) is removed [s]; nothing waits behind one for ever.
     """
 
     vehicle_density: float = 4.5  # ≈ 120 vehicles over town05-like's 26 km of lane (LB1.0's Town05)
@@ -81,6 +86,8 @@ class TrafficConfig:
     gap_margin: float = 1.5
     turn_left_prob: float = 0.25
     turn_right_prob: float = 0.25
+    static_pass_range: float = 40.0
+    static_patience: float = 40.0
 
     def __post_init__(self) -> None:
         if self.vehicle_density < 0:
@@ -99,6 +106,8 @@ class TrafficConfig:
             or self.turn_left_prob + self.turn_right_prob > 1
         ):
             raise ValueError("TrafficConfig turn probabilities must be >= 0 and sum to <= 1")
+        if self.static_pass_range <= 0 or self.static_patience <= 0:
+            raise ValueError("TrafficConfig static_pass_range and static_patience must be > 0")
 
 
 class _Entry:
@@ -137,6 +146,8 @@ class TrafficManager:
         self.red_light_runs = 0
         self.scripted_red_light_runs = 0  # scenario vehicles (S7-S9) running red on purpose
         self.reverse_events = 0
+        self.max_static_wait = 0.0  # longest time a vehicle stood behind a static obstacle [s]
+        self.static_removals = 0  # vehicles removed after static_patience behind an obstacle
         self.buckets: dict[int, list[_Entry]] = {}
         self.static_entries: dict[int, list[_Entry]] = {}
         self.lane_vmax = [self._lane_vmax(u) for u in range(len(self.info))]
@@ -349,13 +360,55 @@ class TrafficManager:
             if v.speed < 0 or (v0 > 0 and v.speed > v0 + 10 * dt):
                 self.reverse_events += 1
             self._advance_lanes(v, t)
+            lateral, prev_lane = v.lateral, v.prev_lane
             self._update_lateral(v, dt)
-            x, y, h = self.table.pose(v.lane_uid, v.s, v.lateral)
-            if v.lateral != v.lateral_target and v.speed > 0.5:
-                h += math.atan2(math.copysign(1.0, v.lateral_target - v.lateral), v.speed)
+            x, y, h = self._pose(v)
+            if v.lateral != lateral and self._side_blocked(v, x, y, h):
+                # Sliding over would touch someone beside it: give the lane change up.
+                v.lateral, v.prev_lane = lateral, prev_lane
+                self._abort_lane_change(v)
+                x, y, h = self._pose(v)
             v.set_pose(x, y, h)
             v.lane_index = self.info[v.lane_uid].index
             v.lane = self.town.lanes[v.lane_uid]
+
+    def _abort_lane_change(self, v: BackgroundVehicle) -> None:
+        """Back to the lane a vehicle was leaving (it steers back in; it may try again later)."""
+        undo = v.lane_change_undo
+        if undo is None or v.prev_lane != undo[0] or v.lane_uid != undo[1]:
+            return  # already past the lane it left: nothing to go back to
+        old, target, shift, connector = undo
+        v.s = v.s * self.table.length[old] / max(self.table.length[target], 1e-6)
+        v.lane_uid = old
+        v.lateral -= shift
+        v.lateral_target = 0.0
+        v.prev_lane = target  # it still overlaps the target lane until it is back
+        v.next_connector = connector
+        v.lane_change_undo = None
+        v.lane_change_cooldown = 4.0
+
+    def _pose(self, v: BackgroundVehicle) -> tuple[float, float, float]:
+        """World pose of a vehicle from its lane coordinates (yawed while changing lanes)."""
+        x, y, h = self.table.pose(v.lane_uid, v.s, v.lateral)
+        if v.lateral != v.lateral_target and v.speed > 0.5:
+            h += math.atan2(math.copysign(1.0, v.lateral_target - v.lateral), v.speed)
+        return x, y, h
+
+    def _side_blocked(self, v: BackgroundVehicle, x: float, y: float, h: float) -> bool:
+        """Whether a vehicle at this pose would overlap the ego or another vehicle."""
+        me = Footprint(x, y, h, v.half_length, 0.5 * v.WIDTH)
+        reach = v.diagonal
+        ego = self.world.ego
+        others = [ego] if ego is not None else []
+        others += [u for u in self.vehicles if u is not v]
+        for u in others:
+            if abs(u.position[0] - x) > reach + 0.5 * u.diagonal:
+                continue
+            if abs(u.position[1] - y) > reach + 0.5 * u.diagonal:
+                continue
+            if penetration(me, footprint(u)).depth > 0.0:
+                return True
+        return False
 
     def _update_lateral(self, v: BackgroundVehicle, dt: float) -> None:
         if v.lateral == v.lateral_target:
@@ -401,7 +454,14 @@ class TrafficManager:
                 return
             v.s -= length[cur]
             v.lane_uid = nxt
-            v.prev_lane = None
+            v.lane_change_undo = None
+            if v.prev_lane is not None and info.kind == "road" and info.ends_at is None:
+                # Mid lane change onto the next piece of the road: it still straddles the piece
+                # that continues the lane it is leaving.
+                old = self.info[v.prev_lane].successors
+                v.prev_lane = old[0] if len(old) == 1 else None
+            else:
+                v.prev_lane = None
             if info.kind == "connector":
                 v.ignores_rules = (
                     False  # a scenario's rule breaker is back to normal after its junction
@@ -462,8 +522,31 @@ class TrafficManager:
                 a, self._idm(speed, v0, stop - front - v.STOP_GAP + 0.05, 0.0, 0.05, headway=0.6)
             )
         # Lane changes (decided here, executed immediately; the lateral motion follows).
-        self._lane_change(v, lanes, offsets, gap, v_lead, t, dt)
+        static = self._static_gap(lanes, offsets, front)
+        self._track_static_wait(v, static, gap, t)
+        self._lane_change(v, lanes, offsets, gap, v_lead, t, dt, static)
         return max(a, -BackgroundVehicle.MAX_DECEL)
+
+    def _static_gap(self, lanes: list[int], offsets: list[float], front: float) -> float:
+        """Gap from a front to the first static obstacle ahead on the path (INF: none in range)."""
+        reach = self.config.static_pass_range
+        for lane, off in zip(lanes, offsets, strict=True):
+            if off - front > reach:
+                break
+            for e in self.static_entries.get(lane, ()):
+                gap = off + e.rear - front
+                if gap > -0.5:
+                    return gap if gap <= reach else INF
+        return INF
+
+    def _track_static_wait(self, v: BackgroundVehicle, static: float, gap: float, t: float) -> None:
+        """Time a vehicle has stood with a static obstacle as its leader (for the patience rule)."""
+        if v.speed < 0.5 and static < INF and gap >= static - 0.5 and static < 10.0:
+            if v.static_wait_since is None:
+                v.static_wait_since = t
+            self.max_static_wait = max(self.max_static_wait, t - v.static_wait_since)
+        else:
+            v.static_wait_since = None
 
     def _leader(
         self,
@@ -849,6 +932,8 @@ class TrafficManager:
             # Entry order (time, id) is a strict total order: simultaneous entries still rank.
             earlier = u_entered is not None and (u_entered, u.actor_id) < (entered, v.actor_id)
             if u is self.world.ego:
+                if not in_zone and u.speed < 0.3:
+                    continue  # a standing ego outside the zone is letting us through
                 earlier = True  # the ego is not part of the reservation order: never cut it off
             if not (in_zone or earlier):
                 continue
@@ -872,6 +957,7 @@ class TrafficManager:
         v_lead: float,
         t: float,
         dt: float,
+        static: float = INF,
     ) -> None:
         if v.lane_change_cooldown > 0:
             v.lane_change_cooldown -= dt
@@ -895,7 +981,14 @@ class TrafficManager:
             and remaining_road > 20.0 + 4.0 * v.speed
         ):
             target = li.left if self.info[c].lane_pos < li.lane_pos else li.right
-        # Discretionary: pass a blocked lane (obstacle, cyclist, stopped vehicle) far from a junction.
+        # A static obstacle is the leader: move to a free neighbour lane, even from a standstill
+        # right behind it (it will never move; CARLA's S1 traffic goes around too).
+        elif static < INF and gap >= static - 0.5 and remaining_road > 15.0:
+            for side in (li.left, li.right):
+                if side is not None and self._lane_is_better(side, v, static):
+                    target = side
+                    break
+        # Discretionary: pass a blocked lane (cyclist, stopped vehicle) far from a junction.
         elif 5.0 + v.speed < gap < 30.0 and v_lead < 0.6 * v.target_speed and remaining_road > 40.0:
             for side in (li.left, li.right):
                 if side is not None and self._lane_is_better(side, v, gap):
@@ -905,6 +998,7 @@ class TrafficManager:
             return
         lat_sign = 1.0 if target == li.right else -1.0  # the old lane lies to the target's left
         s_new = v.s * self.table.length[target] / max(self.table.length[v.lane_uid], 1e-6)
+        v.lane_change_undo = (v.lane_uid, target, lat_sign * self.table.width[target], c)
         v.prev_lane = v.lane_uid
         v.lane_uid = target
         v.s = s_new
@@ -977,11 +1071,14 @@ class TrafficManager:
             return
         ex, ey = center
         limit = (c.radius + c.despawn_margin) ** 2
+        t = self.world.time
         for v in list(self.vehicles):
             dx, dy = v.position[0] - ex, v.position[1] - ey
             if dx * dx + dy * dy > limit:
                 self.remove_vehicle(v)
-        t = self.world.time
+            elif v.static_wait_since is not None and t - v.static_wait_since > c.static_patience:
+                self.remove_vehicle(v)  # no way around the obstacle: leave instead of a jam
+                self.static_removals += 1
         if initial or t - self._spawn_budget_t >= 1.0:
             self._spawn_budget_t = t
             gx = self.table.gx[self._road_samples] - ex

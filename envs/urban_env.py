@@ -55,7 +55,8 @@ class UrbanEnvConfig:
     """Everything that defines a ``PCSGUrban-v0`` episode (the ``gym.make`` keyword arguments).
 
     Attributes:
-        suite: Route suite name (``training``, ``smoke``, ``town05-long-like``, ...).
+        suite: Route suite name (``training``, ``smoke``, ``town05-long-like``, ...) or the
+            path of a suite file (``heldout.json``, see :mod:`pcsg_bench.envs.suite_files`).
         route: Route index or id in the suite; ``None`` draws one per reset from the reset seed.
         town: Only draw routes of this town (``None``: all towns of the suite).
         vehicle_density: Background vehicles per km of lane around the ego (``None``: default).

@@ -30,11 +30,14 @@ import numpy as np
 
 from pcsg_bench.agents.base import Agent
 from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle
+from pcsg_bench.envs.routes import RouteOption
 from pcsg_bench.envs.signals import GREEN, RED, YELLOW
+from pcsg_bench.expert.forecast import StateForecaster
 
 __all__ = ["HAZARDS", "Expert", "ExpertConfig"]
 
 HAZARDS = ("vehicle", "pedestrian", "red_light", "stop_sign")
+MERGED_LATERAL = 0.5  # [m] a move across lanes is over within this of the new lane's centre
 EXPERT_VERSION = "1"
 
 
@@ -159,6 +162,7 @@ class Expert(Agent):
         self._stopped_since: float | None = None
         self._lane_offset = 0.0
         self._pass_until = 0.0
+        self._merge: tuple[float, int] | None = None  # (offset being left, lane merged into)
         seed = [self.config.seed, self.world.seed]
         self._rng = np.random.default_rng(seed)
         # Junctions along the route: dense index of the stop line (entry into the connector).
@@ -183,6 +187,16 @@ class Expert(Agent):
             in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax
         )
         self._in_junction = in_junction
+        # Per dense point inside a junction, the route metres of that junction's stop line.
+        self._entry_line = np.full(len(route.dense), np.nan)
+        for _k, _j, _a, _c, start, end, _v in self._junctions:
+            self._entry_line[start : end + 1] = route.dense_s[start]
+        self._forecaster = StateForecaster(self.town)
+        # The route's lane changes: (route metres where the move starts, road option).
+        opt = route.dense_option
+        change = (opt == RouteOption.CHANGELANELEFT) | (opt == RouteOption.CHANGELANERIGHT)
+        starts = np.flatnonzero(change & ~np.concatenate([[False], change[:-1]]))
+        self._changes = [(float(route.dense_s[i]), int(opt[i])) for i in starts]
 
     def reset(self, route_info: dict) -> None:
         if self.env is None:
@@ -211,7 +225,7 @@ class Expert(Agent):
             raise RuntimeError("the expert is privileged: bind(env) must be called before act()")
         cfg = self.config
         _world, route, ego = self.world, self.route, self.world.ego
-        idx, s_ego, _lateral = self._progress()
+        idx, s_ego, lateral = self._progress()
         speed = ego.speed
         front = s_ego + 0.5 * ego.LENGTH
         hazards = np.zeros(4, dtype=np.uint8)
@@ -226,8 +240,9 @@ class Expert(Agent):
         target = float(min(self._vmax[idx], v_curve.min()))
         # Stop points (route distance where the front must stop), with their hazard flag.
         stops: list[tuple[float, int, str]] = []
-        self._passing(idx, s_ego)
+        self._passing(idx, s_ego, lateral)
         self._junction_rules(front, speed, stops)
+        self._route_lane_change(idx, front, stops)
         leader = self._traffic(idx, s_ego, front, speed, stops)
         for s_stop, flag, why in stops:
             d = s_stop - front
@@ -332,6 +347,19 @@ class Expert(Agent):
                 stops.append((s_line - cfg.stop_margin, 3, "stop_sign"))
             break  # only the next junction matters
 
+    def _route_lane_change(self, idx: int, front: float, stops: list) -> None:
+        """Wait before a lane change of the route until the target lane has a safe gap."""
+        info = self.town.lane_info
+        for s_change, option in self._changes:
+            d = s_change - front
+            if d < -1.0 or d > 25.0:
+                continue
+            lane = int(self.route.dense_lane[idx])
+            side = info[lane].left if option == RouteOption.CHANGELANELEFT else info[lane].right
+            if side is not None and not self._lane_free(side):
+                stops.append((s_change, 0, "lane_change"))
+            return
+
     # ------------------------------------------------------------------- road users
     def _traffic(
         self, idx: int, s_ego: float, front: float, speed: float, stops: list
@@ -370,7 +398,6 @@ class Expert(Agent):
         for ob in world.obstacles:
             if abs(ob.position[0] - ex) < reach and abs(ob.position[1] - ey) < reach:
                 actors.append(ob)
-        v_ego = max(speed, 1.5)
         for a in actors:
             kind = getattr(a, "kind", ActorKind.OBSTACLE)
             flag = 1 if kind == ActorKind.PEDESTRIAN else 0
@@ -400,48 +427,89 @@ class Expert(Agent):
             )
             if rel_x < 0.0 and math.cos(a.heading - ego.heading) > 0.5:
                 continue
-            # Forecast: does it enter the corridor while the ego is there?
+            # Forecast from its state (every movement it could make): does it enter the corridor
+            # while the ego is there?
             if isinstance(a, BackgroundVehicle):
-                fx, fy, _ = world.traffic.forecast(a, times)
+                branches = self._forecaster.vehicle(a, times)
             else:
-                fx = a.position[0] + a.speed * math.cos(a.heading) * times
-                fy = a.position[1] + a.speed * math.sin(a.heading) * times
+                branches = [self._forecaster.constant_velocity(a, times)]
             rad = (
                 half_ego
                 + half
                 + (0.5 * a.LENGTH if kind in (ActorKind.CAR, ActorKind.CYCLIST) else 0.0)
             )
-            fd2 = (fx[:, None] - path[None, :, 0]) ** 2 + (fy[:, None] - path[None, :, 1]) ** 2
-            hit = fd2 < rad * rad
-            if not hit.any():
-                continue
-            ti, ci = np.nonzero(hit)
-            for tk, ck in zip(ti, ci, strict=True):
-                s_pt = float(path_s[ck])
-                stop_at = s_pt - rad - 1.0
-                if s_pt < front - 1.0:
-                    continue  # behind our front: not in our way
-                t_in = (s_pt - front) / v_ego - cfg.conflict_window
-                t_out = (s_pt - s_ego + 0.5 * ego.LENGTH) / v_ego + cfg.conflict_window
-                if t_in <= times[tk] <= t_out:
-                    stops.append((stop_at, flag, "yield_pedestrian" if flag else "yield_vehicle"))
+            why = "yield_pedestrian" if flag else "yield_vehicle"
+            for forecast in branches:
+                stop_at = self._conflict_stop(forecast, path, path_s, idx, front, s_ego, rad, times)
+                if stop_at is not None:
+                    stops.append((stop_at, flag, why))
                     break
         return leader
 
+    def _conflict_stop(
+        self,
+        forecast: np.ndarray,
+        path: np.ndarray,
+        path_s: np.ndarray,
+        idx: int,
+        front: float,
+        s_ego: float,
+        rad: float,
+        times: np.ndarray,
+    ) -> float | None:
+        """Where to stop for a forecast that enters the corridor while the ego is there, if any.
+
+        A conflict inside a junction the ego has not entered yet is waited for at its stop line,
+        as a careful driver does, not in the junction box.
+        """
+        cfg, ego = self.config, self.world.ego
+        v_ego = max(ego.speed, 1.5)
+        fd2 = (forecast[:, None, 0] - path[None, :, 0]) ** 2 + (
+            forecast[:, None, 1] - path[None, :, 1]
+        ) ** 2
+        hit = fd2 < rad * rad
+        if not hit.any():
+            return None
+        ti, ci = np.nonzero(hit)  # in time order
+        if float(path_s[ci[ti == ti[0]].min()]) < front - 1.0:
+            return None  # it enters our corridor behind us: it follows us, it is not in our way
+        for tk, ck in zip(ti, ci, strict=True):
+            s_pt = float(path_s[ck])
+            if s_pt < front - 1.0:
+                continue  # behind our front: not in our way
+            t_in = (s_pt - front) / v_ego - cfg.conflict_window
+            t_out = (s_pt - s_ego + 0.5 * ego.LENGTH) / v_ego + cfg.conflict_window
+            if t_in <= times[tk] <= t_out:
+                stop_at = s_pt - rad - 1.0
+                line = self._entry_line[idx + ck]
+                if line == line and front < line:  # not NaN: inside a junction ahead
+                    stop_at = min(stop_at, line - cfg.stop_margin)
+                return stop_at
+        return None
+
     # ---------------------------------------------------------------- passing lanes
-    def _passing(self, idx: int, s_ego: float) -> None:
+    def _passing(self, idx: int, s_ego: float, lateral: float) -> None:
         """Pass a static obstacle blocking the route lane through a free parallel lane.
 
         Starts when obstacles lie in the route lane within 30 m on a multi-lane road (a car and
         its cones are passed in one go: the far end of all of them counts) and the neighbour lane
         has a safe gap; ends once the ego's rear is 6 m past them and the route lane has a safe
-        gap again.
+        gap again. Each move across is watched until the ego is in the new lane: if a vehicle
+        closes in there meanwhile, the ego steers back where it came from.
         """
         route, ego = self.route, self.world.ego
         info = self.town.lane_info
         lane = int(route.dense_lane[idx])
+        if self._merge is not None:
+            leaving, target = self._merge
+            if abs(lateral - self._lane_offset) < MERGED_LATERAL:
+                self._merge = None
+            elif not self._lane_free(target):
+                self._lane_offset, self._merge = leaving, None
+            return
         if self._lane_offset:
             if s_ego - 0.5 * ego.LENGTH > self._pass_until and self._lane_free(lane):
+                self._merge = (self._lane_offset, lane)
                 self._lane_offset = 0.0
             return
         if self._in_junction[idx] or info[lane].kind != "road":
@@ -452,6 +520,7 @@ class Expert(Agent):
         width = self.town.table.width[lane]
         for side, sign in ((info[lane].left, 1.0), (info[lane].right, -1.0)):
             if side is not None and self._lane_free(side):
+                self._merge = (0.0, side)
                 self._lane_offset = sign * width
                 self._pass_until = hit + 6.0
                 return

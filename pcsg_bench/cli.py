@@ -94,7 +94,7 @@ def _cmd_routes_show(args: argparse.Namespace) -> None:
     from pcsg_bench.envs.render import draw_route_map
     from pcsg_bench.envs.suites import get_route, get_suite
 
-    suite_name, route_id = _split_route(args.name)
+    suite_name, route_id = _split_route(args.name, args.suite)
     suite = get_suite(suite_name)
     route = get_route(suite, route_id if route_id is not None else 0)
     draw_route_map(route, args.out)
@@ -104,17 +104,98 @@ def _cmd_routes_show(args: argparse.Namespace) -> None:
     )
 
 
-def _split_route(name: str) -> tuple[str, str | None]:
-    """``suite`` or a route id (``suite/NN`` ids belong to the suite named by their prefix)."""
-    from pcsg_bench.envs.suites import list_suites
+def _split_route(name: str | None, suite: str | None = None) -> tuple[str, str | None]:
+    """(suite, route id or ``None`` for its first route) of a ``--route``/``routes show`` name.
 
+    ``name`` is a suite (name or suite file), or a route id of a registered suite; with
+    ``suite`` (a name or a suite file, e.g. a generated one), a route id of that suite or
+    ``None``.
+    """
+    from pcsg_bench.envs.suites import get_suite, is_suite_path, list_suites
+
+    if suite is not None:
+        chosen = get_suite(suite)
+        if name is None or name in (suite, chosen.name):
+            return suite, None
+        if name in chosen.route_ids:
+            return suite, name
+        shown = chosen.route_ids[:10]
+        more = f" ... ({len(chosen)} routes)" if len(chosen) > 10 else ""
+        raise CLIError(
+            f"{name!r} is not a route of suite {chosen.name!r}; its routes: {shown}{more}"
+        )
+    if name is None:
+        raise CLIError("give a route id or a suite (or --suite SUITE)")
     suites = {s.name: s for s in list_suites()}
     if name in suites:
         return name, None
-    for suite in suites.values():
-        if name in suite.route_ids:
-            return suite.name, name
-    raise CLIError(f"{name!r} is neither a suite ({sorted(suites)}) nor a route id of one")
+    for s in suites.values():
+        if name in s.route_ids:
+            return s.name, name
+    if is_suite_path(name):
+        get_suite(name)  # a bad file fails here, with its problem
+        return name, None
+    raise CLIError(
+        f"{name!r} is neither a suite ({sorted(suites)}), a suite file, nor a route id of one "
+        "(a route of a suite file: --suite FILE ROUTE)"
+    )
+
+
+# ---------------------------------------------------------------------------- suite
+def _cmd_suite_generate(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from pcsg_bench.envs.routes import build_route
+    from pcsg_bench.envs.suite_files import save_suite
+    from pcsg_bench.envs.suite_generation import generate_suite
+    from pcsg_bench.envs.town import CONTROL_KINDS
+    from pcsg_bench.envs.towns import get_town
+
+    out = Path(args.out)
+    if out.suffix != ".json":
+        raise CLIError(f"--out must be a .json file, got {args.out}")
+    if not out.parent.is_dir():
+        raise CLIError(f"--out folder {out.parent} does not exist")
+    if out.is_dir():
+        raise CLIError(f"--out {args.out} is a folder")
+    if out.exists() and not args.force:
+        raise CLIError(f"{args.out} exists: pass --force to overwrite it")
+    t0 = time.perf_counter()
+    generated = generate_suite(
+        args.town_seed, args.routes, args.length, name=args.name, seed=args.seed
+    )
+    save_suite(out, generated)
+    wall = time.perf_counter() - t0
+    town = get_town(generated.town)
+    spec = generated.town
+    counts = [(c, sum(j.control == c for j in town.junctions)) for c in CONTROL_KINDS]
+    controls = ", ".join(f"{c} {n}" for c, n in counts)
+    # Built from the spec: the town is registered by name only when the file is loaded.
+    routes = [build_route(town, r) for r in generated.suite.routes]
+    km = sum(r.length for r in routes) / 1000.0
+    print(f"suite {generated.name}: {len(routes)} routes, {km:.1f} km -> {out}  ({wall:.1f} s)")
+    print(
+        f"town {spec.name}: {spec.columns}x{spec.rows} grid, {len(town.junctions)} junctions "
+        f"({controls})"
+    )
+    print(f"{'route':32s} {'length_m':>9s} {'junctions':>9s} scenarios")
+    for r in routes:
+        kinds = ",".join(sc["type"] for sc in r.scenarios) or "-"
+        print(f"{r.route_id:32s} {r.length:9.1f} {len(r.junctions):9d} {kinds}")
+    print(f"evaluate on it: pcsg-bench evaluate --routes {out} --agent expert --out runs/heldout")
+
+
+def _length_range(text: str) -> tuple[float, float]:
+    """``A-B`` metres (order and range are checked by the generator)."""
+    parts = text.split("-")
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        return float(parts[0]), float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a length range A-B in metres (e.g. 300-600), got {text!r}"
+        ) from None
 
 
 # -------------------------------------------------------------------------- evaluate
@@ -230,7 +311,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
 def _cmd_render(args: argparse.Namespace) -> None:
     from pcsg_bench.envs.snapshots import render_route_frame, render_route_video
 
-    suite, route_id = _split_route(args.route)
+    suite, route_id = _split_route(args.route, args.suite)
     route = route_id if route_id is not None else 0
     if args.frame is not None:
         files = render_route_frame(
@@ -273,6 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
             "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 1 --out runs/expert",
             "pcsg-bench collect --suite training --episodes 20 --out data/small --sensors small",
             "pcsg-bench drive --suite smoke --agent route_follower",
+            "pcsg-bench suite generate --town-seed 7 --routes 10 --length 500-2000 --out heldout.json",
         ),
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -289,10 +371,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="list suites, or the routes of one suite",
         formatter_class=_formatter,
         epilog=_examples(
-            "pcsg-bench routes list", "pcsg-bench routes list --suite training --limit 5"
+            "pcsg-bench routes list",
+            "pcsg-bench routes list --suite training --limit 5",
+            "pcsg-bench routes list --suite heldout.json",
         ),
     )
-    rlist.add_argument("--suite", help="show the routes of this suite")
+    rlist.add_argument("--suite", help="show the routes of this suite (name or suite file)")
     rlist.add_argument(
         "--limit", type=_positive_int, default=50, help="at most this many routes (default 50)"
     )
@@ -326,11 +410,59 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=_examples(
             "pcsg-bench routes show town05-long-like/03 --out route.png",
             "pcsg-bench routes show smoke --out smoke0.png",
+            "pcsg-bench routes show --suite heldout.json heldout/02 --out route.png",
         ),
     )
-    rshow.add_argument("name", help="route id (or a suite: its first route)")
+    rshow.add_argument(
+        "name", nargs="?", default=None, help="route id (or a suite: its first route)"
+    )
+    rshow.add_argument("--suite", default=None, help="the route's suite (name or suite file)")
     rshow.add_argument("--out", required=True, help="output PNG")
     rshow.set_defaults(func=_cmd_routes_show)
+
+    su = sub.add_parser(
+        "suite",
+        help="make route suites (held-out towns and routes)",
+        formatter_class=_formatter,
+        epilog=_examples(
+            "pcsg-bench suite generate --town-seed 7 --routes 10 --length 500-2000 --out heldout.json"
+        ),
+    )
+    ssub = su.add_subparsers(dest="suite_command", metavar="ACTION", required=True)
+    sgen = ssub.add_parser(
+        "generate",
+        help="a suite file: routes with scenarios in a town drawn from a seed",
+        formatter_class=_formatter,
+        description=(
+            "Draw a town from --town-seed (grid, lanes, junction controls, props), pick --routes\n"
+            "routes of --length metres spread over it with scenarios (S1, S3, S4, S7-S10, as\n"
+            "town05-long-like) and write them with the town's spec to a JSON suite file, usable\n"
+            "wherever a suite name is (evaluate --routes, routes list --suite, drive --suite)."
+        ),
+        epilog=_examples(
+            "pcsg-bench suite generate --town-seed 7 --routes 10 --length 500-2000 --out heldout.json",
+            "pcsg-bench suite generate --town-seed 7 --routes 32 --length 100-600 --name heldout-short --out short.json",
+            "pcsg-bench suite generate --town-seed 7 --routes 10 --length 500-2000 --seed 3 --out heldout.json --force",
+            "pcsg-bench routes list --suite heldout.json",
+            "pcsg-bench evaluate --routes heldout.json --agent expert --out runs/expert-heldout",
+        ),
+    )
+    sgen.add_argument(
+        "--town-seed", type=int, required=True, help="seed of the town (named gen-SEED)"
+    )
+    sgen.add_argument("--routes", type=_positive_int, required=True, help="number of routes")
+    sgen.add_argument(
+        "--length", type=_length_range, required=True, help="route lengths A-B in metres"
+    )
+    sgen.add_argument("--out", required=True, help="the suite file to write (.json)")
+    sgen.add_argument(
+        "--name", default=None, help="suite name, the route ids' prefix (default from the args)"
+    )
+    sgen.add_argument(
+        "--seed", type=int, default=None, help="seed of the route search (default: --town-seed)"
+    )
+    sgen.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    sgen.set_defaults(func=_cmd_suite_generate)
 
     ev = sub.add_parser(
         "evaluate",
@@ -341,10 +473,13 @@ def build_parser() -> argparse.ArgumentParser:
             "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/best --seeds 3 --out runs/pcsg --workers 2",
             "pcsg-bench evaluate --routes smoke --agent my_pkg.my_agent:MyAgent --out runs/mine --video",
             "pcsg-bench evaluate --routes town05-long-like --agent expert --out runs/expert --resume",
+            "pcsg-bench evaluate --routes heldout.json --agent expert --out runs/expert-heldout",
         ),
     )
     ev.add_argument(
-        "--routes", default="town05-long-like", help="route suite (default: town05-long-like)"
+        "--routes",
+        default="town05-long-like",
+        help="route suite, name or suite file (default: town05-long-like)",
     )
     ev.add_argument(
         "--agent",
@@ -454,9 +589,11 @@ def build_parser() -> argparse.ArgumentParser:
             "pcsg-bench render --route smoke/stop-right --out run.mp4",
             "pcsg-bench render --route town05-long-like/00 --frame 860 --out frames/",
             "pcsg-bench render --route smoke/signal-left --agent expert --sensors small --out run.mp4",
+            "pcsg-bench render --suite heldout.json --route heldout/01 --out run.mp4",
         ),
     )
-    rd.add_argument("--route", required=True, help="route id (or a suite: its first route)")
+    rd.add_argument("--route", default=None, help="route id (or a suite: its first route)")
+    rd.add_argument("--suite", default=None, help="the route's suite (name or suite file)")
     rd.add_argument("--out", required=True, help="an .mp4 path, or a folder with --frame")
     rd.add_argument(
         "--frame", type=int, default=None, help="write PNGs of this frame (steps after reset)"

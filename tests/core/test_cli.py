@@ -57,6 +57,39 @@ def test_routes_show_writes_a_map(tmp_path, capsys):
     assert "S1" in capsys.readouterr().out
 
 
+def test_suite_generate_then_list_and_show(tmp_path, capsys):
+    suite = tmp_path / "heldout.json"
+    args = ["suite", "generate", "--town-seed", "9", "--routes", "2", "--length", "150-300"]
+    assert main([*args, "--out", str(suite), "--name", "heldout"]) == 0
+    out = capsys.readouterr().out
+    assert "town gen-9" in out and "junctions" in out and "heldout/01" in out
+    assert main(["routes", "list", "--suite", str(suite)]) == 0
+    out = capsys.readouterr().out
+    assert "heldout/00" in out and "gen-9" in out
+    png = tmp_path / "route.png"
+    assert main(["routes", "show", "--suite", str(suite), "heldout/01", "--out", str(png)]) == 0
+    assert "heldout/01" in capsys.readouterr().out and cv2.imread(str(png)) is not None
+    # An existing file is kept unless --force.
+    assert main([*args, "--out", str(suite)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main([*args, "--out", str(suite), "--name", "heldout", "--force"]) == 0
+    capsys.readouterr()
+
+
+def test_suite_generate_bad_input(tmp_path, capsys):
+    base = ["suite", "generate", "--town-seed", "9", "--routes", "2"]
+    assert main([*base, "--length", "900-100", "--out", str(tmp_path / "a.json")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "shortest < longest" in err
+    assert main([*base, "--length", "100-900", "--out", str(tmp_path / "no" / "a.json")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    for bad in (["--routes", "0", "--length", "100-900"], ["--routes", "1", "--length", "100"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["suite", "generate", "--town-seed", "9", *bad, "--out", "a.json"])
+        assert exc.value.code == 2
+    assert not list(tmp_path.iterdir())
+
+
 def test_evaluate_and_leaderboard(tmp_path, capsys):
     for agent in ("expert", "no-rules"):
         assert (

@@ -1,5 +1,7 @@
 """Routes: dense path, sparse goals, road options, random routes, suites."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -78,3 +80,17 @@ def test_suites_registry():
         register_suite(RouteSuite("smoke", "dup", (smoke.routes[0],)))
     with pytest.raises(ValueError, match="out of range"):
         smoke.spec(5)
+
+
+def test_route_spec_dict_round_trip():
+    specs = [*get_suite("town05-long-like").routes, *get_suite("training").routes[:3]]
+    for spec in specs:
+        again = RouteSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
+        assert again == spec
+        assert again.start is None or isinstance(again.start, tuple)
+    with pytest.raises(ValueError, match="unknown keys"):
+        RouteSpec.from_dict({"route_id": "a", "town": "t", "seed": 1, "lenght": 3})
+    with pytest.raises(ValueError, match="'start' must be"):
+        RouteSpec.from_dict({"route_id": "a", "town": "t", "start": [1, 0, 0]})
+    with pytest.raises(ValueError, match="give exactly one of start"):
+        RouteSpec.from_dict({"route_id": "a", "town": "t"})

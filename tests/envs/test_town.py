@@ -1,5 +1,7 @@
 """Procedural towns: determinism, topology, junction furniture, the named catalogue."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -123,3 +125,16 @@ def test_sidewalks_and_props_stay_off_the_carriageway():
             assert not table.locate(float(x), float(y), max_lateral=4.0)
     assert len(town.crosswalks) == sum(len(j.arms) for j in town.junctions)
     assert all(TOWN_SPECS[n].name == n for n in TOWN_SPECS)
+
+
+def test_spec_dict_round_trip():
+    for spec in TOWN_SPECS.values():
+        again = TownSpec.from_dict(json.loads(json.dumps(spec.to_dict())))
+        assert again == spec and isinstance(again.control_weights, tuple)
+    assert TownSpec.from_dict({"name": "x", "seed": 2}) == TownSpec(name="x", seed=2)
+    with pytest.raises(ValueError, match="unknown town spec keys"):
+        TownSpec.from_dict({"colums": 4})
+    with pytest.raises(ValueError, match="'columns' has the wrong type"):
+        TownSpec.from_dict({"columns": 4.5})
+    with pytest.raises(ValueError, match="'control_weights' has the wrong type"):
+        TownSpec.from_dict({"control_weights": [1, "a", 0, 0, 0]})
