@@ -35,7 +35,13 @@ if TYPE_CHECKING:
     from pcsg_bench.envs.routes import Route
     from pcsg_bench.envs.world import World
 
-__all__ = ["SCENARIO_TYPES", "Scenario", "attach_scenarios", "validate_scenario"]
+__all__ = [
+    "SCENARIO_TYPES",
+    "Scenario",
+    "attach_scenarios",
+    "place_broken_down_car",
+    "validate_scenario",
+]
 
 SCENARIO_TYPES = ("S1", "S3", "S4", "S7", "S8", "S9", "S10")
 _RUNNER_MOVE = {"S7": "straight", "S8": "left", "S9": "right"}
@@ -195,12 +201,7 @@ class ScenarioRunner:
         info = world.town.lane_info[lane]
         if info.kind != "road" or (info.left is None and info.right is None):
             raise ValueError(f"S1 at {sc.spec['at']} m is not on a multi-lane road")
-        car = world.add_obstacle(x, y, h, 4.6, 1.9, 1.5, "broken_down_car")
-        cones = []
-        for back, lat in ((4.5, 0.8), (6.5, -0.8)):
-            cx, cy = _offset(x, y, h, lat, -back)
-            cones.append(world.add_obstacle(cx, cy, h, 0.4, 0.4, 0.7, "cone"))
-        self._fire(sc, car, *cones)
+        self._fire(sc, *place_broken_down_car(world, x, y, h))
 
     # ------------------------------------------------------------------------- S3
     def _crossing_geometry(self, s_route: float) -> tuple[float, float, float, float, float]:
@@ -290,6 +291,16 @@ class ScenarioRunner:
         for other in list(traffic.vehicles):
             if other is not runner and penetration(area, footprint(other)).depth > 0.0:
                 traffic.remove_vehicle(other)
+
+
+def place_broken_down_car(world: World, x: float, y: float, heading: float) -> tuple:
+    """S1's obstacles: a broken-down car centred at ``(x, y)`` and two cones behind it."""
+    car = world.add_obstacle(x, y, heading, 4.6, 1.9, 1.5, "broken_down_car")
+    cones = []
+    for back, lat in ((4.5, 0.8), (6.5, -0.8)):
+        cx, cy = _offset(x, y, heading, lat, -back)
+        cones.append(world.add_obstacle(cx, cy, heading, 0.4, 0.4, 0.7, "cone"))
+    return (car, *cones)
 
 
 def runner_candidates(town, route: Route, k: int, kind: str) -> list[tuple[Conflict, int]]:

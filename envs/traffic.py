@@ -963,8 +963,11 @@ class TrafficManager:
             v.lane_change_cooldown -= dt
             return
         li = self.info[v.lane_uid]
-        if li.kind != "road" or v.prev_lane is not None or v.kind == ActorKind.CYCLIST:
+        if li.kind != "road" or v.prev_lane is not None:
             return
+        blocked = static < INF and gap >= static - 0.5
+        if v.kind == ActorKind.CYCLIST and not blocked:
+            return  # cyclists keep their lane, except to get round a static obstacle
         if li.starts_at is not None and v.s < 15.0 + v.half_length:
             return  # no lane changes while leaving a junction (others are still merging in)
         target = None
@@ -983,7 +986,7 @@ class TrafficManager:
             target = li.left if self.info[c].lane_pos < li.lane_pos else li.right
         # A static obstacle is the leader: move to a free neighbour lane, even from a standstill
         # right behind it (it will never move; CARLA's S1 traffic goes around too).
-        elif static < INF and gap >= static - 0.5 and remaining_road > 15.0:
+        elif blocked and remaining_road > 15.0:
             for side in (li.left, li.right):
                 if side is not None and self._lane_is_better(side, v, static):
                     target = side

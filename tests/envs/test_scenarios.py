@@ -3,6 +3,7 @@
 import dataclasses
 
 import gymnasium as gym
+import numpy as np
 import pytest
 
 import pcsg_bench  # noqa: F401
@@ -121,3 +122,61 @@ def test_evaluation_suites_look_like_town05():
     short = get_suite("town05-short-like")
     assert len(short) == 32
     assert all(90 <= get_route(short, r).length <= 600 for r in short.route_ids)
+
+
+def _earliest_runner_routes():
+    """Per S7-S10 type, the evaluation route whose runner junction comes first, alone."""
+    best = {}
+    for suite in ("town05-short-like", "town05-long-like"):
+        for spec in get_suite(suite).routes:
+            route = get_route(suite, spec.route_id)
+            for sc in spec.scenarios:
+                if sc["type"] not in ("S7", "S8", "S9", "S10"):
+                    continue
+                start = float(route.dense_s[route.junction_spans()[sc["junction"]][0]])
+                if sc["type"] not in best or start < best[sc["type"]][0]:
+                    best[sc["type"]] = (
+                        start,
+                        dataclasses.replace(spec, route_id=f"runner-{sc['type']}", scenarios=(sc,)),
+                    )
+    register_suite(
+        RouteSuite("runner-tests", "one runner per route", tuple(s for _, s in best.values())),
+        overwrite=True,
+    )
+    return {k: v for k, (_s, v) in best.items()}
+
+
+@pytest.mark.parametrize("kind", ["S7", "S8", "S9", "S10"])
+def test_a_runner_never_hits_a_driver_waiting_before_the_stop_line(kind):
+    """Scenario actors are avoidable: stop 1 m before the line while the runner crosses."""
+    spec = _earliest_runner_routes()[kind]
+    env = gym.make(
+        "PCSGUrban-v0",
+        suite="runner-tests",
+        route=spec.route_id,
+        vehicle_density=0.0,
+        pedestrian_density=0.0,
+    ).unwrapped
+    obs, _ = env.reset(seed=0)
+    k = spec.scenarios[0]["junction"]
+    line = float(env.route.dense_s[env.route.junction_spans()[k][0]])
+    agent = RouteFollower(7.0, stop_at=line - 3.5)  # the front 1 m before the line
+    agent.bind(env)
+    scenario = env.world.scenarios.scenarios[0]
+    fired_at, collisions, closest = None, [], float("inf")
+    ego = env.world.ego
+    for _ in range(4000):
+        obs, _, _term, _trunc, info = env.step(agent.act(obs))
+        collisions += [e for e in info["events"] if e["type"].startswith("collisions")]
+        if scenario.fired and fired_at is None:
+            fired_at = env.world.time
+        for runner in scenario.actors:
+            d = float(np.hypot(*(runner.position - ego.position)))
+            closest = min(closest, d)
+        if fired_at is not None and env.world.time > fired_at + 25.0:
+            break
+    assert fired_at is not None and scenario.actors, f"{kind} never released its runner"
+    assert collisions == [], collisions
+    # It really crossed the junction in front of the waiting ego.
+    runner = scenario.actors[0]
+    assert closest < 20.0 and (runner.junction_entry_time is not None or not runner.ignores_rules)

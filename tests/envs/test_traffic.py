@@ -142,3 +142,53 @@ def test_busy_junction_without_crashes_or_gridlock(control):
     assert (
         speeds[len(speeds) // 2] > 0.5 or sum(moved.values()) / len(moved) > 300.0
     )  # traffic flows
+
+
+def _obstacle_ahead(world, lane, s):
+    from pcsg_bench.envs.scenarios import place_broken_down_car
+
+    x, y, h = world.town.table.pose(lane, s)
+    place_broken_down_car(world, x, y, h)
+
+
+@pytest.mark.parametrize("kind", ["vehicle", "cyclist"])
+def test_traffic_gets_round_a_static_obstacle_from_a_standstill(kind):
+    """A car (or cyclist) stopped right behind a broken-down car moves over and passes it."""
+    from pcsg_bench.envs.actors import ActorKind
+
+    town = tiny_town("signal", two_lane=True)
+    world = empty_world(town)
+    info, table = town.lane_info, town.table
+    lane = max(
+        (u for u in town.road_lanes() if info[u].left is not None), key=lambda u: table.length[u]
+    )
+    at = table.length[lane] - 25.0
+    _obstacle_ahead(world, lane, at)
+    # Standing 1 m behind the cones (the car's far cone is 6.5 m behind its centre).
+    kind_ = ActorKind.CAR if kind == "vehicle" else ActorKind.CYCLIST
+    v = world.traffic.new_vehicle(lane, at - 6.5 - 0.2 - 3.5, speed=0.0, kind=kind_)
+    world.focus = (float(v.position[0]), float(v.position[1]))
+    start_lane = v.lane_uid
+    for _ in range(400):
+        world.step()
+    assert v in world.traffic.vehicles  # not removed: it found its way round
+    assert v.lane_uid != start_lane or v.s > at + 3.0
+    assert world.background_crashes == 0
+    assert world.traffic.max_static_wait < 10.0
+
+
+def test_nothing_waits_behind_an_obstacle_for_ever():
+    """Single-lane street: no way round, so the vehicle gives up after static_patience."""
+    town = tiny_town("signal")
+    world = empty_world(town)
+    table = town.table
+    lane = next(u for u in town.road_lanes() if table.length[u] > 80.0)
+    _obstacle_ahead(world, lane, 50.0)
+    v = world.traffic.new_vehicle(lane, 20.0, speed=5.0)
+    world.focus = (float(v.position[0]), float(v.position[1]))
+    patience = world.traffic.config.static_patience
+    for _ in range(int((patience + 20.0) / world.dt)):
+        world.step()
+    assert v not in world.traffic.vehicles
+    assert world.traffic.static_removals == 1
+    assert patience - 1.0 <= world.traffic.max_static_wait <= patience + 0.2

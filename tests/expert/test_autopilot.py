@@ -93,3 +93,22 @@ def test_config_validation():
     with pytest.raises(ValueError, match="violation_rate"):
         ExpertConfig(violation_rate=2.0)
     assert np.isclose(Expert(cruise_speed=5.0).config.cruise_speed, 5.0)
+
+
+def test_expert_on_a_generated_town_it_never_saw(tmp_path):
+    """Held out for real: a town from random parameters, routes and scenarios attached as for
+    town05-long-like (``pcsg-bench suite generate``)."""
+    from pcsg_bench.envs.suite_files import save_suite
+    from pcsg_bench.envs.suite_generation import generate_suite
+
+    path = save_suite(tmp_path / "held-out.json", generate_suite(4242, 3, (300.0, 500.0)))
+    suite = get_suite(str(path))
+    assert any(spec.scenarios for spec in suite.routes)
+    results = drive_suite(str(path), suite.route_ids, Expert)
+    totals = {
+        k: sum(r.summary["infractions"][k] for r in results)
+        for k in results[0].summary["infractions"]
+    }
+    assert all(r.summary["status"] == "Completed" for r in results), totals
+    assert totals["red_light"] == 0 and totals["stop_infraction"] == 0
+    assert totals["collisions_vehicle"] + totals["collisions_pedestrian"] == 0
