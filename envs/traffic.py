@@ -43,6 +43,7 @@ if TYPE_CHECKING:
 __all__ = ["TrafficConfig", "TrafficManager"]
 
 INF = float("inf")
+RUNNER_GIVE_UP_SPEED = 1.0  # [m/s] a scenario runner slowed below this before its junction quits
 
 
 @dataclass(frozen=True)
@@ -492,6 +493,14 @@ class TrafficManager:
 
     def _decide(self, v: BackgroundVehicle, t: float, dt: float) -> float:
         speed = v.speed
+        if (
+            v.ignores_rules
+            and speed < RUNNER_GIVE_UP_SPEED
+            and self.info[v.lane_uid].kind == "road"
+        ):
+            # A scenario's rule breaker held up before its junction (a pedestrian, a queue) has
+            # lost its timing: from here on it is an ordinary driver and obeys its light.
+            v.ignores_rules = False
         # A scenario's rule breaker also ignores speed limits and curve speeds (it is timed to
         # meet the ego; see pcsg_bench.envs.scenarios).
         reckless = v.ignores_rules

@@ -464,6 +464,11 @@ class Expert(Agent):
         """
         cfg, ego = self.config, self.world.ego
         v_ego = max(ego.speed, 1.5)
+        line = self._entry_line[idx]
+        if line == line and front >= line:
+            # Inside the junction: plan to clear it at junction speed rather than stall in the
+            # box (slowing down would only lengthen the time it stays in everyone's way).
+            v_ego = max(ego.speed, cfg.junction_speed)
         fd2 = (forecast[:, None, 0] - path[None, :, 0]) ** 2 + (
             forecast[:, None, 1] - path[None, :, 1]
         ) ** 2
