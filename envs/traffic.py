@@ -629,40 +629,6 @@ class TrafficManager:
             break
         return best
 
-    # --------------------------------------------------------------------- forecasts
-    def forecast(
-        self, v: BackgroundVehicle, times: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Predicted centre positions and headings of a vehicle at future ``times`` [s].
-
-        The vehicle keeps its current acceleration (never reversing) along its planned path:
-        a car braking for a red light is predicted to stop, one accelerating to go.
-        """
-        times = np.asarray(times, dtype=np.float64)
-        a, speed = v.accel, v.speed
-        if a < 0 and speed > 0:
-            t_stop = speed / -a
-            tt = np.minimum(times, t_stop)
-            ds = speed * tt + 0.5 * a * tt * tt
-        else:
-            cap = (
-                v.target_speed
-                if v.ignores_rules
-                else min(v.target_speed, self.lane_vmax[v.lane_uid])
-            )
-            vmax = max(speed, cap)
-            t_top = (vmax - speed) / a if a > 1e-6 else 0.0
-            tt = np.minimum(times, t_top)
-            ds = speed * tt + 0.5 * max(a, 0.0) * tt * tt + vmax * np.maximum(times - t_top, 0.0)
-        lanes, offsets, _ = self._path(v, float(ds[-1]) + 5.0 if len(ds) else 5.0)
-        target = v.s + ds
-        off = np.asarray(offsets)
-        k = np.clip(np.searchsorted(off, target, side="right") - 1, 0, len(lanes) - 1)
-        lane_arr = np.asarray(lanes, dtype=np.int64)[k]
-        s_local = target - off[k]
-        x, y, h = self.table.poses(lane_arr, s_local, v.lateral)
-        return x, y, h
-
     # --------------------------------------------------------------------- junctions
     def _junction_participants(self) -> dict[int, list[tuple[object, int, bool, float]]]:
         """Per junction: ``(actor, connector, inside, d)`` of the road users that matter for yielding.

@@ -170,7 +170,12 @@ class PCSGUrbanEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release (benchmark version 1).
+    * v0, benchmark version 2 (the env id is the public name and stays): solids are solid (the
+      ego is stopped by what it drives into and gets blocked), red lights and stop signs are
+      checked over the whole approach, off-road is measured along route progress, traffic gets
+      round static obstacles; see ``CHANGELOG.md`` and
+      :mod:`pcsg_bench.benchmark_version`.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}

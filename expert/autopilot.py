@@ -8,11 +8,16 @@ of a set of constraints, each with a reason (the *hazard flags* recorded in data
   (a once-per-cycle decision, like the background traffic's dilemma zone);
 * stop signs: a full stop (< 0.1 m/s) before the line, then it goes when the junction is clear;
 * vehicles, cyclists, obstacles and pedestrians: the nearest road user inside the ego's route
-  corridor is a leader (IDM-like gap keeping), and short-horizon forecasts (vehicles along their
-  lanes at their current acceleration, pedestrians at constant velocity; 2 s on roads, 4 s near
-  junctions) that would enter the corridor while the ego occupies it make it yield;
+  corridor is a leader (IDM-like gap keeping), and short-horizon forecasts (2 s on roads, 4 s
+  near junctions) that would enter the corridor while the ego occupies it make it yield. The
+  forecasts use only what CARLA's autopilot can read (:mod:`pcsg_bench.expert.forecast`): a
+  vehicle along the lane it occupies at its current acceleration and, at a junction, along every
+  movement it could legally make; a pedestrian at constant velocity. A conflict inside a
+  junction the ego has not entered is waited for at the stop line; inside one, the ego plans to
+  clear it;
+* lane changes of the route wait for a safe gap in the target lane;
 * blocked lanes: on multi-lane roads it moves to the free neighbour lane to pass an obstacle
-  and returns to its route lane afterwards.
+  and returns to its route lane afterwards, steering back if a vehicle closes in meanwhile.
 
 Switches turn rules off (``obey_lights``, ``obey_stops``, ``yield_to_traffic``: the ``no-rules``
 reference agent) or make it occasionally run a light or a stop sign (``violation_rate``: the
@@ -38,7 +43,7 @@ __all__ = ["HAZARDS", "Expert", "ExpertConfig"]
 
 HAZARDS = ("vehicle", "pedestrian", "red_light", "stop_sign")
 MERGED_LATERAL = 0.5  # [m] a move across lanes is over within this of the new lane's centre
-EXPERT_VERSION = "1"
+EXPERT_VERSION = "2"  # 2: state-only forecasts (pcsg_bench.expert.forecast)
 
 
 @dataclass(frozen=True)
