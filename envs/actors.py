@@ -99,6 +99,10 @@ class BackgroundVehicle(IDMVehicle):
         """Half the vehicle length [m]."""
         return 0.5 * self.LENGTH
 
+    def pose(self) -> tuple[float, float, float]:
+        """World ``(x, y, heading)``."""
+        return float(self.position[0]), float(self.position[1]), float(self.heading)
+
     def set_pose(self, x: float, y: float, heading: float) -> None:
         """Write the world pose (called by the traffic manager after each step)."""
         self.position[0] = x

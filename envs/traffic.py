@@ -150,6 +150,8 @@ class TrafficManager:
         self.max_static_wait = 0.0  # longest time a vehicle stood behind a static obstacle [s]
         self.static_removals = 0  # vehicles removed after static_patience behind an obstacle
         self.buckets: dict[int, list[_Entry]] = {}
+        # Each vehicle's lane state and pose at the start of the step (undo_step).
+        self._before: dict[int, tuple] = {}
         self.static_entries: dict[int, list[_Entry]] = {}
         self.lane_vmax = [self._lane_vmax(u) for u in range(len(self.info))]
         self._sqrt_ab = 2.0 * math.sqrt(self.IDM_A * self.IDM_B)
@@ -355,6 +357,10 @@ class TrafficManager:
                 v.act({"acceleration": -BackgroundVehicle.MAX_DECEL})
                 continue
             v.act({"acceleration": self._decide(v, t, dt)})
+        self._before = {
+            v.actor_id: (v.lane_uid, v.s, v.lateral, v.prev_lane, v.lane_change_undo, v.pose())
+            for v in self.vehicles
+        }
         for v in self.vehicles:
             v0 = v.speed
             v.step(dt)
@@ -372,6 +378,17 @@ class TrafficManager:
             v.set_pose(x, y, h)
             v.lane_index = self.info[v.lane_uid].index
             v.lane = self.town.lanes[v.lane_uid]
+
+    def undo_step(self, v: BackgroundVehicle) -> None:
+        """Put a vehicle back where it was before this step, stopped (it drove into the ego)."""
+        before = self._before.get(v.actor_id)
+        if before is None:
+            return
+        v.lane_uid, v.s, v.lateral, v.prev_lane, v.lane_change_undo, (x, y, h) = before
+        v.set_pose(x, y, h)
+        v.lane_index = self.info[v.lane_uid].index
+        v.lane = self.town.lanes[v.lane_uid]
+        v.speed = 0.0
 
     def _abort_lane_change(self, v: BackgroundVehicle) -> None:
         """Back to the lane a vehicle was leaving (it steers back in; it may try again later)."""

@@ -10,10 +10,10 @@ actors (counted for traffic health).
 Solids are solid, as in CARLA: no step ends with the ego inside a vehicle, cyclist, obstacle,
 building, pole or parked car. A step that would take it into one, by a new or a continuing
 contact, does not happen (the ego stays at its pre-step pose with speed 0), so a driver that keeps
-pushing against a stopped car stays behind it and is ended by the blocked criterion; something
-that moves into the ego pushes it out along the contact normal. The vehicle touched is stopped,
-and a background vehicle pointing into the ego (or into another vehicle) stays stopped while they
-touch. Pedestrians are knocked down. Contacts are reported every step; the route criteria turn
+pushing against a stopped car stays behind it and is ended by the blocked criterion; a vehicle
+that moves into the ego is put back where it was (anything else pushes the ego out). The vehicle
+touched is stopped, and a background vehicle pointing into the ego (or into another vehicle)
+stays stopped while they touch. Pedestrians are knocked down. Contacts are reported every step; the route criteria turn
 them into LB1.0's de-duplicated collision events.
 """
 
@@ -373,8 +373,9 @@ class World:
         Pedestrians are knocked down (the ego loses 30 % of its speed and drives on, as before).
         Any other contact, new or continuing, is with a solid: the ego is put back to its
         pre-step pose with speed 0, as a car in CARLA is stopped by what it drives into, and a
-        driver that keeps pushing stays there until the blocked criterion ends the route. Where
-        something else moved into the ego, the ego is pushed out along the contact normal.
+        driver that keeps pushing stays there until the blocked criterion ends the route. A
+        background vehicle that drove into the ego is put back to its own pre-step pose; anything
+        still overlapping after that pushes the ego out along the contact normal.
         Every contact is returned (the criteria de-duplicate them into events).
         """
         ego = self.ego
@@ -402,6 +403,12 @@ class World:
                 self._hold_after_contact(other, new=aid not in self._ego_contacts)
         if solid:
             prev.restore(ego, self.dt)
+            # A vehicle that drove into the ego's pre-step pose did not get there either.
+            me = footprint(ego)
+            for other in self._solids_near_ego():
+                if isinstance(other, BackgroundVehicle):
+                    if penetration(me, footprint(other)).depth > 0.0:
+                        self.traffic.undo_step(other)
             self._separate_ego()
         self._ego_contacts = contacts
         return hits

@@ -160,13 +160,14 @@ def _drive_adversarially(steps: int, seed: int, density: float) -> int:
     return contacts
 
 
-def test_property_adversarial_driving_never_ends_a_step_inside_a_solid():
-    assert _drive_adversarially(4_000, seed=1, density=8.0) > 20
+def test_property_adversarial_driving_20k_steps_never_ends_a_step_inside_a_solid():
+    # About 45 s: the acceptance bound of the world-fidelity issue, in the default run.
+    assert _drive_adversarially(20_000, seed=1, density=8.0) > 100
 
 
 @pytest.mark.slow
-def test_property_adversarial_driving_20k_steps_never_ends_a_step_inside_a_solid():
-    assert _drive_adversarially(20_000, seed=0, density=12.0) > 100
+def test_property_adversarial_driving_50k_steps_in_denser_traffic():
+    assert _drive_adversarially(50_000, seed=0, density=12.0) > 250
 
 
 def test_a_vehicle_pointing_into_another_stays_while_the_one_ahead_drives_off():
