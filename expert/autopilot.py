@@ -445,7 +445,9 @@ class Expert(Agent):
             )
             why = "yield_pedestrian" if flag else "yield_vehicle"
             for forecast in branches:
-                stop_at = self._conflict_stop(forecast, path, path_s, idx, front, s_ego, rad, times)
+                stop_at = self._conflict_stop(
+                    forecast, path, path_s, idx, front, s_ego, rad, times, vehicle=not flag
+                )
                 if stop_at is not None:
                     stops.append((stop_at, flag, why))
                     break
@@ -461,6 +463,7 @@ class Expert(Agent):
         s_ego: float,
         rad: float,
         times: np.ndarray,
+        vehicle: bool = True,
     ) -> float | None:
         """Where to stop for a forecast that enters the corridor while the ego is there, if any.
 
@@ -470,9 +473,10 @@ class Expert(Agent):
         cfg, ego = self.config, self.world.ego
         v_ego = max(ego.speed, 1.5)
         line = self._entry_line[idx]
-        if line == line and front >= line:
-            # Inside the junction: plan to clear it at junction speed rather than stall in the
-            # box (slowing down would only lengthen the time it stays in everyone's way).
+        if vehicle and line == line and front >= line:
+            # Inside the junction, with respect to vehicles: plan to clear it at junction speed
+            # rather than stall in the box (slowing down would only lengthen the time it stays
+            # in everyone's way). Pedestrians on a crosswalk are always given way.
             v_ego = max(ego.speed, cfg.junction_speed)
         fd2 = (forecast[:, None, 0] - path[None, :, 0]) ** 2 + (
             forecast[:, None, 1] - path[None, :, 1]
