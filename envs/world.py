@@ -13,8 +13,8 @@ contact, does not happen (the ego stays at its pre-step pose with speed 0), so a
 pushing against a stopped car stays behind it and is ended by the blocked criterion; a vehicle
 that moves into the ego is put back where it was (anything else pushes the ego out). The vehicle
 touched is stopped, and a background vehicle pointing into the ego (or into another vehicle)
-stays stopped while they touch. Pedestrians are knocked down. Contacts are reported every step; the route criteria turn
-them into LB1.0's de-duplicated collision events.
+stays stopped while they touch. Pedestrians are knocked down. Contacts are reported every step;
+the route criteria turn them into LB1.0's de-duplicated collision events.
 """
 
 from __future__ import annotations
@@ -422,7 +422,12 @@ class World:
             # A scenario's rule breaker that hit the ego is a normal driver again: it sees the
             # ego from now on instead of pushing on along its script.
             v.ignores_rules = False
-        dx, dy = ego.position[0] - v.position[0], ego.position[1] - v.position[1]
+        self._hold_if_pointing_at(v, ego)
+
+    def _hold_if_pointing_at(self, v: BackgroundVehicle, other) -> None:
+        """A vehicle pointing into what it touches stays put this step: the one ahead drives out
+        of the contact, nobody drives through."""
+        dx, dy = other.position[0] - v.position[0], other.position[1] - v.position[1]
         if dx * math.cos(v.heading) + dy * math.sin(v.heading) > 0.0:
             v.crashed_until = max(v.crashed_until, self.time + self.dt)
             v.speed = 0.0
@@ -466,13 +471,8 @@ class World:
                     self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
                     for v in (a, b):
                         v.crashed_until = self.time + 2.0
-                # Whoever points into the other stays put while they touch: the one ahead
-                # drives out of the contact, nobody drives through.
-                for v, o in ((a, b), (b, a)):
-                    dx, dy = o.position[0] - v.position[0], o.position[1] - v.position[1]
-                    if dx * math.cos(v.heading) + dy * math.sin(v.heading) > 0.0:
-                        v.crashed_until = max(v.crashed_until, self.time + self.dt)
-                        v.speed = 0.0
+                self._hold_if_pointing_at(a, b)
+                self._hold_if_pointing_at(b, a)
         for v in vs:
             if v.speed < 0.5:
                 continue

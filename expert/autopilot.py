@@ -185,17 +185,14 @@ class Expert(Agent):
         curv = np.convolve(curv, np.ones(5) / 5.0, mode="same")
         vmax = np.sqrt(self.config.turn_lateral_acc / np.maximum(curv, 1e-4))
         self._vmax = np.minimum(vmax, self.config.cruise_speed)
-        in_junction = np.zeros(len(route.dense), dtype=bool)
-        for _k, _j, _a, _c, start, end, _v in self._junctions:
-            in_junction[start : end + 1] = True
-        self._vmax = np.where(
-            in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax
-        )
-        self._in_junction = in_junction
         # Per dense point inside a junction, the route metres of that junction's stop line.
         self._entry_line = np.full(len(route.dense), np.nan)
         for _k, _j, _a, _c, start, end, _v in self._junctions:
             self._entry_line[start : end + 1] = route.dense_s[start]
+        self._in_junction = ~np.isnan(self._entry_line)
+        self._vmax = np.where(
+            self._in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax
+        )
         self._forecaster = StateForecaster(self.town)
         # The route's lane changes: (route metres where the move starts, road option).
         opt = route.dense_option
@@ -495,9 +492,9 @@ class Expert(Agent):
             t_out = (s_pt - s_ego + 0.5 * ego.LENGTH) / v_ego + cfg.conflict_window
             if t_in <= times[tk] <= t_out:
                 stop_at = s_pt - rad - 1.0
-                line = self._entry_line[idx + ck]
-                if line == line and front < line:  # not NaN: inside a junction ahead
-                    stop_at = min(stop_at, line - cfg.stop_margin)
+                conflict_line = self._entry_line[idx + ck]
+                if conflict_line == conflict_line and front < conflict_line:  # in a junction ahead
+                    stop_at = min(stop_at, conflict_line - cfg.stop_margin)
                 return stop_at
         return None
 

@@ -242,17 +242,22 @@ def _drive_offset(world, route, offset: float, speed: float, stop_for: float = 0
 
 
 @pytest.mark.parametrize("speed", [3.0, 8.0, 14.0, 20.0])
-def test_every_red_light_crossing_counts_once_whatever_the_offset(speed):
-    town = tiny_town("signal", seed=3)
+@pytest.mark.parametrize(
+    ("control", "event", "other"),
+    [("signal", "red_light", "stop_infraction"), ("all_way_stop", "stop_infraction", "red_light")],
+)
+def test_every_crossing_counts_once_whatever_the_offset(control, event, other, speed):
+    """Forced red / an unserved stop sign: one event per crossing, curb to oncoming lane."""
+    town = tiny_town(control, seed=3)
     junction = center_junction(town)
     for offset in (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0):
         world = _sweep_world(town)
         route = _straight_route(town, junction, "W", before=35.0)
-        force_signal(world, junction.id, "W", RED, hold=35.0 / speed + 8.0)
-        events = _drive_offset(world, route, offset, speed)
-        kinds = [e["type"] for e in events]
-        assert kinds.count("red_light") == 1, (offset, speed, kinds)
-        assert "stop_infraction" not in kinds
+        if control == "signal":
+            force_signal(world, junction.id, "W", RED, hold=35.0 / speed + 8.0)
+        kinds = [e["type"] for e in _drive_offset(world, route, offset, speed)]
+        assert kinds.count(event) == 1, (offset, speed, kinds)
+        assert other not in kinds
 
 
 def test_no_red_light_on_green_whatever_the_offset():
@@ -264,18 +269,6 @@ def test_no_red_light_on_green_whatever_the_offset():
         force_signal(world, junction.id, "W", GREEN, hold=15.0)
         kinds = [e["type"] for e in _drive_offset(world, route, offset, 8.0)]
         assert "red_light" not in kinds, (offset, kinds)
-
-
-@pytest.mark.parametrize("speed", [3.0, 8.0, 14.0, 20.0])
-def test_every_unserved_stop_counts_once_whatever_the_offset(speed):
-    town = tiny_town("all_way_stop", seed=3)
-    junction = center_junction(town)
-    for offset in (-3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0):
-        world = _sweep_world(town)
-        route = _straight_route(town, junction, "W", before=35.0)
-        kinds = [e["type"] for e in _drive_offset(world, route, offset, speed)]
-        assert kinds.count("stop_infraction") == 1, (offset, speed, kinds)
-        assert "red_light" not in kinds
 
 
 def test_a_full_stop_in_the_zone_serves_the_sign_whatever_the_offset():
