@@ -24,7 +24,7 @@ from torch import nn
 from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.model import PCSG
-from pcsg_bench.atomic import atomic_write
+from pcsg_bench.core.atomic import atomic_write
 
 FORMAT_VERSION = 1
 CONFIG_FILE = "config.json"

@@ -1,11 +1,11 @@
 """Driving agents that run a trained checkpoint (P-CSG or LateFusion) in closed loop.
 
 Each step the network predicts T waypoints from the observation (batch 1, eval mode, no
-gradients) and the TransFuser 2021 PID controller (:class:`WaypointController`, REFERENCE.md
+gradients) and the TransFuser 2021 PID controller (:class:`WaypointController`, ``docs/agents.md``
 §Controller) turns them into ``[steer, throttle, brake]``. The agent declares the sensor preset
 its checkpoint was trained with (``sensors``), so the evaluator builds the env with matching
 camera and LiDAR sizes; the observation keys it reads are ``rgb``, ``lidar_bev``,
-``measurements`` and ``target_point`` (DESIGN.md §Observation contract).
+``measurements`` and ``target_point`` (``docs/contracts.md`` §Observation).
 
 ``make_agent("pcsg", checkpoint="RUN/best")`` builds :class:`PCSGAgent`; ``"late_fusion"``
 builds :class:`LateFusionAgent`. :class:`CheckpointAgent` accepts either kind.

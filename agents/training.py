@@ -67,7 +67,7 @@ from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig, LateFusi
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.loss import PCSGLoss
 from pcsg_bench.agents.pcsg.model import PCSG
-from pcsg_bench.atomic import atomic_write_bytes
+from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.torch_dataset import DrivingDataset
 from pcsg_bench.envs.sensors import get_sensor_preset

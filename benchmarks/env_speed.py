@@ -25,7 +25,7 @@ import numpy as np
 
 import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
-from pcsg_bench.envs.routes import RouteSpec
+from pcsg_bench.envs.road.routes import RouteSpec
 from pcsg_bench.envs.suites import RouteSuite, register_suite
 
 SUITE = "bench-town05-long-random"

@@ -24,10 +24,11 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import numpy as np
 
-from pcsg_bench.envs.suite_files import save_suite
-from pcsg_bench.envs.suite_generation import generate_suite
+from pcsg_bench.core.events import STATUS_COMPLETED
+from pcsg_bench.envs.suites.files import save_suite
+from pcsg_bench.envs.suites.generation import generate_suite
 from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
-from pcsg_bench.leaderboard.metrics import STATUS_COMPLETED, global_metrics
+from pcsg_bench.leaderboard.metrics import global_metrics
 from pcsg_bench.leaderboard.results import load_results
 
 

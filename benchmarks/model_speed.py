@@ -2,7 +2,7 @@
 
 Inference: batch 1, ``torch.set_num_threads(1)``, eval mode, ``no_grad``, full forward (all heads),
 median over repeats after warm-up. Training: 2 threads, forward + full loss + backward + AdamW
-step on synthetic batches (DESIGN.md contracts), samples/s from the median step time.
+step on synthetic batches (``docs/contracts.md``), samples/s from the median step time.
 The paper preset is measured with few iterations (it is slow on a CPU).
 
 Usage: ``python benchmarks/model_speed.py [--presets paper small] [--small-train-batch 32]``.

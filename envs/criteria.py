@@ -1,6 +1,6 @@
 """Route criteria: the CARLA leaderboard 1.0 monitors, evaluated every env step.
 
-Implements, with LB1.0's constants (REFERENCE.md §Metrics):
+Implements, with LB1.0's constants (``docs/metrics.md``):
 
 * **Route completion**: the index into the 1 m dense route advances to the furthest of the next
   ``RC_WINDOW`` points that the ego has passed (``dot(p - wp, forward(wp)) > 0``); RC = driven
@@ -28,7 +28,7 @@ Implements, with LB1.0's constants (REFERENCE.md §Metrics):
 * **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s.
 
 Events are JSON dicts ``{type, time, position, other, message}`` (LB1.0 messages, built by
-:func:`pcsg_bench.leaderboard.results.make_event`), reported in the step they happen.
+:func:`pcsg_bench.core.events.make_event`), reported in the step they happen.
 """
 
 from __future__ import annotations
@@ -39,27 +39,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pcsg_bench.envs.actors import ActorKind
-from pcsg_bench.envs.routes import Route
-from pcsg_bench.envs.signals import RED
-from pcsg_bench.envs.town import ARM_DIRECTIONS
-from pcsg_bench.leaderboard.metrics import INFRACTION_KEYS
-from pcsg_bench.leaderboard.results import make_event
+from pcsg_bench.core.events import INFRACTION_KEYS, RouteStatus, make_event
+from pcsg_bench.envs.actors.base import ActorKind
+from pcsg_bench.envs.road.routes import Route
+from pcsg_bench.envs.road.signals import RED
+from pcsg_bench.envs.road.town import ARM_DIRECTIONS
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
 
 __all__ = ["CriteriaConfig", "RouteCriteria", "RouteStatus"]
-
-
-class RouteStatus:
-    """Route status strings (LB1.0's)."""
-
-    RUNNING = "Running"
-    COMPLETED = "Completed"
-    DEVIATED = "Failed - Agent deviated from the route"
-    BLOCKED = "Failed - Agent got blocked"
-    TIMEOUT = "Failed - Agent timed out"
 
 
 @dataclass(frozen=True)

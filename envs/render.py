@@ -16,12 +16,12 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from pcsg_bench.envs.frame import world_to_pixel
-from pcsg_bench.envs.signals import GREEN, RED, YELLOW
-from pcsg_bench.envs.town import ARM_DIRECTIONS, Town
+from pcsg_bench.envs.road.frame import world_to_pixel
+from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
+from pcsg_bench.envs.road.town import ARM_DIRECTIONS, Town
 
 if TYPE_CHECKING:
-    from pcsg_bench.envs.routes import Route
+    from pcsg_bench.envs.road.routes import Route
     from pcsg_bench.envs.world import World
 
 __all__ = [
@@ -363,7 +363,7 @@ def draw_route_map(
     Returns:
         The BGR image written.
     """
-    from pcsg_bench.envs.towns import get_town
+    from pcsg_bench.envs.road.towns import get_town
 
     m = get_map(get_town(route.town), px_per_m)
     img = m.image.copy()

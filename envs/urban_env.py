@@ -10,11 +10,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from pcsg_bench.envs.criteria import CriteriaConfig, RouteCriteria, RouteStatus
-from pcsg_bench.envs.frame import world_to_ego
-from pcsg_bench.envs.routes import Route, RouteOption
+from pcsg_bench.core.events import RouteStatus
+from pcsg_bench.envs.criteria import CriteriaConfig, RouteCriteria
+from pcsg_bench.envs.road.frame import world_to_ego
+from pcsg_bench.envs.road.routes import Route, RouteOption
+from pcsg_bench.envs.road.towns import get_town
 from pcsg_bench.envs.suites import get_route, get_suite
-from pcsg_bench.envs.towns import get_town
 from pcsg_bench.envs.world import World, WorldConfig
 
 __all__ = ["PCSGUrbanEnv", "RewardConfig", "UrbanEnvConfig"]
@@ -56,7 +57,7 @@ class UrbanEnvConfig:
 
     Attributes:
         suite: Route suite name (``training``, ``smoke``, ``town05-long-like``, ...) or the
-            path of a suite file (``heldout.json``, see :mod:`pcsg_bench.envs.suite_files`).
+            path of a suite file (``heldout.json``, see :mod:`pcsg_bench.envs.suites.files`).
         route: Route index or id in the suite; ``None`` draws one per reset from the reset seed.
         town: Only draw routes of this town (``None``: all towns of the suite).
         vehicle_density: Background vehicles per km of lane around the ego (``None``: default).
@@ -175,7 +176,7 @@ class PCSGUrbanEnv(gym.Env):
       ego is stopped by what it drives into and gets blocked), red lights and stop signs are
       checked over the whole approach, off-road is measured along route progress, traffic gets
       round static obstacles; see ``CHANGELOG.md`` and
-      :mod:`pcsg_bench.benchmark_version`.
+      :mod:`pcsg_bench.core.benchmark_version`.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -243,9 +244,9 @@ class PCSGUrbanEnv(gym.Env):
         return obs, self._info([], {k: 0.0 for k in self._reward_names()})
 
     def _setup_scenarios(self) -> None:
-        """Attach the route's scenarios to the world (see :mod:`pcsg_bench.envs.scenarios`)."""
+        """Attach the route's scenarios to the world (see :mod:`pcsg_bench.envs.actors.scenarios`)."""
         if self.route.scenarios:
-            from pcsg_bench.envs.scenarios import attach_scenarios
+            from pcsg_bench.envs.actors.scenarios import attach_scenarios
 
             attach_scenarios(self.world, self.route)
 
@@ -365,7 +366,7 @@ class PCSGUrbanEnv(gym.Env):
 
     # ---------------------------------------------------------------------- rendering
     def labels(self) -> dict[str, np.ndarray]:
-        """The privileged labels of the current frame (DESIGN.md §Labels), computed on demand.
+        """The privileged labels of the current frame (``docs/contracts.md`` §Labels), computed on demand.
 
         ``seg_front``, ``seg_topdown``, ``traffic_light``, ``stop_sign`` and ``stop_line``; see
         :meth:`pcsg_bench.envs.sensors.suite.SensorSuite.labels`.

@@ -25,14 +25,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from highway_env.road.road import Road
 
-from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle, Pedestrian, StaticObstacle
-from pcsg_bench.envs.contacts import footprint, penetration
-from pcsg_bench.envs.ego import EgoSpec, EgoVehicle
-from pcsg_bench.envs.lanes import LaneHit
-from pcsg_bench.envs.pedestrians import PedestrianConfig, PedestrianManager
-from pcsg_bench.envs.signals import SignalController
-from pcsg_bench.envs.town import Arm, Town
-from pcsg_bench.envs.traffic import TrafficConfig, TrafficManager
+from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle, Pedestrian, StaticObstacle
+from pcsg_bench.envs.actors.contacts import footprint, penetration
+from pcsg_bench.envs.actors.ego import EgoSpec, EgoVehicle
+from pcsg_bench.envs.actors.pedestrians import PedestrianConfig, PedestrianManager
+from pcsg_bench.envs.actors.traffic import TrafficConfig, TrafficManager
+from pcsg_bench.envs.road.lanes import LaneHit
+from pcsg_bench.envs.road.signals import SignalController
+from pcsg_bench.envs.road.town import Arm, Town
 
 __all__ = ["LayoutSolid", "World", "WorldConfig"]
 
@@ -166,7 +166,7 @@ class World:
         # Where traffic and pedestrians are simulated around (None: around the ego). Set it to
         # study traffic at a fixed place independently of the ego.
         self.focus: tuple[float, float] | None = None
-        self.scenarios = None  # a route's ScenarioRunner (see pcsg_bench.envs.scenarios)
+        self.scenarios = None  # a route's ScenarioRunner (see pcsg_bench.envs.actors.scenarios)
         # highway-env's container: vehicles (ego first) and road objects (obstacles).
         self.road = Road(
             network=town.network,

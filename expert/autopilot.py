@@ -34,9 +34,9 @@ from typing import Any
 import numpy as np
 
 from pcsg_bench.agents.base import Agent
-from pcsg_bench.envs.actors import ActorKind, BackgroundVehicle
-from pcsg_bench.envs.routes import RouteOption
-from pcsg_bench.envs.signals import GREEN, RED, YELLOW
+from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle
+from pcsg_bench.envs.road.routes import RouteOption
+from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.expert.forecast import StateForecaster
 
 __all__ = ["HAZARDS", "Expert", "ExpertConfig"]

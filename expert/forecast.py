@@ -21,10 +21,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pcsg_bench.envs.actors import BackgroundVehicle
+from pcsg_bench.envs.actors.base import BackgroundVehicle
 
 if TYPE_CHECKING:
-    from pcsg_bench.envs.town import Town
+    from pcsg_bench.envs.road.town import Town
 
 __all__ = ["ForecastConfig", "StateForecaster"]
 

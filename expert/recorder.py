@@ -157,7 +157,7 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
 
     import pcsg_bench  # noqa: F401  (registers the env)
     from pcsg_bench.dataset import dataset_features, stack_frames
-    from pcsg_bench.envs.frame import world_to_ego
+    from pcsg_bench.envs.road.frame import world_to_ego
     from pcsg_bench.envs.sensors.suite import SensorSuite
     from pcsg_bench.expert.autopilot import Expert
 

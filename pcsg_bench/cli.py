@@ -145,11 +145,11 @@ def _split_route(name: str | None, suite: str | None = None) -> tuple[str, str |
 def _cmd_suite_generate(args: argparse.Namespace) -> None:
     from pathlib import Path
 
-    from pcsg_bench.envs.routes import build_route
-    from pcsg_bench.envs.suite_files import save_suite
-    from pcsg_bench.envs.suite_generation import generate_suite
-    from pcsg_bench.envs.town import CONTROL_KINDS
-    from pcsg_bench.envs.towns import get_town
+    from pcsg_bench.envs.road.routes import build_route
+    from pcsg_bench.envs.road.town import CONTROL_KINDS
+    from pcsg_bench.envs.road.towns import get_town
+    from pcsg_bench.envs.suites.files import save_suite
+    from pcsg_bench.envs.suites.generation import generate_suite
 
     out = Path(args.out)
     if out.suffix != ".json":
@@ -245,8 +245,8 @@ def _route_map_fn(out_dir: str):
 
     def draw(record) -> None:
         from pcsg_bench.envs.render import get_map
+        from pcsg_bench.envs.road.towns import get_town
         from pcsg_bench.envs.suites import get_route
-        from pcsg_bench.envs.towns import get_town
         from pcsg_bench.leaderboard.report import plot_route_map
 
         route = get_route(record.suite, record.route_id)
@@ -309,7 +309,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
 
 # ----------------------------------------------------------------------------- render
 def _cmd_render(args: argparse.Namespace) -> None:
-    from pcsg_bench.envs.snapshots import render_route_frame, render_route_video
+    from pcsg_bench.snapshots import render_route_frame, render_route_video
 
     suite, route_id = _split_route(args.route, args.suite)
     route = route_id if route_id is not None else 0

@@ -3,7 +3,7 @@
 This documents how ``pcsg_bench/leaderboard/suites.py`` was produced; the suites themselves are
 fixed data (a change here does not change the benchmark until the output is pasted there). The
 route search and the scenario attachment are the library's
-(:mod:`pcsg_bench.envs.suite_generation`), which also makes user suites (``pcsg-bench suite
+(:mod:`pcsg_bench.envs.suites.generation`), which also makes user suites (``pcsg-bench suite
 generate``).
 
 Usage: ``python scripts/generate_town05_suites.py > /tmp/suites.txt``
@@ -11,10 +11,10 @@ Usage: ``python scripts/generate_town05_suites.py > /tmp/suites.txt``
 
 from __future__ import annotations
 
-from pcsg_bench.envs.routes import Route
-from pcsg_bench.envs.suite_generation import scenarios_for, search_route
-from pcsg_bench.envs.town import Town
-from pcsg_bench.envs.towns import get_town
+from pcsg_bench.envs.road.routes import Route
+from pcsg_bench.envs.road.town import Town
+from pcsg_bench.envs.road.towns import get_town
+from pcsg_bench.envs.suites.generation import scenarios_for, search_route
 
 TOWN = "town05-like"
 # Town05 Long: 10 routes, 531 ... 2101 m, 12.3 km in all.

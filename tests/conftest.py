@@ -8,10 +8,10 @@ import pytest
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
-from pcsg_bench.envs.pedestrians import PedestrianConfig
-from pcsg_bench.envs.town import TownSpec
-from pcsg_bench.envs.towns import get_town
-from pcsg_bench.envs.traffic import TrafficConfig
+from pcsg_bench.envs.actors.pedestrians import PedestrianConfig
+from pcsg_bench.envs.actors.traffic import TrafficConfig
+from pcsg_bench.envs.road.town import TownSpec
+from pcsg_bench.envs.road.towns import get_town
 from pcsg_bench.envs.world import World, WorldConfig
 
 CONTROL_ONLY = {

@@ -30,7 +30,7 @@ from typing import Any
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig
 from pcsg_bench.envs.sensors import SensorPreset, get_sensor_preset
 
-#: Classes of the segmentation labels (DESIGN.md §Labels): road, non-drivable, objects, other.
+#: Classes of the segmentation labels (``docs/contracts.md`` §Labels): road, non-drivable, objects, other.
 NUM_SEG_CLASSES = 4
 #: Traffic-light classes: 0 red, 1 yellow, 2 green, 3 none.
 NUM_LIGHT_CLASSES = 4

@@ -151,7 +151,7 @@ class PCSGLoss:
 
         Args:
             outputs: ``PCSG.forward`` output.
-            labels: DESIGN.md labels batched: ``waypoints`` (B, T, 2), ``traffic_light`` (B,),
+            labels: labels of ``docs/contracts.md`` batched: ``waypoints`` (B, T, 2), ``traffic_light`` (B,),
                 ``stop_sign`` (B,), ``stop_line`` (B, 2, 2) (NaN rows when none) and, with csg,
                 ``seg_front`` (B, H, W), ``seg_topdown`` (B, Hb, Wb). Tensors or numpy arrays.
 

@@ -41,7 +41,7 @@ from dataclasses import asdict, dataclass, fields
 
 import torch
 
-#: Traffic-light label values (DESIGN.md §Labels).
+#: Traffic-light label values (``docs/contracts.md`` §Labels).
 LIGHT_RED, LIGHT_YELLOW, LIGHT_GREEN, LIGHT_NONE = 0, 1, 2, 3
 
 _REDUCTIONS = ("mean", "none")
@@ -374,7 +374,7 @@ class PenaltyConfig:
 def compute_penalties(
     waypoints: torch.Tensor, labels: Mapping[str, torch.Tensor], config: PenaltyConfig
 ) -> dict[str, torch.Tensor]:
-    """All three penalties (batch means) from predictions and DESIGN.md labels.
+    """All three penalties (batch means) from predictions and labels of ``docs/contracts.md``.
 
     Args:
         waypoints: (B, T, 2) predicted waypoints [m].

@@ -1,4 +1,4 @@
-"""Synthetic batches that follow the DESIGN.md observation and labels contracts.
+"""Synthetic batches that follow the observation and labels contracts of ``docs/contracts.md``.
 
 Used by the model tests and ``benchmarks/model_speed.py`` (and handy for smoke-testing a training
 loop without a dataset). Values are plausible rather than meaningful: the expert waypoints are

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.envs.sensors.scene import (
     ARM_THICKNESS,
     HEAD_DEPTH,
@@ -61,7 +62,6 @@ from pcsg_bench.envs.sensors.scene import (
     Surface,
     cast_footprints,
 )
-from pcsg_bench.envs.signals import GREEN, RED, YELLOW
 
 __all__ = ["Camera", "CameraConfig", "CameraFrame"]
 
@@ -144,7 +144,7 @@ class CameraFrame:
     _fixtures: np.ndarray  # (H, W) bool: pixels drawn by fixtures (class "other")
 
     def segmentation(self) -> np.ndarray:
-        """``seg_front`` (H, W) uint8, pixel-aligned with :attr:`rgb` (DESIGN.md classes)."""
+        """``seg_front`` (H, W) uint8, pixel-aligned with :attr:`rgb` (classes of ``docs/contracts.md`` §Labels)."""
         seg = np.take(self._classes, self._index)
         seg[self._fixtures] = SEG_OTHER
         return seg

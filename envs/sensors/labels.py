@@ -1,4 +1,4 @@
-"""Privileged labels of a frame (DESIGN.md §Labels): segmentations, light, stop sign, stop line.
+"""Privileged labels of a frame (``docs/contracts.md`` §Labels): segmentations, light, stop sign, stop line.
 
 * ``seg_topdown`` (:func:`topdown_segmentation`): the 4-class grid cell-aligned with
   ``lidar_bev`` (same ego-frame window: 32 m ahead × ±16 m, row 0 farthest ahead, column 0
@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from pcsg_bench.envs.frame import world_to_ego
+from pcsg_bench.envs.road.frame import world_to_ego
 from pcsg_bench.envs.sensors.scene import (
     ARM_THICKNESS,
     HEAD_DEPTH,

@@ -33,9 +33,9 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from pcsg_bench.envs.actors import ActorKind
+from pcsg_bench.envs.actors.base import ActorKind
 from pcsg_bench.envs.render import carriageway_polygons, marking_geometry, rect
-from pcsg_bench.envs.town import ARM_DIRECTIONS, Town
+from pcsg_bench.envs.road.town import ARM_DIRECTIONS, Town
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
@@ -58,7 +58,7 @@ __all__ = [
     "get_static_scene",
 ]
 
-# Segmentation classes (DESIGN.md §Labels).
+# Segmentation classes (``docs/contracts.md`` §Labels).
 SEG_ROAD = 0  # drivable road
 SEG_TERRAIN = 1  # non-drivable ground: sidewalks, parking strips, verges
 SEG_OBJECT = 2  # objects on the road: vehicles, cyclists, pedestrians, obstacles, parked cars

@@ -95,7 +95,7 @@ class SensorSuite:
 
     # ------------------------------------------------------------------ observations
     def observation_spaces(self) -> dict[str, spaces.Space]:
-        """The ``rgb`` and ``lidar_bev`` entries of the observation space (DESIGN.md)."""
+        """The ``rgb`` and ``lidar_bev`` entries of the observation space (``docs/contracts.md`` §Observation)."""
         p = self.preset
         return {
             "rgb": spaces.Box(0, 255, shape=p.rgb_shape, dtype=np.uint8),
@@ -127,7 +127,7 @@ class SensorSuite:
 
     # ------------------------------------------------------------------------ labels
     def labels(self, world: World, criteria: RouteCriteria | None = None) -> dict[str, np.ndarray]:
-        """The privileged labels of the current frame (DESIGN.md §Labels; computed on demand).
+        """The privileged labels of the current frame (``docs/contracts.md`` §Labels; computed on demand).
 
         Args:
             world: The world, in the state of the frame to label.

@@ -1,6 +1,6 @@
 """Feature schema of a pcsg-bench dataset: the name, dtype and per-frame shape of every recorded array.
 
-The schema follows DESIGN.md §Observation contract (the sensor inputs an agent sees) and §Labels
+The schema follows ``docs/contracts.md`` §Observation (the sensor inputs an agent sees) and §Labels
 contract (the privileged labels recorded beside them). Image sizes come from a sensor preset
 (:mod:`pcsg_bench.envs.sensors.presets`); nothing here redefines them. Every array of an episode
 stacks its frames along axis 0, so an episode of ``n`` frames stores feature ``f`` with shape
@@ -153,7 +153,7 @@ def dataset_features(preset: str | SensorPreset) -> dict[str, FeatureSpec]:
 
     Returns:
         Feature name -> spec: the observation keys ``rgb``, ``lidar_bev``, ``measurements``,
-        ``target_point``, ``command`` and every label of DESIGN.md §Labels contract.
+        ``target_point``, ``command`` and every label of ``docs/contracts.md`` §Labels.
 
     Raises:
         ValueError: If the preset name is unknown.

@@ -9,7 +9,7 @@ evaluation goes on. With ``video=True`` an mp4 of the debug view is written per 
 Evaluation seed ``k`` of route ``i`` resets the env with seed ``1000 * k + i``: the same seeds give
 the same records (wall-clock durations aside), whatever the number of workers.
 
-``results.json`` records the :data:`~pcsg_bench.benchmark_version.BENCHMARK_VERSION` it was
+``results.json`` records the :data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION` it was
 written with; resuming a file of another benchmark version is refused (its records were driven
 in a different simulated world and cannot be mixed with new ones), as is resuming a file whose
 scores do not match its infractions (:func:`~pcsg_bench.leaderboard.results.load_results`).
@@ -144,7 +144,8 @@ def _agent_and_env(config: EvalConfig):
 
 def _run_one(run: Run) -> dict:
     """Drive one route × seed; returns the record's JSON (and the video path)."""
-    from pcsg_bench.leaderboard.results import Event, make_route_record
+    from pcsg_bench.core.events import Event, RouteStatus
+    from pcsg_bench.leaderboard.results import make_route_record
     from pcsg_bench.rollout import run_episode
 
     config: EvalConfig = _STATE["config"]
@@ -171,7 +172,7 @@ def _run_one(run: Run) -> dict:
         route_length_m=s["route_length"],
         route_completion_pct=s["route_completion"],
         route_completion_m=s["route_completion_m"],
-        completed=s["status"] == "Completed" and result.error is None,
+        completed=s["status"] == RouteStatus.COMPLETED and result.error is None,
         outside_route_lanes_pct=s["outside_route_lanes_pct"]
         if s["outside_route_lanes_m"] > 0
         else 0.0,
@@ -202,7 +203,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
     from tqdm import tqdm
 
     import pcsg_bench
-    from pcsg_bench.benchmark_version import BENCHMARK_VERSION
+    from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
     from pcsg_bench.leaderboard.results import (
         RESULTS_FILENAME,
         RouteRecord,

@@ -1,6 +1,6 @@
 """CARLA leaderboard 1.0 driving metrics as pure functions (no I/O, no simulator).
 
-Definitions (versioned as :data:`METRICS_VERSION`; REFERENCE.md §Metrics):
+Definitions (versioned as :data:`METRICS_VERSION`; ``docs/metrics.md``):
 
 Per route i
     * Route completion ``RC_i`` [%] comes from the environment, which also applies the success
@@ -38,21 +38,24 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+from pcsg_bench.core.events import (  # noqa: F401  (re-exported: the metrics' vocabulary)
+    INFRACTION_KEYS,
+    STATUS_AGENT_CRASHED,
+    STATUS_AGENT_SETUP,
+    STATUS_BLOCKED,
+    STATUS_CATEGORIES,
+    STATUS_CATEGORY,
+    STATUS_COMPLETED,
+    STATUS_DEVIATED,
+    STATUS_FAILED,
+    STATUS_SENSORS_INVALID,
+    STATUS_SIMULATION_CRASHED,
+    STATUS_TIMED_OUT,
+)
+
 METRICS_VERSION = "lb1.0-pooled-km/1"
 """Identifier of these definitions; bump it whenever a definition changes."""
 
-INFRACTION_KEYS: tuple[str, ...] = (
-    "collisions_pedestrian",
-    "collisions_vehicle",
-    "collisions_layout",
-    "red_light",
-    "stop_infraction",
-    "outside_route_lanes",
-    "route_dev",
-    "route_timeout",
-    "vehicle_blocked",
-)
-"""The nine LB1.0 infraction keys, in LB1.0's ``RouteRecord`` / ``values`` order."""
 
 PENALTY_COLLISION_PEDESTRIAN = 0.50
 PENALTY_COLLISION_VEHICLE = 0.60
@@ -71,40 +74,6 @@ PENALTY_FACTORS: Mapping[str, float] = {
 
 MIN_DRIVEN_KM = 0.001
 """Floor on the pooled driven distance [km] (LB1.0's per-route floor, 1 m)."""
-
-# LB1.0 status strings (leaderboard_evaluator.py / statistics_manager.py, 0.9.10 era).
-STATUS_COMPLETED = "Completed"
-STATUS_FAILED = "Failed"
-STATUS_TIMED_OUT = "Failed - Agent timed out"
-STATUS_DEVIATED = "Failed - Agent deviated from the route"
-STATUS_BLOCKED = "Failed - Agent got blocked"
-STATUS_AGENT_CRASHED = "Failed - Agent crashed"
-STATUS_AGENT_SETUP = "Failed - Agent couldn't be set up"
-STATUS_SENSORS_INVALID = "Failed - Agent's sensors were invalid"
-STATUS_SIMULATION_CRASHED = "Failed - Simulation crashed"
-
-STATUS_CATEGORY: Mapping[str, str] = {
-    STATUS_COMPLETED: "completed",
-    STATUS_DEVIATED: "deviated",
-    STATUS_BLOCKED: "blocked",
-    STATUS_TIMED_OUT: "timed_out",
-    STATUS_AGENT_CRASHED: "agent_error",
-    STATUS_AGENT_SETUP: "agent_error",
-    STATUS_SENSORS_INVALID: "agent_error",
-    STATUS_SIMULATION_CRASHED: "failed",
-    STATUS_FAILED: "failed",
-}
-"""Every valid route status mapped to the category counted in the status fractions."""
-
-STATUS_CATEGORIES: tuple[str, ...] = (
-    "completed",
-    "deviated",
-    "blocked",
-    "timed_out",
-    "agent_error",
-    "failed",
-)
-"""Status-fraction categories: ``failed`` is a plain failure or a simulation crash."""
 
 
 def _check_pct(name: str, value: float) -> float:

@@ -6,7 +6,7 @@ over seeds, as in the paper's Table I. Plots use matplotlib's object API on the 
 (headless; pyplot and its global backend are never touched).
 
 Only results of one benchmark version are ranked together (``meta.benchmark_version``, see
-:mod:`pcsg_bench.benchmark_version`): :func:`leaderboard_table` and :func:`make_report` raise a
+:mod:`pcsg_bench.core.benchmark_version`): :func:`leaderboard_table` and :func:`make_report` raise a
 ValueError listing every input and its version otherwise, since a score measured in another
 simulated world is not comparable. Records whose scores contradict their infractions are
 already rejected by :func:`~pcsg_bench.leaderboard.results.load_results`.
@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from pcsg_bench.core.events import STATUS_CATEGORIES, Event
 from pcsg_bench.leaderboard.metrics import (
     METRICS_VERSION,
-    STATUS_CATEGORIES,
     GlobalMetrics,
     MeanStd,
     aggregate_seeds,
@@ -34,7 +34,6 @@ from pcsg_bench.leaderboard.metrics import (
 )
 from pcsg_bench.leaderboard.results import (
     RESULTS_FILENAME,
-    Event,
     ResultsDocument,
     RouteRecord,
     load_results,

@@ -31,7 +31,7 @@ naming the record, its route and seed, the stored and the expected value) on a m
 ``Completed`` status with RC ≠ 100, or on an off-road percentage its message contradicts. An
 edited ``score_penalty`` therefore fails :func:`load_results` instead of changing the ranking.
 
-``meta.benchmark_version`` records the :data:`~pcsg_bench.benchmark_version.BENCHMARK_VERSION`
+``meta.benchmark_version`` records the :data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`
 that produced the file (1 when absent, :attr:`ResultsDocument.benchmark_version`).
 """
 
@@ -39,19 +39,16 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 import os
-import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pcsg_bench.atomic import write_json_atomic
-from pcsg_bench.benchmark_version import BENCHMARK_VERSION, LEGACY_BENCHMARK_VERSION
-from pcsg_bench.leaderboard.metrics import (
+from pcsg_bench.core.atomic import write_json_atomic
+from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION, LEGACY_BENCHMARK_VERSION
+from pcsg_bench.core.events import (
     INFRACTION_KEYS,
-    METRICS_VERSION,
     STATUS_AGENT_CRASHED,
     STATUS_BLOCKED,
     STATUS_CATEGORY,
@@ -59,6 +56,13 @@ from pcsg_bench.leaderboard.metrics import (
     STATUS_DEVIATED,
     STATUS_FAILED,
     STATUS_TIMED_OUT,
+    Event,
+    outside_lanes_message,
+    parse_outside_lanes_message,
+)
+from pcsg_bench.core.json_checks import check_finite, check_int, check_mapping, check_str
+from pcsg_bench.leaderboard.metrics import (
+    METRICS_VERSION,
     RouteOutcome,
     aggregate_seeds,
     global_metrics,
@@ -85,8 +89,6 @@ LB_LABELS: tuple[str, ...] = (
 )
 """LB1.0 ``labels``: DS, RC, IS, then the per-km infractions in :data:`INFRACTION_KEYS` order."""
 
-ROUTE_TIMEOUT_MESSAGE = "Route timeout."
-
 ENTRY_STARTED = "Started"
 ENTRY_FINISHED = "Finished"
 ENTRY_MISSING_DATA = "Finished with missing data"
@@ -99,119 +101,10 @@ SCORE_ABS_TOL = 1e-9
 OFFROAD_PCT_ROUNDING = 0.005
 """Largest rounding error of the percentage in an LB1.0 off-road message (``round(pct, 2)``)."""
 
-_COLLISION_KEYS = ("collisions_pedestrian", "collisions_vehicle", "collisions_layout")
-_KEYS_NEEDING_OTHER = (*_COLLISION_KEYS, "red_light", "stop_infraction")
-_OFFROAD_RE = re.compile(
-    r"outside its route lanes for about (\d+(?:\.\d+)?(?:e[+-]?\d+)?) meters "
-    r"\((\d+(?:\.\d+)?(?:e[+-]?\d+)?)% of the completed route\)"
-)
-
-
-# --------------------------------------------------------------------------------------------
-# LB1.0 message formats (scenario_runner atomic_criteria / leaderboard statistics_manager)
-# --------------------------------------------------------------------------------------------
-def _num(value: float) -> float:
-    # LB1.0 formats round(v, 3) with str.format: always a float repr such as "12.0", which
-    # TransFuser's parser relies on (it extracts r"\d+\.\d+").
-    return round(float(value), 3)
-
-
-def _at(x: float, y: float, z: float = 0.0) -> str:
-    return f"(x={_num(x)}, y={_num(y)}, z={_num(z)})"
-
-
-def collision_message(other_type: str, other_id: int, x: float, y: float, z: float = 0.0) -> str:
-    """``Agent collided against object with type=T and id=I at (x=…, y=…, z=…)``."""
-    return (
-        f"Agent collided against object with type={other_type} and id={other_id} at {_at(x, y, z)}"
-    )
-
-
-def red_light_message(light_id: int, x: float, y: float, z: float = 0.0) -> str:
-    """``Agent ran a red light I at (x=…, y=…, z=…)``."""
-    return f"Agent ran a red light {light_id} at {_at(x, y, z)}"
-
-
-def stop_message(stop_id: int, x: float, y: float, z: float = 0.0) -> str:
-    """``Agent ran a stop with id=I at (x=…, y=…, z=…)``."""
-    return f"Agent ran a stop with id={stop_id} at {_at(x, y, z)}"
-
-
-def outside_lanes_message(distance_m: float, pct: float) -> str:
-    """``Agent went outside its route lanes for about D meters (P% of the completed route)``."""
-    return (
-        f"Agent went outside its route lanes for about {_num(distance_m)} meters "
-        f"({round(float(pct), 2)}% of the completed route)"
-    )
-
-
-def route_deviation_message(x: float, y: float, z: float = 0.0) -> str:
-    """``Agent deviated from the route at (x=…, y=…, z=…)``."""
-    return f"Agent deviated from the route at {_at(x, y, z)}"
-
-
-def blocked_message(x: float, y: float, z: float = 0.0) -> str:
-    """``Agent got blocked at (x=…, y=…, z=…)``."""
-    return f"Agent got blocked at {_at(x, y, z)}"
-
-
-def parse_outside_lanes_message(message: str) -> tuple[float, float]:
-    """Distance [m] and percentage [%] from an LB1.0 off-road message.
-
-    Raises:
-        ValueError: when ``message`` is not in the LB1.0 format.
-    """
-    match = _OFFROAD_RE.search(message)
-    if match is None:
-        raise ValueError(f"not an LB1.0 outside-route-lanes message: {message!r}")
-    return float(match.group(1)), float(match.group(2))
-
 
 # --------------------------------------------------------------------------------------------
 # Records
 # --------------------------------------------------------------------------------------------
-def _finite(name: str, value: Any, *, minimum: float | None = None) -> float:
-    # numbers.Real also admits numpy scalars (np.float32 positions from the simulator).
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or (minimum is not None and value < minimum):
-        bound = "" if minimum is None else f" and >= {minimum}"
-        raise ValueError(f"{name} must be finite{bound}, got {value!r}")
-    return value
-
-
-def _int(name: str, value: Any) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name} must be an int, got {value!r}")
-    return int(value)
-
-
-def _xy(name: str, value: Any) -> tuple[float, float]:
-    # Any length-2 sequence or array of reals: lists, tuples, numpy arrays.
-    if isinstance(value, str | bytes | Mapping):
-        raise ValueError(f"{name} must be [x, y], got {value!r}")
-    try:
-        items = list(value)
-    except TypeError:
-        raise ValueError(f"{name} must be [x, y], got {value!r}") from None
-    if len(items) != 2:
-        raise ValueError(f"{name} must be [x, y], got {value!r}")
-    return _finite(f"{name} x", items[0]), _finite(f"{name} y", items[1])
-
-
-def _str(name: str, value: Any) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"{name} must be a string, got {value!r}")
-    return value
-
-
-def _mapping(name: str, value: Any) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ValueError(f"{name} must be a JSON object, got {type(value).__name__}")
-    return value
-
-
 def _close(value: float, expected: float) -> bool:
     return abs(value - expected) <= SCORE_ABS_TOL + SCORE_REL_TOL * abs(expected)
 
@@ -230,128 +123,6 @@ class InconsistentScoresError(ValueError):
 
 
 @dataclass(frozen=True)
-class OtherActor:
-    """The other party of an event: a vehicle/walker/prop (collisions), a light or a stop sign.
-
-    Attributes:
-        id: the actor's integer id in the world.
-        type: its type id, LB1.0-style (``vehicle.*``, ``walker.pedestrian.*``, ``static.*``,
-            ``traffic.traffic_light``, ``traffic.stop``).
-    """
-
-    id: int
-    type: str
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "id", _int("other.id", self.id))
-        _str("other.type", self.type)
-
-    def to_json(self) -> dict[str, Any]:
-        """``{"id", "type"}``."""
-        return {"id": self.id, "type": self.type}
-
-    @classmethod
-    def from_json(cls, data: Any) -> OtherActor:
-        """Inverse of :meth:`to_json`; ValueError on a malformed object."""
-        data = _mapping("other", data)
-        return cls(id=data.get("id"), type=data.get("type"))
-
-
-@dataclass(frozen=True)
-class Event:
-    """One timestamped criteria event of a route.
-
-    Attributes:
-        type: one of :data:`INFRACTION_KEYS`.
-        time: simulated time since the route start [s].
-        position: where it happened, world frame (x east, y north) [m].
-        other: the other actor, or None (required for collisions, red lights, stop signs).
-        message: LB1.0-style message (see :func:`make_event`).
-    """
-
-    type: str
-    time: float
-    position: tuple[float, float]
-    other: OtherActor | None
-    message: str
-
-    def __post_init__(self) -> None:
-        if self.type not in INFRACTION_KEYS:
-            raise ValueError(f"event type must be one of {INFRACTION_KEYS}, got {self.type!r}")
-        object.__setattr__(self, "time", _finite("event time", self.time, minimum=0.0))
-        object.__setattr__(self, "position", _xy("event position", self.position))
-        if self.other is not None and not isinstance(self.other, OtherActor):
-            raise ValueError(f"event other must be an OtherActor or None, got {self.other!r}")
-        if self.type in _KEYS_NEEDING_OTHER and self.other is None:
-            raise ValueError(f"a {self.type} event needs the other actor (id and type)")
-        _str("event message", self.message)
-
-    def to_json(self) -> dict[str, Any]:
-        """``{"type", "time", "position": [x, y], "other": {...} | null, "message"}``."""
-        return {
-            "type": self.type,
-            "time": self.time,
-            "position": [self.position[0], self.position[1]],
-            "other": None if self.other is None else self.other.to_json(),
-            "message": self.message,
-        }
-
-    @classmethod
-    def from_json(cls, data: Any) -> Event:
-        """Inverse of :meth:`to_json`; ValueError on a malformed object."""
-        data = _mapping("event", data)
-        other = data.get("other")
-        return cls(
-            type=data.get("type"),
-            time=data.get("time"),
-            position=data.get("position"),
-            other=None if other is None else OtherActor.from_json(other),
-            message=data.get("message"),
-        )
-
-
-def make_event(
-    type: str,
-    time: float,
-    position: Iterable[float],
-    other: OtherActor | Mapping[str, Any] | None = None,
-) -> Event:
-    """An :class:`Event` with its LB1.0 message built from the type, position and other actor.
-
-    Messages: collisions and red lights/stop signs as LB1.0 (id and type of ``other``);
-    deviation and blocked ``... at (x, y, z)``; timeout ``Route timeout.``; an off-road event
-    (an excursion's start; the route's LB1.0 off-road summary is built by
-    :func:`make_route_record`) ``Agent went outside its route lanes at (x, y, z)``.
-    ``position`` is any length-2 sequence or array of reals (numpy scalars are converted).
-
-    Raises:
-        ValueError: on an unknown type, a bad position, or a missing ``other`` where needed.
-    """
-    if other is not None and not isinstance(other, OtherActor):
-        other = OtherActor.from_json(other)
-    if type in _KEYS_NEEDING_OTHER and other is None:
-        raise ValueError(f"a {type} event needs the other actor (id and type)")
-    x, y = _xy("event position", position)
-    if type in _COLLISION_KEYS:
-        message = collision_message(other.type, other.id, x, y)
-    elif type == "red_light":
-        message = red_light_message(other.id, x, y)
-    elif type == "stop_infraction":
-        message = stop_message(other.id, x, y)
-    elif type == "route_dev":
-        message = route_deviation_message(x, y)
-    elif type == "vehicle_blocked":
-        message = blocked_message(x, y)
-    elif type == "route_timeout":
-        message = ROUTE_TIMEOUT_MESSAGE
-    elif type == "outside_route_lanes":
-        message = f"Agent went outside its route lanes at {_at(x, y)}"
-    else:
-        raise ValueError(f"event type must be one of {INFRACTION_KEYS}, got {type!r}")
-    return Event(type=type, time=time, position=(x, y), other=other, message=message)
-
-
-@dataclass(frozen=True)
 class Scores:
     """LB1.0 ``scores`` of one route: RC [%], penalty P, DS = max(RC × P, 0) [%].
 
@@ -365,9 +136,9 @@ class Scores:
     score_composed: float
 
     def __post_init__(self) -> None:
-        rc = _finite("scores.score_route", self.score_route)
-        p = _finite("scores.score_penalty", self.score_penalty)
-        ds = _finite("scores.score_composed", self.score_composed)
+        rc = check_finite("scores.score_route", self.score_route)
+        p = check_finite("scores.score_penalty", self.score_penalty)
+        ds = check_finite("scores.score_composed", self.score_composed)
         if not 0.0 <= rc <= 100.0:
             raise ValueError(f"scores.score_route must be in [0, 100], got {rc!r}")
         if not 0.0 <= p <= 1.0:
@@ -406,12 +177,14 @@ class RouteMeta:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "route_length", _finite("meta.route_length", self.route_length, minimum=0.0)
+            self, "route_length", check_finite("meta.route_length", self.route_length, minimum=0.0)
         )
         # LB1.0 writes -1 for durations it could not measure, so only finiteness is required.
-        object.__setattr__(self, "duration_game", _finite("meta.duration_game", self.duration_game))
         object.__setattr__(
-            self, "duration_system", _finite("meta.duration_system", self.duration_system)
+            self, "duration_game", check_finite("meta.duration_game", self.duration_game)
+        )
+        object.__setattr__(
+            self, "duration_system", check_finite("meta.duration_system", self.duration_system)
         )
 
     def to_json(self) -> dict[str, float]:
@@ -461,13 +234,13 @@ class RouteRecord:
     error: str | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "index", _int("index", self.index))
-        _str("route_id", self.route_id)
+        object.__setattr__(self, "index", check_int("index", self.index))
+        check_str("route_id", self.route_id)
         if self.status not in STATUS_CATEGORY:
             raise ValueError(
                 f"status must be an LB1.0 status {sorted(STATUS_CATEGORY)}, got {self.status!r}"
             )
-        infractions = _mapping("infractions", self.infractions)
+        infractions = check_mapping("infractions", self.infractions)
         if set(infractions) != set(INFRACTION_KEYS):
             missing = sorted(set(INFRACTION_KEYS) - set(infractions))
             extra = sorted(set(infractions) - set(INFRACTION_KEYS))
@@ -477,21 +250,21 @@ class RouteRecord:
             messages = infractions[key]
             if isinstance(messages, str) or not isinstance(messages, Sequence):
                 raise ValueError(f"infractions[{key!r}] must be a list of strings")
-            clean[key] = tuple(_str(f"infractions[{key!r}] item", m) for m in messages)
+            clean[key] = tuple(check_str(f"infractions[{key!r}] item", m) for m in messages)
         object.__setattr__(self, "infractions", clean)
         if not isinstance(self.scores, Scores):
             raise ValueError(f"scores must be a Scores, got {self.scores!r}")
         if not isinstance(self.meta, RouteMeta):
             raise ValueError(f"meta must be a RouteMeta, got {self.meta!r}")
-        object.__setattr__(self, "seed", _int("seed", self.seed))
-        _str("suite", self.suite)
-        _str("agent", self.agent)
+        object.__setattr__(self, "seed", check_int("seed", self.seed))
+        check_str("suite", self.suite)
+        check_str("agent", self.agent)
         object.__setattr__(
             self,
             "route_completion_m",
-            _finite("route_completion_m", self.route_completion_m, minimum=0.0),
+            check_finite("route_completion_m", self.route_completion_m, minimum=0.0),
         )
-        pct = _finite("outside_route_lanes_pct", self.outside_route_lanes_pct, minimum=0.0)
+        pct = check_finite("outside_route_lanes_pct", self.outside_route_lanes_pct, minimum=0.0)
         if pct > 100.0:
             raise ValueError(f"outside_route_lanes_pct must be <= 100, got {pct!r}")
         object.__setattr__(self, "outside_route_lanes_pct", pct)
@@ -501,7 +274,7 @@ class RouteRecord:
                 raise ValueError(f"events must hold Event objects, got {e!r}")
         object.__setattr__(self, "events", events)
         if self.error is not None:
-            _str("error", self.error)
+            check_str("error", self.error)
         self._check_scores()
 
     def _check_scores(self) -> None:
@@ -620,27 +393,27 @@ class RouteRecord:
             InconsistentScoresError: when the stored scores contradict the record (the message
                 names the record's index, route and seed, the stored and the expected value).
         """
-        data = _mapping("record", data)
+        data = check_mapping("record", data)
         for key in ("index", "route_id", "status", "infractions", "scores", "meta"):
             if key not in data:
                 raise ValueError(f"record is missing the LB1.0 field {key!r}")
-        s = _mapping("scores", data["scores"])
-        m = _mapping("meta", data["meta"])
+        s = check_mapping("scores", data["scores"])
+        m = check_mapping("meta", data["meta"])
         for key in ("score_route", "score_penalty", "score_composed"):
             if key not in s:
                 raise ValueError(f"scores is missing {key!r}")
         for key in ("route_length", "duration_game", "duration_system"):
             if key not in m:
                 raise ValueError(f"meta is missing {key!r}")
-        index = _int("index", data["index"])
-        route_id = _str("route_id", data["route_id"])
-        seed = _int("seed", data.get("seed", 0))
+        index = check_int("index", data["index"])
+        route_id = check_str("route_id", data["route_id"])
+        seed = check_int("seed", data.get("seed", 0))
         try:
             scores = Scores(s["score_route"], s["score_penalty"], s["score_composed"])
         except InconsistentScoresError as exc:
             raise InconsistentScoresError(f"{_record_label(index, route_id, seed)}: {exc}") from exc
         meta = RouteMeta(m["route_length"], m["duration_game"], m["duration_system"])
-        infractions = _mapping("infractions", data["infractions"])
+        infractions = check_mapping("infractions", data["infractions"])
         if "route_completion_m" in data:
             rc_m = data["route_completion_m"]
         else:
@@ -740,8 +513,8 @@ def make_route_record(
     for e in events:
         if not isinstance(e, Event):
             raise ValueError(f"events must hold Event objects, got {e!r}")
-    offroad_m = _finite("outside_route_lanes_m", outside_route_lanes_m, minimum=0.0)
-    offroad_pct = _finite("outside_route_lanes_pct", outside_route_lanes_pct, minimum=0.0)
+    offroad_m = check_finite("outside_route_lanes_m", outside_route_lanes_m, minimum=0.0)
+    offroad_pct = check_finite("outside_route_lanes_pct", outside_route_lanes_pct, minimum=0.0)
     if (offroad_m > 0.0) != (offroad_pct > 0.0):
         raise ValueError(
             "outside_route_lanes_m and outside_route_lanes_pct must both be zero or both positive, "
@@ -835,7 +608,7 @@ def build_results(
     """The results.json document as a dict (pure; :func:`write_results` writes it).
 
     ``meta`` records the suite, agent, env id, package version, ``metrics_version`` and
-    ``benchmark_version`` (:data:`~pcsg_bench.benchmark_version.BENCHMARK_VERSION`).
+    ``benchmark_version`` (:data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`).
 
     Args:
         records: the route × seed records so far.
@@ -850,11 +623,11 @@ def build_results(
     Raises:
         ValueError: on records of another suite/agent, duplicate runs, or ``total`` too small.
     """
-    _str("suite", suite)
-    _str("agent", agent)
-    _str("env_id", env_id)
+    check_str("suite", suite)
+    check_str("agent", agent)
+    check_str("env_id", env_id)
     ordered = _check_records(records, suite, agent)
-    total = len(ordered) if total is None else _int("total", total)
+    total = len(ordered) if total is None else check_int("total", total)
     if total < len(ordered):
         raise ValueError(f"total ({total}) is smaller than the number of records ({len(ordered)})")
     if package_version is None:
@@ -891,7 +664,7 @@ def build_results(
         },
         "entry_status": entry_status,
         "eligible": eligible,
-        "sensors": [_str("sensor", x) for x in sensors],
+        "sensors": [check_str("sensor", x) for x in sensors],
         "values": values,
         "labels": labels,
         "per_seed": per_seed_json,
@@ -1002,7 +775,7 @@ def records_from_results(results: ResultsDocument | Mapping[str, Any]) -> list[R
     """
     if isinstance(results, ResultsDocument):
         return list(results.records)
-    data = _mapping("results", results)
+    data = check_mapping("results", results)
     checkpoint = data.get("_checkpoint")
     if not isinstance(checkpoint, Mapping) or not isinstance(checkpoint.get("records"), list):
         raise ValueError("results have no _checkpoint.records list")

@@ -8,11 +8,11 @@ import pytest
 
 import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
+from pcsg_bench.envs.actors.pedestrians import PedestrianConfig
+from pcsg_bench.envs.actors.traffic import TrafficConfig
 from pcsg_bench.envs.criteria import RouteCriteria, RouteStatus
-from pcsg_bench.envs.pedestrians import PedestrianConfig
-from pcsg_bench.envs.routes import RouteSpec, build_route
-from pcsg_bench.envs.signals import GREEN, RED
-from pcsg_bench.envs.traffic import TrafficConfig
+from pcsg_bench.envs.road.routes import RouteSpec, build_route
+from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.world import World, WorldConfig
 from tests.conftest import center_junction, force_signal, tiny_town
 

@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 
 import pcsg_bench  # noqa: F401
-from pcsg_bench.envs.signals import RED
+from pcsg_bench.envs.road.signals import RED
 from pcsg_bench.envs.suites import get_suite
 from pcsg_bench.expert.autopilot import Expert, ExpertConfig, no_rules_expert
 from pcsg_bench.rollout import run_episode
@@ -98,8 +98,8 @@ def test_config_validation():
 def test_expert_on_a_generated_town_it_never_saw(tmp_path):
     """Held out for real: a town from random parameters, routes and scenarios attached as for
     town05-long-like (``pcsg-bench suite generate``)."""
-    from pcsg_bench.envs.suite_files import save_suite
-    from pcsg_bench.envs.suite_generation import generate_suite
+    from pcsg_bench.envs.suites.files import save_suite
+    from pcsg_bench.envs.suites.generation import generate_suite
 
     path = save_suite(tmp_path / "held-out.json", generate_suite(4242, 3, (300.0, 500.0)))
     suite = get_suite(str(path))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pcsg_bench.dataset import read_episode
-from pcsg_bench.envs.frame import world_to_ego
+from pcsg_bench.envs.road.frame import world_to_ego
 from pcsg_bench.expert.recorder import CollectConfig, collect, plan_episodes, record_episode
 
 

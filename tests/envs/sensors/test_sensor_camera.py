@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.envs.sensors.camera import Camera, CameraConfig
 from pcsg_bench.envs.sensors.scene import (
     HEAD_DEPTH,
@@ -15,7 +16,6 @@ from pcsg_bench.envs.sensors.scene import (
     get_static_scene,
 )
 from pcsg_bench.envs.sensors.suite import SensorSuite
-from pcsg_bench.envs.signals import GREEN, RED, YELLOW
 from tests.conftest import center_junction, force_signal
 from tests.envs.sensors.sensor_scenes import APPROACH_ARM, APPROACH_LANE, add_box, quiet_world
 

@@ -8,10 +8,10 @@ import pytest
 
 import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
-from pcsg_bench.envs.frame import world_to_ego
+from pcsg_bench.envs.road.frame import world_to_ego
+from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.envs.sensors.scene import SEG_OBJECT, SEG_OTHER, SEG_ROAD, SEG_TERRAIN
 from pcsg_bench.envs.sensors.suite import SensorSuite
-from pcsg_bench.envs.signals import GREEN, RED, YELLOW
 from tests.conftest import center_junction, force_signal
 from tests.envs.sensors.sensor_scenes import APPROACH_ARM, APPROACH_LANE, add_box, quiet_world
 

@@ -1,0 +1,429 @@
+"""Generated towns and suites: held-out test sets an agent never saw.
+
+* :func:`random_town_spec`: a town whose parameters (grid, blocks, lanes, junction controls,
+  parking, buildings, lamps, signal timings) are drawn from a seed, within the named towns'
+  variety; every control type occurs.
+* :func:`search_route`, :func:`scenarios_for` (with :func:`road_stretches` and
+  :func:`junction_info`): how routes are picked among seeded random routes and how scenarios are
+  attached to them. ``scripts/generate_town05_suites.py`` made the fixed ``town05-long-like`` and
+  ``town05-short-like`` suites with them.
+* :func:`generate_suite`: ``routes`` routes of a length range in a generated town, spread over
+  it, with scenarios like ``town05-long-like``; save it with
+  :func:`~pcsg_bench.envs.suites.files.save_suite` and evaluate on the file.
+
+Everything is deterministic: the same arguments give the same town, routes and file bytes.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+
+from pcsg_bench.envs.actors.scenarios import runner_candidates, validate_scenario
+from pcsg_bench.envs.road.routes import Route, RouteSpec, build_route
+from pcsg_bench.envs.road.town import CONTROL_KINDS, Town, TownSpec
+from pcsg_bench.envs.road.towns import get_town
+from pcsg_bench.envs.suites.files import GeneratedSuite
+from pcsg_bench.envs.suites.suite import RouteSuite
+
+__all__ = [
+    "JunctionPass",
+    "RoadStretch",
+    "generate_suite",
+    "junction_info",
+    "random_town_spec",
+    "road_stretches",
+    "scenarios_for",
+    "search_route",
+    "variety_score",
+]
+
+# Generated towns stay about the size of the named ones (town05-like spans ~1 km).
+MAX_TOWN_EXTENT = 1200.0  # [m] along the longer side of the grid
+SEARCH_SEEDS = 300  # random routes tried per generated route (~1.3 ms each)
+SCENARIO_SPACING = 60.0  # [m] along the route between two scenarios' anchors
+JUNCTION_CLEARANCE = 25.0  # [m] between a road stretch and the junctions around it
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+# ----------------------------------------------------------------------------- towns
+def random_town_spec(seed: int, name: str | None = None) -> TownSpec:
+    """A town whose parameters are drawn from ``seed`` (always valid, always buildable).
+
+    The ranges span the named towns: 4–7 × 3–6 grids about 0.3–1.2 km across, blocks of
+    90–260 m, single-lane to mostly two-lane streets, one or two ring lanes, up to 35 % of the
+    interior streets removed (T-junctions), every control type (``require_all_controls``) with
+    drawn weights, parking, building heights, lamp spacing and signal timings.
+
+    Args:
+        seed: Non-negative seed; it is also the town generator's seed.
+        name: Town name (default ``gen-<seed>``).
+
+    Raises:
+        ValueError: A negative or non-integer seed, or a bad name.
+    """
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"town seed must be a non-negative integer, got {seed!r}")
+    name = f"gen-{seed}" if name is None else _check_name(name, "town name")
+    # Its own stream: the builder draws from default_rng(seed), and the parameters should not
+    # be correlated with the layout drawn from them.
+    rng = np.random.default_rng((seed, 0x7053))
+    columns = int(rng.integers(4, 8))
+    rows = int(rng.integers(3, 7))
+    block_room = MAX_TOWN_EXTENT / (max(columns, rows) - 1)  # longest block that keeps the extent
+    block_min = float(round(rng.uniform(90.0, min(180.0, block_room - 40.0))))
+    block_max = block_min + float(round(rng.uniform(20.0, min(80.0, block_room - block_min))))
+    two_lane = float(round(rng.uniform(0.2, 0.8), 2))
+    if rng.random() < 0.3:
+        two_lane = 0.0  # a town of single-lane streets (town01/02/07-like)
+    ring_lanes = 2 if two_lane > 0 and rng.random() < 0.7 else 1
+    raw = rng.uniform(0.05, 1.0, len(CONTROL_KINDS))
+    weights = tuple(float(round(w, 2)) for w in raw / raw.sum())
+    height_min = float(round(rng.uniform(4.0, 12.0), 1))
+    green_min = float(round(rng.uniform(15.0, 25.0), 1))
+    return TownSpec(
+        name=name,
+        seed=seed,
+        columns=columns,
+        rows=rows,
+        block_min=block_min,
+        block_max=block_max,
+        two_lane_fraction=two_lane,
+        ring_lanes=ring_lanes,
+        removed_fraction=float(round(rng.uniform(0.0, 0.35), 2)),
+        control_weights=weights,
+        require_all_controls=True,
+        parking_fraction=float(round(rng.uniform(0.0, 0.6), 2)),
+        parked_car_density=float(round(rng.uniform(0.02, 0.06), 3)),
+        building_height_min=height_min,
+        building_height_max=float(round(height_min + rng.uniform(6.0, 48.0), 1)),
+        lamp_spacing=float(round(rng.uniform(25.0, 60.0))),
+        green_min=green_min,
+        green_max=float(round(green_min + rng.uniform(0.0, 12.0), 1)),
+        yellow=float(round(rng.uniform(3.0, 4.0), 1)),
+        all_red=float(round(rng.uniform(1.0, 3.0), 1)),
+    )
+
+
+def _check_name(name: str, what: str) -> str:
+    if not isinstance(name, str) or not _NAME.fullmatch(name) or name.endswith(".json"):
+        raise ValueError(
+            f"{what} must be letters, digits, '.', '_' or '-' (not ending in .json), got {name!r}"
+        )
+    return name
+
+
+# ---------------------------------------------------------------------------- routes
+class JunctionPass(NamedTuple):
+    """A junction passed by a route.
+
+    Attributes:
+        index: Position among the route's junctions (a scenario's ``junction``).
+        control: The junction's control kind.
+        movement: The route's movement there (``left``, ``right``, ``straight``).
+        start: Route metres where the route enters the junction.
+        end: Route metres where it leaves it.
+    """
+
+    index: int
+    control: str
+    movement: str
+    start: float
+    end: float
+
+
+class RoadStretch(NamedTuple):
+    """A stretch of a route on road lanes, clear of junctions.
+
+    Attributes:
+        start: First route metre, ``JUNCTION_CLEARANCE`` after the stretch's first road point.
+        end: Last route metre, ``JUNCTION_CLEARANCE`` before its last road point.
+        first: Dense index of the stretch's first road point.
+        last: Dense index just after it (the first junction point, or the route's last point).
+    """
+
+    start: float
+    end: float
+    first: int
+    last: int
+
+
+def junction_info(town: Town, route: Route) -> list[JunctionPass]:
+    """Every junction the route passes, in route order."""
+    out = []
+    for k, ((j, _arm, conn), (i0, i1)) in enumerate(
+        zip(route.junctions, route.junction_spans(), strict=True)
+    ):
+        out.append(
+            JunctionPass(
+                k,
+                town.junctions[j].control,
+                town.lane_info[conn].movement,
+                float(route.dense_s[i0]),
+                float(route.dense_s[i1]),
+            )
+        )
+    return out
+
+
+def road_stretches(town: Town, route: Route, min_len: float) -> list[RoadStretch]:
+    """The route's road stretches at least ``JUNCTION_CLEARANCE`` from junctions, if at least
+    ``min_len`` long, in route order."""
+    info = town.lane_info
+    kinds = np.array([info[u].kind == "road" for u in route.dense_lane])
+    out, start = [], None
+    for i, ok in enumerate(kinds):
+        if ok and start is None:
+            start = i
+        if (not ok or i == len(kinds) - 1) and start is not None:
+            a = float(route.dense_s[start]) + JUNCTION_CLEARANCE
+            b = float(route.dense_s[i]) - JUNCTION_CLEARANCE
+            if b - a >= min_len:
+                out.append(RoadStretch(a, b, start, i))
+            start = None
+    return out
+
+
+def scenarios_for(town: Town, route: Route) -> list[dict]:
+    """Scenario definitions for a route, as ``town05-long-like``'s were made, in route order.
+
+    In the middle of each road stretch: one S1 (obstacles; needs a neighbour lane and no lane
+    change nearby), else one S3 (occluded pedestrian). At each junction: at signals a red-light
+    runner (S9, S8, S7 in that order of preference, each once, at most three), elsewhere one S4
+    (cyclist after a turn) and at most two S10 (crossing traffic). Anchors are at least
+    ``SCENARIO_SPACING`` apart; each junction scenario passes
+    :func:`~pcsg_bench.envs.actors.scenarios.validate_scenario`.
+    """
+    info = town.lane_info
+    specs: list[dict] = []
+    used: list[float] = []
+
+    def free(s: float) -> bool:
+        return all(abs(s - u) > SCENARIO_SPACING for u in used)
+
+    for a, b, _i0, _i1 in road_stretches(town, route, 20.0):
+        mid = 0.5 * (a + b)
+        i = int(np.searchsorted(route.dense_s, mid))
+        lane = int(route.dense_lane[i])
+        li = info[lane]
+        multi = li.left is not None or li.right is not None
+        opt = route.dense_option[max(0, i - 30) : i + 30]
+        if (
+            multi
+            and not any(o in (4, 5) for o in opt)
+            and free(mid)
+            and not any(s["type"] == "S1" for s in specs)
+        ):
+            specs.append({"type": "S1", "at": round(float(mid), 1)})
+            used.append(mid)
+        elif free(mid) and not any(s["type"] == "S3" for s in specs):
+            specs.append({"type": "S3", "at": round(float(mid), 1)})
+            used.append(mid)
+    passes = junction_info(town, route)
+    for k, control, move, s0, _s1 in passes:
+        if not free(s0):
+            continue
+        runners = len([s for s in specs if s["type"] in ("S7", "S8", "S9")])
+        if control == "signal":
+            if runners >= 3:
+                continue
+            # The rarer red-light runners first (right turners can only cut in where the exit
+            # has one lane), each type once per route, skipping types that cannot cross the
+            # ego's movement at this junction.
+            used_here = {s["type"] for s in specs}
+            order = [t for t in ("S9", "S8", "S7") if t not in used_here] or ["S7"]
+            feasible = [t for t in order if runner_candidates(town, route, k, t)]
+            if not feasible:
+                continue
+            spec = {"type": feasible[0], "junction": k}
+        elif move != "straight" and not any(s["type"] == "S4" for s in specs):
+            spec = {"type": "S4", "junction": k}
+        else:
+            if len([s for s in specs if s["type"] == "S10"]) >= 2:
+                continue
+            spec = {"type": "S10", "junction": k}
+        try:
+            validate_scenario(spec, route, town)
+        except ValueError:
+            continue
+        specs.append(spec)
+        used.append(s0)
+    return sorted(specs, key=lambda s: s["at"] if "at" in s else passes[s["junction"]].start)
+
+
+def variety_score(town: Town, route: Route, min_controls: int) -> tuple[bool, int, int]:
+    """How varied a route is: (at least ``min_controls`` control kinds, kinds, junctions)."""
+    controls = {town.junctions[j].control for j, _a, _c in route.junctions}
+    return (len(controls) >= min_controls, len(controls), len(route.junctions))
+
+
+def search_route(
+    town: Town,
+    seeds: Iterable[int],
+    min_length: float,
+    max_length: float,
+    min_controls: int = 1,
+    score: Callable[[Route], tuple] | None = None,
+    route_id: str = "search",
+) -> Route | None:
+    """The best seeded random route of ``min_length``–``max_length`` metres.
+
+    Each seed draws a route (:func:`~pcsg_bench.envs.road.routes.random_route_spec`); those that
+    cannot be drawn or whose length falls outside the range are skipped. The best is the one
+    with the highest ``score`` (the first of equals, in seed order).
+
+    Args:
+        town: The town.
+        seeds: Random route seeds to try, in order.
+        min_length: Shortest length [m].
+        max_length: Longest length [m].
+        min_controls: For the default score (:func:`variety_score`).
+        score: Key to maximise (default :func:`variety_score` with ``min_controls``).
+        route_id: Id of the routes built.
+
+    Returns:
+        The best route (its ``spec`` explicit: start, turns, end), or ``None`` when no seed
+        gave a route in the range.
+    """
+    best: tuple[tuple, Route] | None = None
+    for seed in seeds:
+        try:
+            r = build_route(
+                town,
+                RouteSpec(
+                    route_id,
+                    town.name,
+                    seed=int(seed),
+                    min_length=min_length,
+                    max_length=max_length,
+                ),
+            )
+        except ValueError:
+            continue
+        if not min_length <= r.length <= max_length:
+            continue
+        key = score(r) if score is not None else variety_score(town, r, min_controls)
+        if best is None or key > best[0]:
+            best = (key, r)
+    return None if best is None else best[1]
+
+
+# ---------------------------------------------------------------------------- suites
+def generate_suite(
+    town_seed: int,
+    routes: int,
+    length: tuple[float, float],
+    name: str | None = None,
+    seed: int | None = None,
+) -> GeneratedSuite:
+    """``routes`` routes of ``length`` metres in the town of :func:`random_town_spec`.
+
+    Route ``n`` aims at the ``n``-th of ``routes`` equal slices of the length range (widened to
+    at least 10 % of its length), else anywhere in the range. Among :data:`SEARCH_SEEDS` random
+    routes it prefers, in order: several junction control kinds (three, or all the town has),
+    a start road no earlier route started on, junctions no earlier route passed (the routes
+    spread over the town), more control kinds, more junctions. Scenarios are attached as in
+    ``town05-long-like`` (:func:`scenarios_for`).
+
+    Args:
+        town_seed: Seed of the town (:func:`random_town_spec`, named ``gen-<town_seed>``).
+        routes: Number of routes (>= 1).
+        length: ``(shortest, longest)`` route length [m].
+        name: Suite name (default ``gen-<town_seed>-<routes>x<A>-<B>m``, plus ``-s<seed>``);
+            route ids are ``<name>/00``, ``<name>/01``, ...
+        seed: Seed of the route search (default ``town_seed``).
+
+    Returns:
+        The town's spec and the suite (save it with
+        :func:`~pcsg_bench.envs.suites.files.save_suite`).
+
+    Raises:
+        ValueError: Bad arguments, or no route of that length in the town.
+    """
+    if not isinstance(routes, int) or isinstance(routes, bool) or routes < 1:
+        raise ValueError(f"routes must be a positive integer, got {routes!r}")
+    try:
+        lo, hi = (float(v) for v in length)
+    except (TypeError, ValueError):
+        raise ValueError(f"length must be (shortest, longest) in metres, got {length!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ValueError(f"length must be 0 < shortest < longest metres, got {lo:g}-{hi:g}")
+    if seed is None:
+        seed = town_seed
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    spec = random_town_spec(town_seed)
+    if name is None:
+        name = f"gen-{town_seed}-{routes}x{lo:g}-{hi:g}m" + (
+            f"-s{seed}" if seed != town_seed else ""
+        )
+    name = _check_name(name, "suite name")
+    town = get_town(spec)
+    kinds = {j.control for j in town.junctions}
+    min_controls = min(3, len(kinds))
+    rng = np.random.default_rng((seed, 0x5E4C))
+    # A range the town cannot hold fails every seed, each after many drawing attempts (seconds
+    # for very long ranges): a few seeds over the whole range tell it early.
+    probe = [int(s) for s in np.random.default_rng((seed, 0x9B0E)).integers(0, 2**31, 40)]
+    if search_route(town, probe, lo, hi) is None:
+        raise ValueError(
+            f"no route of {lo:g}-{hi:g} m in town {spec.name} ({len(town.junctions)} "
+            "junctions; a route passes 1 to 60 of them); try another length range"
+        )
+    width = max(2, len(str(routes - 1)))
+    visited: set[int] = set()
+    start_roads: set[int] = set()
+
+    def score(r: Route) -> tuple:
+        enough, n_kinds, n_junctions = variety_score(town, r, min_controls)
+        new_junctions = len({j for j, _a, _c in r.junctions} - visited)
+        return (enough, r.spec.start[0] not in start_roads, new_junctions, n_kinds, n_junctions)
+
+    specs = []
+    for n in range(routes):
+        rid = f"{name}/{n:0{width}d}"
+        slot_lo = lo + (hi - lo) * n / routes
+        slot_hi = lo + (hi - lo) * (n + 1) / routes
+        grow = max(0.0, 0.1 * 0.5 * (slot_lo + slot_hi) - (slot_hi - slot_lo)) / 2
+        window = (max(lo, slot_lo - grow), min(hi, slot_hi + grow))
+        seeds = [int(s) for s in rng.integers(0, 2**31, size=SEARCH_SEEDS)]
+        route = search_route(town, seeds, *window, score=score, route_id=rid)
+        if route is None and window != (lo, hi):
+            route = search_route(town, seeds, lo, hi, score=score, route_id=rid)
+        if route is None:
+            raise ValueError(
+                f"no route of {lo:g}-{hi:g} m in town {spec.name} ({len(town.junctions)} "
+                f"junctions) among {SEARCH_SEEDS} random routes; try another length range"
+            )
+        route = _rounded(town, route, lo, hi)
+        visited |= {j for j, _a, _c in route.junctions}
+        if visited >= set(range(len(town.junctions))):
+            visited.clear()  # every junction covered: spread the next routes afresh
+        start_roads.add(route.spec.start[0])
+        specs.append(replace(route.spec, scenarios=tuple(scenarios_for(town, route))))
+    description = (
+        f"{routes} generated routes ({lo:g}-{hi:g} m) with scenarios in {spec.name} "
+        f"(town seed {town_seed}, route seed {seed})"
+    )
+    return GeneratedSuite(spec, RouteSuite(name, description, tuple(specs)))
+
+
+def _rounded(town: Town, route: Route, lo: float, hi: float) -> Route:
+    """The route with its start and end rounded to 0.1 m (readable files), if still in range."""
+    road, direction, lane, s = route.spec.start
+    end = route.spec.end_s
+    # Nearest first; a route at the end of the range may need its end rounded the other way.
+    for end_s in (round(end, 1), math.floor(end * 10) / 10, math.ceil(end * 10) / 10):
+        spec = replace(route.spec, start=(road, direction, lane, round(s, 1)), end_s=end_s)
+        try:
+            rounded = build_route(town, spec)
+        except ValueError:
+            continue
+        if lo <= rounded.length <= hi:
+            return rounded
+    return route

@@ -1,0 +1,167 @@
+"""The evaluator: reproducible records, resume after a kill, agent failures, LB1.0 fields."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from pcsg_bench.core.atomic import write_json_atomic
+from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+from pcsg_bench.leaderboard.evaluator import ENV_ID, EvalConfig, evaluate, plan_runs
+from pcsg_bench.leaderboard.results import build_results, load_results, make_route_record
+
+WALL_CLOCK = ("duration_system",)
+
+
+def strip(records):
+    out = []
+    for r in records:
+        d = r.to_json()
+        for key in WALL_CLOCK:
+            d["meta"].pop(key)
+        out.append(d)
+    return out
+
+
+def test_same_seeds_same_records(tmp_path):
+    a = evaluate(
+        EvalConfig(routes="smoke", agent="expert", out=str(tmp_path / "a"), seeds=2), progress=False
+    )
+    b = evaluate(
+        EvalConfig(routes="smoke", agent="expert", out=str(tmp_path / "b"), seeds=2, workers=2),
+        progress=False,
+    )
+    ra, rb = load_results(a).records, load_results(b).records
+    assert len(ra) == 4
+    assert strip(ra) == strip(rb)
+    assert {r.seed for r in ra} == {0, 1}
+
+
+def test_lb10_fields_are_present(tmp_path):
+    path = evaluate(
+        EvalConfig(routes="smoke", agent="no-rules", out=str(tmp_path / "e")), progress=False
+    )
+    doc = json.loads(path.read_text())
+    cp = doc["_checkpoint"]
+    assert cp["progress"] == [2, 2] and "global_record" in cp
+    for rec in cp["records"]:
+        assert rec["status"] == "Completed"
+        assert set(rec["infractions"]) >= {"collisions_vehicle", "red_light", "stop_infraction"}
+        assert {"score_route", "score_penalty", "score_composed"} <= set(rec["scores"])
+        assert rec["meta"]["route_length"] > 100
+    assert sum(len(r["infractions"]["stop_infraction"]) for r in cp["records"]) >= 1
+    assert doc["per_seed"] and doc["aggregated"]
+
+
+def test_a_crashing_agent_is_recorded_and_the_run_goes_on(tmp_path):
+    path = evaluate(
+        EvalConfig(
+            routes="smoke",
+            agent="tests.leaderboard.crashing_agent:CrashingAgent",
+            out=str(tmp_path / "c"),
+        ),
+        progress=False,
+    )
+    records = load_results(path).records
+    assert len(records) == 2
+    for r in records:
+        assert r.status == "Failed - Agent crashed"
+        assert "boom at step 21" in r.error
+
+
+def test_existing_results_need_resume_and_bad_names_fail(tmp_path):
+    cfg = EvalConfig(
+        routes="smoke", agent="random", out=str(tmp_path / "r"), route_ids=("smoke/stop-right",)
+    )
+    evaluate(cfg, progress=False)
+    with pytest.raises(FileExistsError, match="--resume"):
+        evaluate(cfg, progress=False)
+    with pytest.raises(ValueError, match="valid suites"):
+        EvalConfig(routes="nope", agent="expert", out="x")
+    with pytest.raises(FileNotFoundError, match="checkpoint"):
+        EvalConfig(routes="smoke", agent="pcsg", out="x", checkpoint=str(tmp_path / "missing"))
+
+
+def test_resume_refuses_results_of_another_benchmark_version(tmp_path):
+    old = make_route_record(
+        index=0,
+        route_id="smoke/signal-left",
+        seed=0,
+        suite="smoke",
+        agent="expert",
+        route_length_m=200.0,
+        route_completion_pct=100.0,
+        route_completion_m=200.0,
+        completed=True,
+        outside_route_lanes_pct=0.0,
+        outside_route_lanes_m=0.0,
+        events=[],
+        duration_game=30.0,
+        duration_system=1.0,
+    )
+    data = build_results([old], suite="smoke", agent="expert", env_id=ENV_ID, total=2)
+    del data["meta"]["benchmark_version"]  # written before the field existed: version 1
+    path = write_json_atomic(tmp_path / "old" / "results.json", data)
+    before = path.read_bytes()
+    cfg = EvalConfig(routes="smoke", agent="expert", out=str(path.parent), resume=True)
+    with pytest.raises(ValueError) as info:
+        evaluate(cfg, progress=False)
+    assert str(info.value) == (
+        f"{path} holds results of benchmark version 1, but this is benchmark version "
+        f"{BENCHMARK_VERSION}: they cannot be resumed into one evaluation; choose another --out "
+        "(or delete the old results)"
+    )
+    assert path.read_bytes() == before
+
+
+def test_killed_evaluation_resumes_to_the_same_records(tmp_path):
+    cmd = [
+        sys.executable,
+        "-m",
+        "pcsg_bench.cli",
+        "evaluate",
+        "--routes",
+        "smoke",
+        "--agent",
+        "expert",
+        "--seeds",
+        "3",
+        "--quiet",
+    ]
+    full = tmp_path / "full"
+    subprocess.run([*cmd, "--out", str(full)], check=True, capture_output=True)
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(killed)], start_new_session=True, stdout=subprocess.DEVNULL
+    )
+    results = killed / "results.json"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if results.exists():
+            try:
+                if len(json.loads(results.read_text())["_checkpoint"]["records"]) >= 2:
+                    break
+            except (json.JSONDecodeError, KeyError):
+                pass
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = len(json.loads(results.read_text())["_checkpoint"]["records"])
+    assert 2 <= partial < 6
+    subprocess.run([*cmd, "--out", str(killed), "--resume"], check=True, capture_output=True)
+    assert strip(load_results(full).records) == strip(load_results(killed).records)
+
+
+def test_plan_is_seed_major():
+    runs = plan_runs(EvalConfig(routes="smoke", agent="expert", out="x", seeds=2))
+    assert [(r.route_id, r.seed_index) for r in runs] == [
+        ("smoke/signal-left", 0),
+        ("smoke/stop-right", 0),
+        ("smoke/signal-left", 1),
+        ("smoke/stop-right", 1),
+    ]
+    assert len({r.reset_seed for r in runs}) == 4

@@ -1,0 +1,215 @@
+"""Tests of the leaderboard report (pcsg_bench.leaderboard.report)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+from pcsg_bench.core.events import make_event
+from pcsg_bench.leaderboard.report import (
+    PAPER_COLUMNS,
+    check_benchmark_versions,
+    format_table,
+    leaderboard_table,
+    load_results,
+    make_report,
+    plot_route_map,
+)
+from pcsg_bench.leaderboard.results import (
+    RouteRecord,
+    make_route_record,
+    write_results,
+)
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def rec(index: int, agent: str, seed: int, route_id: str, rc: float, events=()) -> RouteRecord:
+    return make_route_record(
+        index=index,
+        route_id=route_id,
+        seed=seed,
+        suite="mini",
+        agent=agent,
+        route_length_m=1000.0,
+        route_completion_pct=rc,
+        route_completion_m=10.0 * rc,
+        completed=rc == 100.0,
+        outside_route_lanes_pct=0.0,
+        outside_route_lanes_m=0.0,
+        events=list(events),
+        duration_game=60.0,
+        duration_system=2.0,
+    )
+
+
+def write_agents(tmp_path):
+    """Agent A (seeds 0-2, two result folders) and agent B (one seed)."""
+    veh = {"id": 2, "type": "vehicle.car"}
+    # A: per seed, route r0 completed clean, r1 at RC 40/50/60 with one vehicle collision.
+    a = []
+    for seed, rc in ((0, 40.0), (1, 50.0), (2, 60.0)):
+        a.append(rec(2 * seed, "A", seed, "r0", 100.0))
+        a.append(
+            rec(
+                2 * seed + 1,
+                "A",
+                seed,
+                "r1",
+                rc,
+                [
+                    make_event("collisions_vehicle", 5.0, (10.0, 0.0), veh),
+                    make_event("route_dev", 50.0, (20.0, 5.0)),
+                ],
+            )
+        )
+    write_results(tmp_path / "A1" / "results.json", a[:4], suite="mini", agent="A", env_id="e")
+    write_results(tmp_path / "A2" / "results.json", a[4:], suite="mini", agent="A", env_id="e")
+    b = [
+        rec(0, "B", 0, "r0", 30.0, [make_event("vehicle_blocked", 200.0, (3.0, 0.0))]),
+        rec(1, "B", 0, "r1", 10.0, [make_event("route_timeout", 400.0, (1.0, 0.0))]),
+    ]
+    write_results(tmp_path / "B" / "results.json", b, suite="mini", agent="B", env_id="e")
+    return [tmp_path / "A1", tmp_path / "A2", tmp_path / "B"]
+
+
+def test_leaderboard_rows_merge_seeds_and_sort_by_ds(tmp_path):
+    rows = leaderboard_table([load_results(d) for d in write_agents(tmp_path)])
+    assert [r.agent for r in rows] == ["A", "B"]
+    a, b = rows
+    assert (a.n_seeds, a.n_records, b.n_seeds, b.n_records) == (3, 6, 1, 2)
+    # A per-seed DS = (100 + 0.6 rc) / 2 = 62, 65, 68 -> 65 ± 3.
+    assert a.metrics["driving_score"].mean == pytest.approx(65.0)
+    assert a.metrics["driving_score"].std == pytest.approx(3.0)
+    assert a.metrics["route_completion"].mean == pytest.approx(75.0)
+    assert a.metrics["infraction_score"].mean == pytest.approx(0.8)
+    # per seed: 1 collision over 1 + rc/100 km, pooled.
+    per_km = [1 / 1.4, 1 / 1.5, 1 / 1.6]
+    assert a.metrics["collisions_vehicle_per_km"].mean == pytest.approx(np.mean(per_km))
+    assert a.metrics["collisions_vehicle_per_km"].std == pytest.approx(np.std(per_km, ddof=1))
+    assert b.metrics["driving_score"].mean == pytest.approx(20.0)
+    assert b.metrics["driving_score"].std == 0.0
+    assert b.metrics["status_blocked"].mean == 0.5 and b.metrics["status_timed_out"].mean == 0.5
+
+
+def test_duplicate_runs_across_folders_are_rejected(tmp_path):
+    dirs = write_agents(tmp_path)
+    with pytest.raises(ValueError, match="route 'r0' seed 0 is in both"):
+        leaderboard_table([load_results(dirs[0]), load_results(dirs[0])])
+
+
+def set_benchmark_version(folder, version: int | None) -> None:
+    """Rewrite ``folder/results.json`` as if written by another benchmark version (None: v1)."""
+    path = folder / "results.json"
+    data = json.loads(path.read_text())
+    if version is None:
+        del data["meta"]["benchmark_version"]
+    else:
+        data["meta"]["benchmark_version"] = version
+    path.write_text(json.dumps(data))
+
+
+def test_results_of_different_benchmark_versions_are_not_ranked_together(tmp_path, monkeypatch):
+    a1, a2, b = write_agents(tmp_path)
+    set_benchmark_version(b, None)  # written before the field existed: version 1
+    docs = [load_results(d) for d in (a1, a2, b)]
+    assert [d.benchmark_version for d in docs] == [BENCHMARK_VERSION, BENCHMARK_VERSION, 1]
+    message = (
+        f"cannot rank results of different benchmark versions: {a1} (v2), {a2} (v2), {b} (v1); "
+        "re-evaluate the older runs"
+    )
+    with pytest.raises(ValueError) as info:
+        leaderboard_table(docs)
+    assert str(info.value) == message
+    assert check_benchmark_versions(docs[:2]) == BENCHMARK_VERSION
+    # make_report names the inputs as given (here relative to the working directory).
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError) as info:
+        make_report(["A1", "B"], tmp_path / "report")
+    assert str(info.value) == (
+        "cannot rank results of different benchmark versions: A1 (v2), B (v1); "
+        "re-evaluate the older runs"
+    )
+    assert not (tmp_path / "report").exists()
+    # Equal versions rank, old or new alike.
+    set_benchmark_version(a1, 1)
+    set_benchmark_version(a2, 1)
+    rows = leaderboard_table([load_results(d) for d in (a1, a2, b)])
+    assert [(r.agent, r.benchmark_version) for r in rows] == [("A", 1), ("B", 1)]
+    files = make_report([a1, a2, b], tmp_path / "report")
+    assert "Benchmark version v1." in files.markdown.read_text()
+
+
+def test_make_report_writes_the_files(tmp_path):
+    seen = []
+    files = make_report(write_agents(tmp_path), tmp_path / "report", route_map_fn=seen.append)
+    assert len(seen) == 8 and all(isinstance(r, RouteRecord) for r in seen)
+    for png in (files.scores_png, files.infractions_png):
+        data = png.read_bytes()
+        assert data[:8] == PNG_MAGIC and len(data) > 5000
+    md = files.markdown.read_text()
+    assert f"Benchmark version v{BENCHMARK_VERSION}." in md
+    assert "| Agent | Seeds | DS % ↑ | RC % ↑ | IS ↑ | Coll. pedestrian /km ↓" in md
+    a_line = next(line for line in md.splitlines() if line.startswith("| A |"))
+    # per-seed RC = (100 + rc) / 2 = 70, 75, 80; vehicle collisions/km = mean(1/1.4, 1/1.5, 1/1.6).
+    assert a_line == (
+        "| A | 3 | 65.00 ± 3.00 | 75.00 ± 5.00 | 0.80 ± 0.00 | 0.00 ± 0.00 | 0.67 ± 0.04 "
+        "| 0.00 ± 0.00 | 0.00 ± 0.00 | 0.00 ± 0.00 |"
+    )
+    assert "| B | 1 | 20.00 ± 0.00 | 20.00 ± 0.00 | 1.00 ± 0.00 |" in md
+    assert (
+        "| B | 1 | 0.0 ± 0.0 | 0.0 ± 0.0 | 50.0 ± 0.0 | 50.0 ± 0.0 | 0.0 ± 0.0 | 0.0 ± 0.0 |" in md
+    )
+    rows = list(csv.DictReader(io.StringIO(files.csv.read_text())))
+    assert [r["agent"] for r in rows] == ["A", "B"]
+    assert float(rows[0]["driving_score_mean"]) == pytest.approx(65.0)
+    assert float(rows[0]["driving_score_std"]) == pytest.approx(3.0)
+    assert float(rows[1]["status_timed_out_mean"]) == 0.5
+    assert rows[0]["n_seeds"] == "3"
+
+
+def test_terminal_table(tmp_path):
+    rows = leaderboard_table([load_results(d) for d in write_agents(tmp_path)])
+    text = format_table(rows)
+    lines = text.splitlines()
+    assert lines[0].startswith("Agent") and all(c.header in lines[0] for c in PAPER_COLUMNS)
+    assert set(lines[1]) == {"-"}
+    assert lines[2].split()[:5] == ["A", "3", "65.00", "±", "3.00"]
+    assert len({len(line) for line in lines}) == 1  # fixed width
+
+
+def test_plot_route_map_with_and_without_background(tmp_path):
+    route = np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 40.0]])
+    events = [
+        make_event("collisions_vehicle", 3.0, (20.0, 0.5), {"id": 1, "type": "vehicle.car"}),
+        {"type": "red_light", "position": [50.0, 10.0]},
+        make_event("route_dev", 9.0, (55.0, 40.0)),
+    ]
+    out = plot_route_map(tmp_path / "metric.png", None, None, route, events, "route 0")
+    assert out.read_bytes()[:8] == PNG_MAGIC
+
+    calls = []
+
+    def world_to_pixel(xy: np.ndarray) -> np.ndarray:
+        calls.append(xy.copy())
+        return np.column_stack([xy[:, 0] * 2.0 + 10.0, 100.0 - xy[:, 1] * 2.0])
+
+    bg = np.full((120, 140, 3), 200, np.uint8)
+    out = plot_route_map(tmp_path / "img.png", bg, world_to_pixel, route, events, "route 0")
+    assert out.read_bytes()[:8] == PNG_MAGIC
+    assert np.array_equal(calls[0], route)
+    assert np.array_equal(calls[1], [[20.0, 0.5], [50.0, 10.0], [55.0, 40.0]])
+
+    with pytest.raises(ValueError, match="world_to_pixel is required"):
+        plot_route_map(tmp_path / "x.png", bg, None, route, events, "t")
+    with pytest.raises(ValueError, match="route_xy"):
+        plot_route_map(tmp_path / "x.png", None, None, route[:1], events, "t")
+    with pytest.raises(ValueError, match="unknown event type"):
+        plot_route_map(
+            tmp_path / "x.png", None, None, route, [{"type": "x", "position": [0, 0]}], "t"
+        )
