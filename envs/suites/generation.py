@@ -345,6 +345,29 @@ def generate_suite(
     Raises:
         ValueError: Bad arguments, or no route of that length in the town.
     """
+    lo, hi, seed = _check_arguments(routes, length, town_seed if seed is None else seed)
+    spec = random_town_spec(town_seed)
+    if name is None:
+        name = f"gen-{town_seed}-{routes}x{lo:g}-{hi:g}m" + (
+            f"-s{seed}" if seed != town_seed else ""
+        )
+    name = _check_name(name, "suite name")
+    town = get_town(spec)
+    _probe_length_range(town, spec.name, lo, hi, seed)
+    picker = _RoutePicker(town, spec.name, lo, hi, seed)
+    width = max(2, len(str(routes - 1)))
+    specs = [picker.pick(n, routes, f"{name}/{n:0{width}d}") for n in range(routes)]
+    description = (
+        f"{routes} generated routes ({lo:g}-{hi:g} m) with scenarios in {spec.name} "
+        f"(town seed {town_seed}, route seed {seed})"
+    )
+    return GeneratedSuite(spec, RouteSuite(name, description, tuple(specs)))
+
+
+def _check_arguments(
+    routes: int, length: tuple[float, float], seed: int
+) -> tuple[float, float, int]:
+    """``(shortest, longest, seed)`` after checking :func:`generate_suite`'s arguments."""
     if not isinstance(routes, int) or isinstance(routes, bool) or routes < 1:
         raise ValueError(f"routes must be a positive integer, got {routes!r}")
     try:
@@ -353,64 +376,70 @@ def generate_suite(
         raise ValueError(f"length must be (shortest, longest) in metres, got {length!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
         raise ValueError(f"length must be 0 < shortest < longest metres, got {lo:g}-{hi:g}")
-    if seed is None:
-        seed = town_seed
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    spec = random_town_spec(town_seed)
-    if name is None:
-        name = f"gen-{town_seed}-{routes}x{lo:g}-{hi:g}m" + (
-            f"-s{seed}" if seed != town_seed else ""
-        )
-    name = _check_name(name, "suite name")
-    town = get_town(spec)
-    kinds = {j.control for j in town.junctions}
-    min_controls = min(3, len(kinds))
-    rng = np.random.default_rng((seed, 0x5E4C))
-    # A range the town cannot hold fails every seed, each after many drawing attempts (seconds
-    # for very long ranges): a few seeds over the whole range tell it early.
+    return lo, hi, seed
+
+
+def _probe_length_range(town: Town, town_name: str, lo: float, hi: float, seed: int) -> None:
+    """Fail early when the town cannot hold a route of ``lo``–``hi`` m.
+
+    A range the town cannot hold fails every seed, each after many drawing attempts (seconds
+    for very long ranges): a few seeds over the whole range tell it early.
+    """
     probe = [int(s) for s in np.random.default_rng((seed, 0x9B0E)).integers(0, 2**31, 40)]
     if search_route(town, probe, lo, hi) is None:
         raise ValueError(
-            f"no route of {lo:g}-{hi:g} m in town {spec.name} ({len(town.junctions)} "
+            f"no route of {lo:g}-{hi:g} m in town {town_name} ({len(town.junctions)} "
             "junctions; a route passes 1 to 60 of them); try another length range"
         )
-    width = max(2, len(str(routes - 1)))
-    visited: set[int] = set()
-    start_roads: set[int] = set()
 
-    def score(r: Route) -> tuple:
-        enough, n_kinds, n_junctions = variety_score(town, r, min_controls)
-        new_junctions = len({j for j, _a, _c in r.junctions} - visited)
-        return (enough, r.spec.start[0] not in start_roads, new_junctions, n_kinds, n_junctions)
 
-    specs = []
-    for n in range(routes):
-        rid = f"{name}/{n:0{width}d}"
+class _RoutePicker:
+    """Picks the routes of a generated suite one by one, spreading them over the town."""
+
+    def __init__(self, town: Town, town_name: str, lo: float, hi: float, seed: int) -> None:
+        self.town, self.town_name, self.lo, self.hi = town, town_name, lo, hi
+        self.min_controls = min(3, len({j.control for j in town.junctions}))
+        self.rng = np.random.default_rng((seed, 0x5E4C))
+        self.visited: set[int] = set()
+        self.start_roads: set[int] = set()
+
+    def score(self, r: Route) -> tuple:
+        """Preference of a candidate route (larger is better; see :func:`generate_suite`)."""
+        enough, n_kinds, n_junctions = variety_score(self.town, r, self.min_controls)
+        new_junctions = len({j for j, _a, _c in r.junctions} - self.visited)
+        return (
+            enough,
+            r.spec.start[0] not in self.start_roads,
+            new_junctions,
+            n_kinds,
+            n_junctions,
+        )
+
+    def pick(self, n: int, routes: int, route_id: str) -> RouteSpec:
+        """The spec of route ``n`` of ``routes`` (aimed at the ``n``-th length slice)."""
+        lo, hi = self.lo, self.hi
         slot_lo = lo + (hi - lo) * n / routes
         slot_hi = lo + (hi - lo) * (n + 1) / routes
         grow = max(0.0, 0.1 * 0.5 * (slot_lo + slot_hi) - (slot_hi - slot_lo)) / 2
         window = (max(lo, slot_lo - grow), min(hi, slot_hi + grow))
-        seeds = [int(s) for s in rng.integers(0, 2**31, size=SEARCH_SEEDS)]
-        route = search_route(town, seeds, *window, score=score, route_id=rid)
+        seeds = [int(s) for s in self.rng.integers(0, 2**31, size=SEARCH_SEEDS)]
+        route = search_route(self.town, seeds, *window, score=self.score, route_id=route_id)
         if route is None and window != (lo, hi):
-            route = search_route(town, seeds, lo, hi, score=score, route_id=rid)
+            route = search_route(self.town, seeds, lo, hi, score=self.score, route_id=route_id)
         if route is None:
             raise ValueError(
-                f"no route of {lo:g}-{hi:g} m in town {spec.name} ({len(town.junctions)} "
-                f"junctions) among {SEARCH_SEEDS} random routes; try another length range"
+                f"no route of {lo:g}-{hi:g} m in town {self.town_name} "
+                f"({len(self.town.junctions)} junctions) among {SEARCH_SEEDS} random routes; "
+                "try another length range"
             )
-        route = _rounded(town, route, lo, hi)
-        visited |= {j for j, _a, _c in route.junctions}
-        if visited >= set(range(len(town.junctions))):
-            visited.clear()  # every junction covered: spread the next routes afresh
-        start_roads.add(route.spec.start[0])
-        specs.append(replace(route.spec, scenarios=tuple(scenarios_for(town, route))))
-    description = (
-        f"{routes} generated routes ({lo:g}-{hi:g} m) with scenarios in {spec.name} "
-        f"(town seed {town_seed}, route seed {seed})"
-    )
-    return GeneratedSuite(spec, RouteSuite(name, description, tuple(specs)))
+        route = _rounded(self.town, route, lo, hi)
+        self.visited |= {j for j, _a, _c in route.junctions}
+        if self.visited >= set(range(len(self.town.junctions))):
+            self.visited.clear()  # every junction covered: spread the next routes afresh
+        self.start_roads.add(route.spec.start[0])
+        return replace(route.spec, scenarios=tuple(scenarios_for(self.town, route)))
 
 
 def _rounded(town: Town, route: Route, lo: float, hi: float) -> Route:
