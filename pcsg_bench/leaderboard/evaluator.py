@@ -20,9 +20,13 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from pcsg_bench.leaderboard.records import RouteRecord
 
 __all__ = ["EvalConfig", "evaluate", "plan_runs"]
 
@@ -145,7 +149,7 @@ def _agent_and_env(config: EvalConfig):
 def _run_one(run: Run) -> dict:
     """Drive one route × seed; returns the record's JSON (and the video path)."""
     from pcsg_bench.core.events import Event, RouteStatus
-    from pcsg_bench.leaderboard.results import make_route_record
+    from pcsg_bench.leaderboard.records import make_route_record
     from pcsg_bench.rollout import run_episode
 
     config: EvalConfig = _STATE["config"]
@@ -192,6 +196,57 @@ def _run_one(run: Run) -> dict:
 
 
 # --------------------------------------------------------------------------------- main
+def _resumed_records(path: Path, runs: list[Run], resume: bool) -> dict[int, RouteRecord]:
+    """The records of ``path`` that belong to ``runs``, by run index (none without a file).
+
+    Raises:
+        FileExistsError: ``path`` exists and ``resume`` is False.
+        ValueError: ``path`` holds results of another benchmark version, or does not load.
+    """
+    from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+    from pcsg_bench.leaderboard.results import load_results, records_from_results
+
+    records: dict[int, RouteRecord] = {}
+    if not path.exists():
+        return records
+    if not resume:
+        raise FileExistsError(
+            f"{path} exists: pass --resume to continue that evaluation, or choose --out"
+        )
+    doc = load_results(path)
+    if doc.benchmark_version != BENCHMARK_VERSION:
+        raise ValueError(
+            f"{path} holds results of benchmark version {doc.benchmark_version}, but this is "
+            f"benchmark version {BENCHMARK_VERSION}: they cannot be resumed into one "
+            "evaluation; choose another --out (or delete the old results)"
+        )
+    by_run = {(r.route_id, r.seed): r for r in records_from_results(doc)}
+    for run in runs:
+        rec = by_run.get((run.route_id, run.seed_index))
+        if rec is not None:
+            records[run.index] = rec
+    return records
+
+
+@contextmanager
+def _driven(config: EvalConfig, todo: list[Run]) -> Iterator[Iterator[dict]]:
+    """The :func:`_run_one` results of ``todo`` as they finish (in a worker pool if asked).
+
+    The pool is terminated when the ``with`` block ends, whether it finished or raised.
+    """
+    if config.workers > 1 and len(todo) > 1:
+        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        pool = ctx.Pool(config.workers, initializer=_worker_init, initargs=(config,))
+        try:
+            yield pool.imap_unordered(_run_one, todo)
+        finally:
+            pool.terminate()
+            pool.join()
+    else:
+        _worker_init(config)
+        yield map(_run_one, todo)
+
+
 def evaluate(config: EvalConfig, progress: bool = True) -> Path:
     """Run (or resume) an evaluation; returns the path of ``results.json``.
 
@@ -203,36 +258,12 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
     from tqdm import tqdm
 
     import pcsg_bench
-    from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
-    from pcsg_bench.leaderboard.results import (
-        RESULTS_FILENAME,
-        RouteRecord,
-        load_results,
-        records_from_results,
-        write_results,
-    )
+    from pcsg_bench.leaderboard.results import RESULTS_FILENAME, write_results
 
     out = Path(config.out)
     path = out / RESULTS_FILENAME
     runs = plan_runs(config)
-    records: dict[int, RouteRecord] = {}
-    if path.exists():
-        if not config.resume:
-            raise FileExistsError(
-                f"{path} exists: pass --resume to continue that evaluation, or choose --out"
-            )
-        doc = load_results(path)
-        if doc.benchmark_version != BENCHMARK_VERSION:
-            raise ValueError(
-                f"{path} holds results of benchmark version {doc.benchmark_version}, but this is "
-                f"benchmark version {BENCHMARK_VERSION}: they cannot be resumed into one "
-                "evaluation; choose another --out (or delete the old results)"
-            )
-        by_run = {(r.route_id, r.seed): r for r in records_from_results(doc)}
-        for run in runs:
-            rec = by_run.get((run.route_id, run.seed_index))
-            if rec is not None:
-                records[run.index] = rec
+    records = _resumed_records(path, runs, config.resume)
     out.mkdir(parents=True, exist_ok=True)
     todo = [run for run in runs if run.index not in records]
     total_km = 0.0
@@ -260,28 +291,18 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
             package_version=pcsg_bench.__version__,
         )
 
-    pool = None
     try:
-        if config.workers > 1 and len(todo) > 1:
-            ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-            pool = ctx.Pool(config.workers, initializer=_worker_init, initargs=(config,))
-            results = pool.imap_unordered(_run_one, todo)
-        else:
-            _worker_init(config)
-            results = map(_run_one, todo)
-        for item in results:
-            rec = RouteRecord.from_json(item["record"])
-            if item["sensors"] and item["sensors"] not in sensors_used:
-                sensors_used.append(item["sensors"])
-            records[rec.index] = rec
-            total_km += rec.route_completion_m / 1000.0
-            bar.update(1)
-            bar.set_postfix(km=f"{total_km:.2f}")
-            save(finished=False)
+        with _driven(config, todo) as results:
+            for item in results:
+                rec = RouteRecord.from_json(item["record"])
+                if item["sensors"] and item["sensors"] not in sensors_used:
+                    sensors_used.append(item["sensors"])
+                records[rec.index] = rec
+                total_km += rec.route_completion_m / 1000.0
+                bar.update(1)
+                bar.set_postfix(km=f"{total_km:.2f}")
+                save(finished=False)
     finally:
         bar.close()
-        if pool is not None:
-            pool.terminate()
-            pool.join()
     save(finished=True)
     return path

@@ -32,12 +32,8 @@ from pcsg_bench.leaderboard.metrics import (
     aggregate_seeds,
     metrics_by_seed,
 )
-from pcsg_bench.leaderboard.results import (
-    RESULTS_FILENAME,
-    ResultsDocument,
-    RouteRecord,
-    load_results,
-)
+from pcsg_bench.leaderboard.records import RouteRecord
+from pcsg_bench.leaderboard.results import RESULTS_FILENAME, ResultsDocument, load_results
 
 
 @dataclass(frozen=True)
@@ -406,44 +402,9 @@ def plot_route_map(
         raise ValueError(f"route_xy must be an (N >= 2, 2) array, got shape {route.shape}")
     parsed = [_event_type_xy(e) for e in events]
     pts = np.array([[x, y] for _, x, y in parsed], dtype=np.float64).reshape(-1, 2)
-
-    if background_bgr is not None:
-        img = np.asarray(background_bgr)
-        if img.ndim != 3 or img.shape[2] != 3:
-            raise ValueError(f"background_bgr must be (H, W, 3), got shape {img.shape}")
-        if world_to_pixel is None:
-            raise ValueError("world_to_pixel is required with a background image")
-
-        def to_plot(xy: np.ndarray) -> np.ndarray:
-            if len(xy) == 0:
-                return xy
-            px = np.asarray(world_to_pixel(xy), dtype=np.float64)
-            if px.shape != xy.shape:
-                raise ValueError(f"world_to_pixel returned shape {px.shape} for {xy.shape}")
-            return px
-    else:
-        img = None
-
-        def to_plot(xy: np.ndarray) -> np.ndarray:
-            return xy
-
+    img, to_plot = _map_view(background_bgr, world_to_pixel)
     route_p, pts_p = to_plot(route), to_plot(pts)
-    if img is not None:
-        h, w = img.shape[:2]
-        fig = _figure(8.0, 8.0 * h / max(w, 1) + 0.6)
-    else:
-        fig = _figure(8.0, 8.0)
-    ax = fig.subplots()
-    if img is not None:
-        ax.imshow(img[..., ::-1], origin="upper")
-        ax.set_xlim(0, img.shape[1])
-        ax.set_ylim(img.shape[0], 0)
-        ax.set_axis_off()
-    else:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_xlabel("x east [m]")
-        ax.set_ylabel("y north [m]")
-        ax.grid(True, alpha=0.3)
+    ax = _route_map_axes(img)
     ax.plot(route_p[:, 0], route_p[:, 1], "-", color="#2ca02c", lw=2, label="Route", zorder=2)
     ax.plot(*route_p[0], "o", color="#2ca02c", ms=9, mec="k", label="Start", zorder=3)
     ax.plot(*route_p[-1], "s", color="#2ca02c", ms=9, mec="k", label="Goal", zorder=3)
@@ -467,8 +428,57 @@ def plot_route_map(
     ax.legend(loc="best", fontsize=8, framealpha=0.85)
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    ax.figure.savefig(out)
     return out
+
+
+def _map_view(
+    background_bgr: np.ndarray | None,
+    world_to_pixel: Callable[[np.ndarray], np.ndarray] | None,
+) -> tuple[np.ndarray | None, Callable[[np.ndarray], np.ndarray]]:
+    """The checked background image (or None) and the world → plot coordinates map.
+
+    Raises:
+        ValueError: on a background that is not (H, W, 3), a missing or mis-shaped transform.
+    """
+    if background_bgr is None:
+        return None, lambda xy: xy
+    img = np.asarray(background_bgr)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise ValueError(f"background_bgr must be (H, W, 3), got shape {img.shape}")
+    if world_to_pixel is None:
+        raise ValueError("world_to_pixel is required with a background image")
+
+    def to_plot(xy: np.ndarray) -> np.ndarray:
+        if len(xy) == 0:
+            return xy
+        px = np.asarray(world_to_pixel(xy), dtype=np.float64)
+        if px.shape != xy.shape:
+            raise ValueError(f"world_to_pixel returned shape {px.shape} for {xy.shape}")
+        return px
+
+    return img, to_plot
+
+
+def _route_map_axes(img: np.ndarray | None) -> Any:
+    """Axes of a route map: the town image in pixels, or metric world axes without one."""
+    if img is not None:
+        h, w = img.shape[:2]
+        fig = _figure(8.0, 8.0 * h / max(w, 1) + 0.6)
+    else:
+        fig = _figure(8.0, 8.0)
+    ax = fig.subplots()
+    if img is not None:
+        ax.imshow(img[..., ::-1], origin="upper")
+        ax.set_xlim(0, img.shape[1])
+        ax.set_ylim(img.shape[0], 0)
+        ax.set_axis_off()
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x east [m]")
+        ax.set_ylabel("y north [m]")
+        ax.grid(True, alpha=0.3)
+    return ax
 
 
 @dataclass(frozen=True)
