@@ -12,6 +12,7 @@ import os
 from collections.abc import Iterable
 from pathlib import Path
 
+from pcsg_bench.core.atomic import atomic_write
 from pcsg_bench.dataset.schema import FeatureSpec, dataset_features
 from pcsg_bench.dataset.stats import aggregate_stats
 from pcsg_bench.dataset.storage import (
@@ -27,7 +28,6 @@ from pcsg_bench.dataset.storage import (
     WRITERS_DIR,
     DatasetError,
     WriterLock,
-    atomic_write,
     json_bytes,
     read_episode_record,
     read_json,
@@ -243,8 +243,8 @@ def write_index(root: Path, token: str) -> dict:
         "format_version": FORMAT_VERSION,
         **aggregate_stats((recorded[eid]["stats"] for eid in sorted(recorded)), schema),
     }
-    atomic_write(root / STATS_FILE, lambda fh: fh.write(json_bytes(stats)), token)
-    atomic_write(root / INFO_FILE, lambda fh: fh.write(json_bytes(info)), token)
+    atomic_write(root / STATS_FILE, lambda fh: fh.write(json_bytes(stats)), token=token)
+    atomic_write(root / INFO_FILE, lambda fh: fh.write(json_bytes(info)), token=token)
     return info
 
 

@@ -1,4 +1,4 @@
-"""On-disk layout of a dataset directory, atomic writes, and the episode ``.npz`` encoding.
+"""On-disk layout of a dataset directory, writer locks, and the episode ``.npz`` encoding.
 
 Layout (format version 1)::
 
@@ -19,11 +19,12 @@ Why the metadata lives inside the ``.npz``: an episode then becomes complete in 
 ``kill -9`` at any instant leaves every episode either complete or absent, and the index can
 always be rebuilt from the ``episodes/`` folder alone.
 
-Every file is written to a temporary name ``.<name>.<token>.tmp`` in the same folder, flushed and
-fsync'ed, then renamed over the final name with :func:`os.replace` (atomic on POSIX and Windows),
-and the folder is fsync'ed. The token names the writer process that owns the temporary file, so a
-writer opening the dataset removes only temporaries whose owner is dead (its lock file is gone or
-its lock can be taken) and never those of a live worker writing beside it.
+Every file is written with :func:`pcsg_bench.core.atomic.atomic_write` (or ``atomic_create``):
+to a temporary name ``.<name>.<token>.tmp`` in the same folder, flushed and fsync'ed, then renamed
+over the final name with :func:`os.replace` (atomic on POSIX and Windows), and the folder is
+fsync'ed. The token names the writer process that owns the temporary file, so a writer opening
+the dataset removes only temporaries whose owner is dead (its lock file is gone or its lock can be
+taken) and never those of a live worker writing beside it.
 
 Episode files are byte-deterministic: the zip members carry a fixed timestamp (``np.savez`` stamps
 the wall clock), so the same episode recorded twice gives the same bytes. The files are ordinary
@@ -35,14 +36,23 @@ from __future__ import annotations
 import json
 import os
 import re
-import uuid
 import zipfile
 import zlib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import IO
 
 import numpy as np
+
+# Re-exported: the temporary-file naming and atomic create lived here before core/atomic.py
+# became the one atomic writer (the dataset modules and tests import them from here).
+from pcsg_bench.core.atomic import (  # noqa: F401
+    atomic_create,
+    fsync_dir,
+    new_token,
+    temp_path,
+    temp_token,
+)
 
 try:  # POSIX advisory locks tell a live writer's temporaries from a crashed one's.
     import fcntl
@@ -94,100 +104,6 @@ def episode_path(root: Path, episode_id: str) -> Path:
 def dropped_path(root: Path, episode_id: str) -> Path:
     """Path of a dropped episode's metadata record."""
     return Path(root) / EPISODES_DIR / f"{episode_id}{DROPPED_SUFFIX}"
-
-
-def new_token() -> str:
-    """A fresh random token naming one writer process's temporary files."""
-    return uuid.uuid4().hex
-
-
-def temp_path(final: Path, token: str) -> Path:
-    """Temporary sibling of ``final`` owned by the writer with ``token``."""
-    return final.parent / f".{final.name}.{token}.tmp"
-
-
-def temp_token(name: str) -> str | None:
-    """Owner token of a temporary file name, or None if ``name`` is not one of ours."""
-    if not (name.startswith(".") and name.endswith(".tmp")):
-        return None
-    parts = name.split(".")
-    # "", <final name parts...>, token, "tmp"
-    if len(parts) < 4 or not re.fullmatch(r"[0-9a-f]{32}", parts[-2]):
-        return None
-    return parts[-2]
-
-
-def fsync_dir(path: Path) -> None:
-    """Flush a directory entry change (a rename) to disk, where the platform allows it."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # pragma: no cover - e.g. Windows cannot open directories
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover - some filesystems refuse fsync on directories
-        pass
-    finally:
-        os.close(fd)
-
-
-def atomic_write(final: Path, write: Callable[[IO[bytes]], None], token: str) -> None:
-    """Write a file atomically: temp file in the same folder, fsync, rename, fsync the folder.
-
-    Args:
-        final: Destination path; replaced atomically if it exists.
-        write: Writes the content to the open binary file it is given.
-        token: Owner token of the temporary file (see :func:`temp_path`).
-    """
-    tmp = temp_path(final, token)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, final)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    fsync_dir(final.parent)
-
-
-def atomic_create(final: Path, data: bytes, token: str) -> bool:
-    """Create ``final`` with ``data`` atomically unless it exists (then leave it untouched).
-
-    The content is written and fsync'ed under a temporary name, then hard-linked to the final
-    name, which fails if another process created it first; so readers never see a partial file
-    and two concurrent creators cannot overwrite each other.
-
-    Returns:
-        True if this call created the file, False if it already existed.
-    """
-    tmp = temp_path(final, token)
-    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        try:
-            os.link(tmp, final)
-        except FileExistsError:
-            return False
-        except OSError:  # pragma: no cover - filesystems without hard links
-            if final.exists():
-                return False
-            os.replace(tmp, final)
-        fsync_dir(final.parent)
-        return True
-    finally:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
 
 
 def json_bytes(obj: object) -> bytes:

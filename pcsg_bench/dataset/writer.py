@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pcsg_bench.core.atomic import atomic_create, atomic_write
 from pcsg_bench.dataset.index import RESERVED_META_KEYS, load_collection, scan_episodes, write_index
 from pcsg_bench.dataset.schema import (
     FeatureSpec,
@@ -42,8 +43,6 @@ from pcsg_bench.dataset.storage import (
     WRITERS_DIR,
     DatasetError,
     WriterLock,
-    atomic_create,
-    atomic_write,
     check_episode_id,
     dropped_path,
     episode_path,
@@ -296,7 +295,7 @@ class DatasetWriter:
         flagged = any(v > 0 for v in meta_doc["infractions"].values())
         if self.drop_infractions and flagged:
             record = {"episode_id": episode_id, "meta": meta_doc, "reason": "infractions"}
-            atomic_write(dropped, lambda fh: fh.write(json_bytes(record)), lock.token)
+            atomic_write(dropped, lambda fh: fh.write(json_bytes(record)), token=lock.token)
             stale = npz
             out = dropped
         else:
@@ -307,7 +306,7 @@ class DatasetWriter:
                 "stats": episode_stats(frames, self.features),
             }
             arrays = {name: frames[name] for name in self.features}
-            atomic_write(npz, lambda fh: write_episode_npz(fh, arrays, doc), lock.token)
+            atomic_write(npz, lambda fh: write_episode_npz(fh, arrays, doc), token=lock.token)
             stale = dropped
             out = npz
         if overwrite:  # an episode is either recorded or dropped, never both
