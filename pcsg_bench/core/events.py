@@ -1,8 +1,8 @@
 """The vocabulary every layer shares: infraction keys, LB1.0 route statuses, criteria events and
 their LB1.0 messages.
 
-The criteria (:mod:`pcsg_bench.envs.criteria`) emit :class:`Event` objects, the results
-(:mod:`pcsg_bench.leaderboard.results`) store them and the metrics count them by
+The criteria (:mod:`pcsg_bench.envs.criteria`) emit :class:`Event` objects, the route records
+(:mod:`pcsg_bench.leaderboard.records`) store them and the metrics count them by
 :data:`INFRACTION_KEYS`; all three import them from here, so this module imports nothing else of
 pcsg-bench. Definitions and sources: ``docs/metrics.md``.
 """
@@ -252,7 +252,8 @@ def make_event(
     Messages: collisions and red lights/stop signs as LB1.0 (id and type of ``other``);
     deviation and blocked ``... at (x, y, z)``; timeout ``Route timeout.``; an off-road event
     (an excursion's start; the route's LB1.0 off-road summary is built by
-    :func:`make_route_record`) ``Agent went outside its route lanes at (x, y, z)``.
+    :func:`~pcsg_bench.leaderboard.records.make_route_record`)
+    ``Agent went outside its route lanes at (x, y, z)``.
     ``position`` is any length-2 sequence or array of reals (numpy scalars are converted).
 
     Raises:

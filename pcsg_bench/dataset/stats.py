@@ -138,6 +138,62 @@ def _fraction(count: int, total: int) -> float | None:
     return count / total if total else None
 
 
+def _aggregate_moments(parts: list[dict], spec: FeatureSpec) -> dict:
+    """Pooled moments of one feature from its per-episode ``count, mean, m2, min, max``."""
+    kept_shape = _moment_layout(spec)
+    n, mean, m2 = 0, np.zeros(kept_shape), np.zeros(kept_shape)
+    lo, hi = np.full(kept_shape, np.inf), np.full(kept_shape, -np.inf)
+    for s in parts:
+        if not s["count"]:
+            continue
+        n, mean, m2 = _combine(
+            n, mean, m2, int(s["count"]), np.asarray(s["mean"]), np.asarray(s["m2"])
+        )
+        lo = np.minimum(lo, np.asarray(s["min"]))
+        hi = np.maximum(hi, np.asarray(s["max"]))
+    entry: dict = {
+        "count": n,
+        "per": "component" if spec.stat_axis is None else f"axis {spec.stat_axis}",
+        "mean": mean.tolist() if n else None,
+        "std": np.sqrt(m2 / n).tolist() if n else None,
+        "min": lo.tolist() if n else None,
+        "max": hi.tolist() if n else None,
+    }
+    if spec.components is not None:
+        entry["components"] = list(spec.components)
+    return entry
+
+
+def _aggregate_histogram(parts: list[dict], spec: FeatureSpec) -> dict:
+    """Summed class counts of one feature and their fractions."""
+    assert spec.classes is not None
+    counts = [0] * len(spec.classes)
+    for s in parts:
+        counts = [a + int(b) for a, b in zip(counts, s["counts"], strict=True)]
+    total = sum(counts)
+    return {
+        "classes": list(spec.classes),
+        "counts": counts,
+        "fractions": [_fraction(c, total) for c in counts],
+    }
+
+
+def _aggregate_rate(parts: list[dict], spec: FeatureSpec, total_frames: int) -> dict:
+    """Summed per-component set counts of one feature and their per-frame rates."""
+    counts = [0] * math.prod(spec.shape)
+    any_count = 0
+    for s in parts:
+        counts = [a + int(b) for a, b in zip(counts, s["counts"], strict=True)]
+        any_count += int(s["any"])
+    return {
+        "components": list(spec.components) if spec.components else None,
+        "counts": counts,
+        "rates": [_fraction(c, total_frames) for c in counts],
+        "any": any_count,
+        "any_rate": _fraction(any_count, total_frames),
+    }
+
+
 def aggregate_stats(episodes: Iterable[dict], features: Mapping[str, FeatureSpec]) -> dict:
     """Combine per-episode statistics (in the given order) into the ``stats.json`` document.
 
@@ -160,54 +216,11 @@ def aggregate_stats(episodes: Iterable[dict], features: Mapping[str, FeatureSpec
     presence: dict = {}
     for name, spec in features.items():
         if spec.stat == "moments":
-            kept_shape = _moment_layout(spec)
-            n, mean, m2 = 0, np.zeros(kept_shape), np.zeros(kept_shape)
-            lo, hi = np.full(kept_shape, np.inf), np.full(kept_shape, -np.inf)
-            for e in eps:
-                s = e[name]
-                if not s["count"]:
-                    continue
-                n, mean, m2 = _combine(
-                    n, mean, m2, int(s["count"]), np.asarray(s["mean"]), np.asarray(s["m2"])
-                )
-                lo = np.minimum(lo, np.asarray(s["min"]))
-                hi = np.maximum(hi, np.asarray(s["max"]))
-            entry: dict = {
-                "count": n,
-                "per": "component" if spec.stat_axis is None else f"axis {spec.stat_axis}",
-                "mean": mean.tolist() if n else None,
-                "std": np.sqrt(m2 / n).tolist() if n else None,
-                "min": lo.tolist() if n else None,
-                "max": hi.tolist() if n else None,
-            }
-            if spec.components is not None:
-                entry["components"] = list(spec.components)
-            moments[name] = entry
+            moments[name] = _aggregate_moments([e[name] for e in eps], spec)
         elif spec.stat == "histogram":
-            assert spec.classes is not None
-            counts = [0] * len(spec.classes)
-            for e in eps:
-                counts = [a + int(b) for a, b in zip(counts, e[name]["counts"], strict=True)]
-            total = sum(counts)
-            histograms[name] = {
-                "classes": list(spec.classes),
-                "counts": counts,
-                "fractions": [_fraction(c, total) for c in counts],
-            }
+            histograms[name] = _aggregate_histogram([e[name] for e in eps], spec)
         elif spec.stat == "rate":
-            width = math.prod(spec.shape)
-            counts = [0] * width
-            any_count = 0
-            for e in eps:
-                counts = [a + int(b) for a, b in zip(counts, e[name]["counts"], strict=True)]
-                any_count += int(e[name]["any"])
-            rates[name] = {
-                "components": list(spec.components) if spec.components else None,
-                "counts": counts,
-                "rates": [_fraction(c, total_frames) for c in counts],
-                "any": any_count,
-                "any_rate": _fraction(any_count, total_frames),
-            }
+            rates[name] = _aggregate_rate([e[name] for e in eps], spec, total_frames)
         elif spec.stat == "presence":
             present = sum(int(e[name]["present"]) for e in eps)
             presence[name] = {"present": present, "rate": _fraction(present, total_frames)}
