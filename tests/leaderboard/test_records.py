@@ -20,12 +20,9 @@ from tests.leaderboard.sample_records import VEH, record
 
 
 def test_numpy_inputs_are_converted_to_json_types():
-    e = make_event(
-        "collisions_vehicle",
-        np.float32(2.5),
-        np.array([1.25, -3.5], np.float32),
-        {"id": np.int64(7), "type": "vehicle.car"},
-    )
+    # The event side of the conversion is tested in tests/core/test_events.py.
+    other = {"id": np.int64(7), "type": "vehicle.car"}
+    e = make_event("collisions_vehicle", np.float32(2.5), np.array([1.25, -3.5], np.float32), other)
     r = make_route_record(
         index=np.int64(4),
         route_id="r",
