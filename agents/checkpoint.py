@@ -14,27 +14,20 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import torch
 from torch import nn
 
-from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig
-from pcsg_bench.agents.pcsg.config import PCSGConfig
-from pcsg_bench.agents.pcsg.model import PCSG
+# MODEL_KINDS is re-exported: checkpoints name their kind in that registry.
+from pcsg_bench.agents.model_kinds import MODEL_KINDS, get_model_kind, kind_of_config
 from pcsg_bench.core.atomic import atomic_write
 
 FORMAT_VERSION = 1
 CONFIG_FILE = "config.json"
 WEIGHTS_FILE = "model.pt"
-
-#: Model kind → (config class, model class).
-MODEL_KINDS: dict[str, tuple[type, Callable[[Any], nn.Module]]] = {
-    "pcsg": (PCSGConfig, PCSG),
-    "late_fusion": (LateFusionConfig, LateFusion),
-}
 
 
 def model_kind(config: Any) -> str:
@@ -43,20 +36,12 @@ def model_kind(config: Any) -> str:
     Raises:
         ValueError: For an unsupported config type.
     """
-    for kind, (cfg_cls, _) in MODEL_KINDS.items():
-        if isinstance(config, cfg_cls):
-            return kind
-    raise ValueError(
-        f"unsupported config type {type(config).__name__}; "
-        f"known: {[c.__name__ for c, _ in MODEL_KINDS.values()]}"
-    )
+    return kind_of_config(config).name
 
 
 def build_model(kind: str, config: Any) -> nn.Module:
     """Instantiate the network of ``kind`` from its config object."""
-    if kind not in MODEL_KINDS:
-        raise ValueError(f"unknown model kind {kind!r}; valid: {sorted(MODEL_KINDS)}")
-    return MODEL_KINDS[kind][1](config)
+    return get_model_kind(kind).model_cls(config)
 
 
 def save_checkpoint(
@@ -80,8 +65,7 @@ def save_checkpoint(
         ValueError: If model and config kinds disagree or metadata is not JSON-serialisable.
     """
     kind = model_kind(config)
-    model_cls = MODEL_KINDS[kind][1]
-    if not isinstance(model, model_cls):  # type: ignore[arg-type]
+    if not isinstance(model, MODEL_KINDS[kind].model_cls):
         raise ValueError(f"config is {kind!r} but the model is a {type(model).__name__}")
     try:
         text = json.dumps(
@@ -136,7 +120,7 @@ def read_checkpoint_config(directory: str | os.PathLike) -> tuple[str, Any, dict
     if kind not in MODEL_KINDS:
         raise ValueError(f"checkpoint {path}: unknown kind {kind!r}; valid: {sorted(MODEL_KINDS)}")
     try:
-        config = MODEL_KINDS[kind][0].from_dict(data["config"])
+        config = MODEL_KINDS[kind].config_cls.from_dict(data["config"])
     except (TypeError, ValueError) as e:
         raise ValueError(f"checkpoint {path}: invalid {kind} config: {e}") from e
     metadata = data.get("metadata") or {}

@@ -13,17 +13,16 @@ goal); ``use_measurements=True`` adds a learned embedding of them to the fused f
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import torch
 from torch import nn
 
 from pcsg_bench.agents.backbones import ResNet
-from pcsg_bench.agents.pcsg.config import NUM_MEASUREMENTS
+from pcsg_bench.agents.model_config import ModelConfig
+from pcsg_bench.agents.pcsg.config import GRU_INPUTS, NUM_MEASUREMENTS, WAYPOINT_L1_REDUCTIONS
 from pcsg_bench.agents.pcsg.loss import label_tensor, penalty_loss, waypoint_l1_loss
 from pcsg_bench.agents.pcsg.model import (
     IMAGENET_MEAN,
@@ -34,11 +33,10 @@ from pcsg_bench.agents.pcsg.model import (
     normalize_rgb,
 )
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig
-from pcsg_bench.envs.sensors import SensorPreset, get_sensor_preset
 
 
 @dataclass
-class LateFusionConfig:
+class LateFusionConfig(ModelConfig):
     """LateFusion architecture and loss.
 
     Attributes:
@@ -75,65 +73,24 @@ class LateFusionConfig:
     lambda_stop: float = 0.0
     penalty: PenaltyConfig = field(default_factory=PenaltyConfig)
 
+    #: The ``small`` preset: quarter width at the ``small`` sensors (join MLP 128 → 64 → 64).
+    SMALL: ClassVar[Mapping[str, Any]] = {
+        "sensor_preset": "small",
+        "width": 0.25,
+        "join_hidden": (64,),
+    }
+
     def __post_init__(self) -> None:
+        # JSON turns tuples into lists and nested dataclasses into dicts: normalise back.
         self.join_hidden = tuple(int(h) for h in self.join_hidden)
-        if isinstance(self.penalty, Mapping):
-            self.penalty = PenaltyConfig.from_dict(self.penalty)
-        if not isinstance(self.penalty, PenaltyConfig):
-            raise ValueError(f"LateFusionConfig.penalty must be a PenaltyConfig: {self.penalty!r}")
-        self.sensors  # noqa: B018 - validates the preset name
-        for name in ("rgb_depth", "lidar_depth"):
-            if getattr(self, name) not in (18, 34):
-                raise ValueError(f"LateFusionConfig.{name} must be 18 or 34")
-        if not (math.isfinite(self.width) and self.width > 0):
-            raise ValueError(f"LateFusionConfig.width must be > 0, got {self.width}")
-        if any(h < 1 for h in self.join_hidden):
-            raise ValueError(f"LateFusionConfig.join_hidden sizes must be >= 1: {self.join_hidden}")
-        if self.gru_hidden < 1 or self.num_waypoints < 1:
-            raise ValueError("LateFusionConfig.gru_hidden and num_waypoints must be >= 1")
-        if self.gru_input not in ("sum", "concat"):
-            raise ValueError("LateFusionConfig.gru_input must be 'sum' or 'concat'")
-        if self.waypoint_l1 not in ("mean", "sum"):
-            raise ValueError("LateFusionConfig.waypoint_l1 must be 'mean' or 'sum'")
-        for name in ("w_waypoints", "lambda_red", "lambda_speed", "lambda_stop"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"LateFusionConfig.{name} must be finite and >= 0, got {v}")
-        if len(self.penalty.red_light_weights) != self.num_waypoints:
-            raise ValueError(
-                f"penalty.red_light_weights has {len(self.penalty.red_light_weights)} entries, "
-                f"need one per waypoint ({self.num_waypoints})"
-            )
-
-    @property
-    def sensors(self) -> SensorPreset:
-        """The sensor preset."""
-        return get_sensor_preset(self.sensor_preset)
-
-    @classmethod
-    def paper(cls, **overrides: Any) -> LateFusionConfig:
-        """Reference sizes at the ``paper`` sensors (≈ 32.6 M parameters)."""
-        return cls(**overrides)
-
-    @classmethod
-    def small(cls, **overrides: Any) -> LateFusionConfig:
-        """Quarter width at the ``small`` sensors (join MLP 128 → 64 → 64)."""
-        base: dict[str, Any] = dict(sensor_preset="small", width=0.25, join_hidden=(64,))
-        base.update(overrides)
-        return cls(**base)
-
-    def to_dict(self) -> dict:
-        """JSON-serialisable dict of every field."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: Mapping) -> LateFusionConfig:
-        """Build from :meth:`to_dict` output; unknown keys raise ValueError."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown LateFusionConfig fields {unknown}; valid: {sorted(known)}")
-        return cls(**dict(data))
+        self._check_model()
+        self._check_positive("width")
+        self._check_sizes("join_hidden")
+        self._check_at_least(1, "gru_hidden", "num_waypoints")
+        self._check_choice("gru_input", GRU_INPUTS)
+        self._check_choice("waypoint_l1", WAYPOINT_L1_REDUCTIONS)
+        self._check_weights("w_waypoints", "lambda_red", "lambda_speed", "lambda_stop")
+        self._check_penalty_per_waypoint()
 
 
 class LateFusion(nn.Module):

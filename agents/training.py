@@ -43,16 +43,13 @@ DataLoader worker) and every batch mixes frames of ``shuffle_pool`` episodes.
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
 import io
 import json
 import math
-import os
 import random
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -63,10 +60,12 @@ from torch.utils.data import DataLoader, Sampler
 from tqdm import tqdm
 
 from pcsg_bench.agents.checkpoint import save_checkpoint
-from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig, LateFusionLoss
-from pcsg_bench.agents.pcsg.config import PCSGConfig
-from pcsg_bench.agents.pcsg.loss import PCSGLoss
-from pcsg_bench.agents.pcsg.model import PCSG
+from pcsg_bench.agents.model_config import ModelConfig
+from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
+from pcsg_bench.agents.train_config import (
+    TrainConfig,
+    build_model_config,
+)
 from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.torch_dataset import DrivingDataset
@@ -76,16 +75,10 @@ __all__ = [
     "METRIC_KEYS",
     "EpisodePoolSampler",
     "TrainConfig",
-    "add_train_arguments",
     "build_model_config",
     "default_val_towns",
     "train",
-    "train_config_from_args",
 ]
-
-AGENT_KINDS = ("pcsg", "late_fusion")
-MODEL_PRESETS = ("small", "paper")
-BEST_METRICS = ("loss", "waypoint_l1")
 
 TRAIN_CONFIG_FILE = "train_config.json"
 METRICS_FILE = "metrics.jsonl"
@@ -136,209 +129,6 @@ METRIC_KEYS = (
 RESUMABLE_CHANGES = ("epochs", "resume", "num_workers", "progress", "threads", "data", "out")
 
 
-@dataclass
-class TrainConfig:
-    """Everything that defines a training run (the ``pcsg-bench train`` options).
-
-    Attributes:
-        data: Dataset directory (written by ``pcsg-bench collect`` / ``DatasetWriter``).
-        out: Run directory receiving checkpoints, metrics and plots.
-        agent: Model kind: "pcsg" or "late_fusion".
-        preset: Model preset "small" or "paper"; the dataset must use the same sensor preset.
-        epochs: Total epochs of the run [-] (on resume: train until this many are done).
-        batch_size: Frames per optimiser step [-]; release 32.
-        lr: AdamW learning rate [-]; release 1e-4.
-        weight_decay: AdamW decoupled weight decay [-] (torch default 0.01).
-        no_csg: P-CSG "No CSG" ablation: no cross-generation decoders, no alignment [bool].
-        no_penalty: All penalty weights λ = 0 (pure imitation) [bool].
-        lambda_red: λ1 red-light penalty weight [1/m]; None = the model preset's (P-CSG 0.5).
-        lambda_speed: λ2 speed penalty weight [s/m]; None = preset (P-CSG 0.01).
-        lambda_stop: λ3 stop-sign penalty weight [s/m]; None = preset (P-CSG 0.5).
-        val_towns: Towns whose episodes form the validation set; None = the last dataset town
-            in alphabetical order (needs >= 2 towns); () = no validation (the best checkpoint
-            is then chosen on the training loss).
-        best_metric: Which validation quantity selects ``best/``: "loss" (total loss) or
-            "waypoint_l1" [m]; lower is better.
-        exclude_flagged: Leave out episodes whose expert committed an infraction [bool].
-        model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
-            after the preset and ablations; validated by the model config.
-        seed: Seed of the initialisation, shuffling and any stochastic layer [-].
-        num_workers: DataLoader worker processes [-]; 0 loads in the training process (fastest
-            on the 2-core reference machine: workers compete with the two compute threads).
-        shuffle_pool: Episodes whose frames are shuffled together (see
-            :class:`EpisodePoolSampler`); also the size of the decoded-episode cache [-].
-        threads: torch intra-op threads during the run [-]; None = leave torch's setting.
-        progress: Show tqdm progress bars and a per-epoch summary on stderr [bool].
-        resume: Continue the run in ``out`` from its last finished epoch [bool].
-    """
-
-    data: str
-    out: str
-    agent: str = "pcsg"
-    preset: str = "small"
-    epochs: int = 10
-    batch_size: int = 32
-    lr: float = 1e-4
-    weight_decay: float = 0.01
-    no_csg: bool = False
-    no_penalty: bool = False
-    lambda_red: float | None = None
-    lambda_speed: float | None = None
-    lambda_stop: float | None = None
-    val_towns: tuple[str, ...] | None = None
-    best_metric: str = "loss"
-    exclude_flagged: bool = False
-    model_overrides: dict[str, Any] = field(default_factory=dict)
-    seed: int = 0
-    num_workers: int = 0
-    shuffle_pool: int = 8
-    threads: int | None = None
-    progress: bool = True
-    resume: bool = False
-
-    def __post_init__(self) -> None:
-        self.data = os.fspath(self.data)
-        self.out = os.fspath(self.out)
-        if not self.data:
-            raise ValueError("TrainConfig.data must name the dataset directory")
-        if not self.out:
-            raise ValueError("TrainConfig.out must name the run directory")
-        if self.agent not in AGENT_KINDS:
-            raise ValueError(f"TrainConfig.agent must be one of {AGENT_KINDS}, got {self.agent!r}")
-        if self.preset not in MODEL_PRESETS:
-            raise ValueError(
-                f"TrainConfig.preset must be one of {MODEL_PRESETS}, got {self.preset!r}"
-            )
-        for name in ("epochs", "batch_size", "shuffle_pool"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"TrainConfig.{name} must be an integer >= 1, got {v!r}")
-        for name in ("seed", "num_workers"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-                raise ValueError(f"TrainConfig.{name} must be an integer >= 0, got {v!r}")
-        if self.threads is not None and (
-            isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1
-        ):
-            raise ValueError(f"TrainConfig.threads must be None or >= 1, got {self.threads!r}")
-        if not (math.isfinite(self.lr) and self.lr > 0):
-            raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
-        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
-            raise ValueError(f"TrainConfig.weight_decay must be >= 0, got {self.weight_decay}")
-        for name in ("lambda_red", "lambda_speed", "lambda_stop"):
-            v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"TrainConfig.{name} must be finite and >= 0, got {v}")
-            if self.no_penalty and v is not None and v > 0:
-                raise ValueError(
-                    f"no_penalty sets every λ to 0 but {name} = {v} was given; use one or the other"
-                )
-        if self.no_csg and self.agent != "pcsg":
-            raise ValueError("no_csg is a P-CSG ablation; LateFusion has no CSG to switch off")
-        if self.val_towns is not None:
-            if isinstance(self.val_towns, str):
-                raise ValueError(
-                    f"TrainConfig.val_towns must be a list of town names, got the string "
-                    f"{self.val_towns!r}"
-                )
-            self.val_towns = tuple(str(t) for t in self.val_towns)
-            if len(set(self.val_towns)) != len(self.val_towns):
-                raise ValueError(f"TrainConfig.val_towns has duplicates: {self.val_towns}")
-        if self.best_metric not in BEST_METRICS:
-            raise ValueError(
-                f"TrainConfig.best_metric must be one of {BEST_METRICS}, got {self.best_metric!r}"
-            )
-        if not isinstance(self.model_overrides, Mapping):
-            raise ValueError("TrainConfig.model_overrides must be a dict of model config fields")
-        self.model_overrides = dict(self.model_overrides)
-        try:
-            json.dumps(self.model_overrides, allow_nan=False)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"TrainConfig.model_overrides must be JSON-serialisable: {e}") from e
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-serialisable dict of every field."""
-        d = dataclasses.asdict(self)
-        if d["val_towns"] is not None:
-            d["val_towns"] = list(d["val_towns"])
-        return d
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> TrainConfig:
-        """Inverse of :meth:`to_dict`; unknown keys raise ValueError (listing them)."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown TrainConfig fields {unknown}; valid: {sorted(known)}")
-        return cls(**dict(data))
-
-
-def train_config_from_args(**kwargs: Any) -> TrainConfig:
-    """Build a :class:`TrainConfig` from CLI-like keyword arguments.
-
-    Arguments that are ``None`` take the field default, so an argparse namespace whose unset
-    options are ``None`` (see :func:`add_train_arguments`) can be passed as ``**vars(ns)``;
-    dashes in names are accepted (``lambda-red``). Unknown keys raise, so typos are caught:
-    drop the parser's own keys (e.g. the sub-command) first.
-
-    Raises:
-        ValueError: On unknown keys or invalid values.
-    """
-    clean = {k.replace("-", "_"): v for k, v in kwargs.items() if v is not None}
-    return TrainConfig.from_dict(clean)
-
-
-def add_train_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``pcsg-bench train`` options to ``parser``.
-
-    Every option defaults to ``None`` so that :func:`train_config_from_args` applies the
-    :class:`TrainConfig` defaults: ``train(train_config_from_args(**vars(ns)))`` after removing
-    the parser's own keys (e.g. the sub-command name).
-    """
-    d = {f.name: f.default for f in fields(TrainConfig)}
-    parser.add_argument("--agent", choices=AGENT_KINDS, help="model kind (default pcsg)")
-    parser.add_argument("--data", required=True, help="dataset directory")
-    parser.add_argument("--out", required=True, help="run directory (checkpoints, metrics)")
-    parser.add_argument("--preset", choices=MODEL_PRESETS, help="model/sensor preset (small)")
-    parser.add_argument("--epochs", type=int, help=f"total epochs (default {d['epochs']})")
-    parser.add_argument("--batch-size", type=int, help=f"default {d['batch_size']}")
-    parser.add_argument("--lr", type=float, help=f"AdamW learning rate (default {d['lr']})")
-    parser.add_argument("--weight-decay", type=float, help=f"default {d['weight_decay']}")
-    parser.add_argument(
-        "--no-csg", action="store_true", default=None, help="ablation: no cross generation"
-    )
-    parser.add_argument(
-        "--no-penalty", action="store_true", default=None, help="ablation: all penalty λ = 0"
-    )
-    parser.add_argument("--lambda-red", type=float, help="red-light penalty weight λ1")
-    parser.add_argument("--lambda-speed", type=float, help="speed penalty weight λ2")
-    parser.add_argument("--lambda-stop", type=float, help="stop-sign penalty weight λ3")
-    parser.add_argument(
-        "--val-towns",
-        nargs="*",
-        help="validation towns (default: the last town alphabetically; none given = no validation)",
-    )
-    parser.add_argument("--best-metric", choices=BEST_METRICS, help="selects best/ (loss)")
-    parser.add_argument(
-        "--exclude-flagged",
-        action="store_true",
-        default=None,
-        help="skip episodes whose expert committed an infraction",
-    )
-    parser.add_argument("--seed", type=int, help=f"default {d['seed']}")
-    parser.add_argument("--num-workers", type=int, help=f"DataLoader workers ({d['num_workers']})")
-    parser.add_argument(
-        "--shuffle-pool", type=int, help=f"episodes shuffled together ({d['shuffle_pool']})"
-    )
-    parser.add_argument("--threads", type=int, help="torch threads (default: torch's)")
-    parser.add_argument(
-        "--no-progress", dest="progress", action="store_false", default=None, help="no bars"
-    )
-    parser.add_argument(
-        "--resume", action="store_true", default=None, help="continue the run in --out"
-    )
-
-
 # ---------------------------------------------------------------------------------- helpers
 
 
@@ -371,42 +161,6 @@ def default_val_towns(towns: Sequence[str]) -> tuple[str, ...]:
     return (towns[-1],)
 
 
-def build_model_config(config: TrainConfig) -> PCSGConfig | LateFusionConfig:
-    """The model config of a run: preset, then ablations, then λ, then ``model_overrides``.
-
-    Raises:
-        ValueError: If an override names an unknown field or gives an invalid value.
-    """
-    if config.agent == "pcsg":
-        mc: PCSGConfig | LateFusionConfig = (
-            PCSGConfig.small() if config.preset == "small" else PCSGConfig.paper()
-        )
-        if config.no_csg:
-            mc = mc.ablation("no_csg")
-        if config.no_penalty:
-            mc = mc.ablation("no_penalty")
-    else:
-        mc = LateFusionConfig.small() if config.preset == "small" else LateFusionConfig.paper()
-        if config.no_penalty:
-            mc = dataclasses.replace(mc, lambda_red=0.0, lambda_speed=0.0, lambda_stop=0.0)
-    lambdas = {
-        k: getattr(config, k)
-        for k in ("lambda_red", "lambda_speed", "lambda_stop")
-        if getattr(config, k) is not None
-    }
-    overrides = {**lambdas, **config.model_overrides}
-    if overrides:
-        known = {f.name for f in fields(mc)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ValueError(
-                f"unknown {type(mc).__name__} field(s) {unknown} in model_overrides; "
-                f"valid: {sorted(known)}"
-            )
-        mc = type(mc).from_dict({**mc.to_dict(), **overrides})
-    return mc
-
-
 def _check_dataset_preset(info: dict, model_config: Any, root: str) -> None:
     """Raise ValueError if the dataset's sensor preset is not the model's."""
     recorded = info.get("sensor_preset")
@@ -427,9 +181,10 @@ def _check_dataset_preset(info: dict, model_config: Any, root: str) -> None:
             )
 
 
-def _needed_features(agent: str, model_config: Any) -> list[str]:
+def _needed_features(kind: ModelKind, model_config: Any) -> list[str]:
+    """The dataset features a run reads: observations, labels, segmentations for CSG."""
     feats = [*OBS_FEATURES, *LABEL_FEATURES]
-    if agent == "pcsg" and model_config.csg:
+    if kind.has_csg and model_config.csg:
         feats += list(SEG_FEATURES)
     return feats
 
@@ -513,9 +268,12 @@ class _Mean:
 
 
 def _validate(
-    model: nn.Module, loss_fn: Callable, loader: DataLoader, has_heads: bool, progress: bool
+    run: _Run, loader: DataLoader | None, has_heads: bool, progress: bool
 ) -> dict[str, Any]:
-    """Validation metrics over ``loader`` (eval mode, no gradients)."""
+    """Validation metrics over ``loader`` (eval mode, no gradients); ``None`` without one."""
+    if loader is None:
+        return {**{k: None for k in METRIC_KEYS if k.startswith("val_")}, "val_samples": 0}
+    model, loss_fn = run.model, run.loss_fn
     model.eval()
     terms = _Mean()
     light_ok = stop_ok = 0
@@ -629,12 +387,98 @@ def train(config: TrainConfig) -> Path:
 def _train(config: TrainConfig) -> Path:
     """The body of :func:`train`, top to bottom (the caller manages the thread count)."""
     out = Path(config.out)
-    state_path = out / STATE_FILE
+    kind = get_model_kind(config.agent)
     # -- 1. dataset and split ---------------------------------------------------------------
+    data = _open_dataset(config, kind)
+    # -- 2. run directory: fresh or resumed --------------------------------------------------
+    resumed = _check_run_directory(config, out, data.split)
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out / TRAIN_CONFIG_FILE, _json_text(_run_description(config, data)).encode())
+    train_set, val_set = _frame_datasets(config, data)
+    # -- 3. model, loss, optimizer ----------------------------------------------------------
+    run = _build_run(config, kind, data.model_config, resumed)
+    sampler = EpisodePoolSampler(
+        [train_set.episode_frames(e) for e in train_set.episode_ids],
+        config.shuffle_pool,
+        config.seed,
+    )
+    train_loader = _make_loader(train_set, config, sampler, config.seed)
+    val_loader = _make_loader(val_set, config, None, config.seed) if val_set is not None else None
+    meta_base = _checkpoint_metadata(config, data)
+    # -- 4. epochs --------------------------------------------------------------------------
+    for epoch in range(run.start_epoch, config.epochs + 1):
+        sampler.set_epoch(epoch)
+        torch.manual_seed(_epoch_seed(config.seed, epoch))
+        record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
+        record.update(_train_epoch(run, train_loader, epoch, config))
+        record.update(_validate(run, val_loader, kind.has_heads, config.progress))
+        source = "val" if val_loader is not None else "train"
+        record = run.add_record(record, record[f"{source}_{config.best_metric}"])
+        # Outputs of the epoch; the training state goes last, so after a crash anywhere in
+        # here the resume redoes this epoch and rewrites every file identically.
+        metadata = {**meta_base, "epoch": epoch, "metrics": record, "best_epoch": run.best_epoch}
+        if record["is_best"]:
+            save_checkpoint(out / BEST_DIR, run.model, data.model_config, metadata)
+        save_checkpoint(out / LAST_DIR, run.model, data.model_config, metadata)
+        _write_metrics(out / METRICS_FILE, run.history)
+        _plot_curves(run.history, out / CURVE_FILE)
+        _save_state(out / STATE_FILE, run, epoch, config, data.split)
+        run.model.train()
+        if config.progress:
+            _print_epoch(record, config.epochs)
+    if not (out / BEST_DIR / "config.json").is_file():
+        # Only possible when every epoch's metric was non-finite or the run was already done.
+        raise ValueError(f"run {out} has no best checkpoint (no epoch gave a finite metric)")
+    return out / BEST_DIR
+
+
+# -------------------------------------------------------------------------- steps of the loop
+
+
+@dataclass(frozen=True)
+class _Data:
+    """The dataset of a run: its index, the model config it is checked against, the split."""
+
+    info: dict[str, Any]
+    model_config: ModelConfig
+    features: list[str]
+    split: dict[str, list[str]]
+
+
+@dataclass
+class _Run:
+    """What the epochs update: the network, its loss and optimizer, the finished epochs."""
+
+    model: nn.Module
+    loss_fn: Callable
+    optimizer: torch.optim.Optimizer
+    history: list[dict] = field(default_factory=list)
+    start_epoch: int = 1
+    best_value: float = math.inf
+    best_epoch: int = 0
+
+    def add_record(self, record: dict[str, Any], value: float | None) -> dict[str, Any]:
+        """Mark the epoch best if ``value`` improves on the best so far; keep its record.
+
+        Returns:
+            The record with ``best_value`` and ``is_best``, keys in :data:`METRIC_KEYS` order.
+        """
+        is_best = value is not None and math.isfinite(value) and value < self.best_value
+        if is_best:
+            self.best_value, self.best_epoch = float(value), record["epoch"]
+        record["best_value"] = _finite_or_none(self.best_value)
+        record["is_best"] = bool(is_best)
+        record = {k: record[k] for k in METRIC_KEYS}
+        self.history.append(record)
+        return record
+
+
+def _open_dataset(config: TrainConfig, kind: ModelKind) -> _Data:
+    """Check the dataset against the model config and split its episodes by town."""
     info = load_dataset_info(config.data)  # FileNotFoundError / DatasetError naming the path
     model_config = build_model_config(config)
     _check_dataset_preset(info, model_config, config.data)
-    features = _needed_features(config.agent, model_config)
+    features = _needed_features(kind, model_config)
     missing = sorted(set(features) - set(info["features"]))
     if missing:
         raise ValueError(f"dataset {config.data} lacks feature(s) {missing} needed for training")
@@ -654,47 +498,56 @@ def _train(config: TrainConfig) -> Path:
         "train_episodes": train_ids,
         "val_episodes": val_ids,
     }
+    return _Data(info, model_config, features, split)
 
-    # -- 2. run directory: fresh or resumed --------------------------------------------------
-    resumed: dict | None = None
-    if config.resume:
-        if not state_path.is_file():
-            raise FileNotFoundError(f"nothing to resume: no {STATE_FILE} in run directory {out}")
-        resumed = _load_state(state_path)
-        diff = _config_differences(resumed["train_config"], config.to_dict())
-        if diff:
-            raise ValueError(f"cannot resume {out}: the config differs in {diff}")
-        if resumed["split"] != split:
+
+def _check_run_directory(config: TrainConfig, out: Path, split: dict) -> dict | None:
+    """The training state to resume from (``None`` for a fresh run), checked against ``config``."""
+    state_path = out / STATE_FILE
+    if not config.resume:
+        if state_path.exists() or (out / LAST_DIR).exists():
             raise ValueError(
-                f"cannot resume {out}: dataset {config.data} gives another train/validation "
-                "split (different episodes) than the run was started with"
+                f"run directory {out} already holds a training run; pass resume=True (--resume) "
+                "to continue it, or choose another output directory"
             )
-    elif state_path.exists() or (out / LAST_DIR).exists():
+        return None
+    if not state_path.is_file():
+        raise FileNotFoundError(f"nothing to resume: no {STATE_FILE} in run directory {out}")
+    resumed = _load_state(state_path)
+    diff = _config_differences(resumed["train_config"], config.to_dict())
+    if diff:
+        raise ValueError(f"cannot resume {out}: the config differs in {diff}")
+    if resumed["split"] != split:
         raise ValueError(
-            f"run directory {out} already holds a training run; pass resume=True (--resume) to "
-            "continue it, or choose another output directory"
+            f"cannot resume {out}: dataset {config.data} gives another train/validation "
+            "split (different episodes) than the run was started with"
         )
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(
-        out / TRAIN_CONFIG_FILE,
-        _json_text(
-            {
-                "train": config.to_dict(),
-                "model_kind": config.agent,
-                "model": model_config.to_dict(),
-                "dataset": {
-                    "path": str(Path(config.data).resolve()),
-                    "env_id": info["env_id"],
-                    "expert_version": info.get("expert_version"),
-                    "sensor_preset": info["sensor_preset"],
-                },
-                "split": split,
-            }
-        ).encode(),
-    )
+    return resumed
 
+
+def _run_description(config: TrainConfig, data: _Data) -> dict[str, Any]:
+    """The content of ``train_config.json``."""
+    return {
+        "train": config.to_dict(),
+        "model_kind": config.agent,
+        "model": data.model_config.to_dict(),
+        "dataset": {
+            "path": str(Path(config.data).resolve()),
+            "env_id": data.info["env_id"],
+            "expert_version": data.info.get("expert_version"),
+            "sensor_preset": data.info["sensor_preset"],
+        },
+        "split": data.split,
+    }
+
+
+def _frame_datasets(
+    config: TrainConfig, data: _Data
+) -> tuple[DrivingDataset, DrivingDataset | None]:
+    """The training and (if any) validation frames."""
     # The sampler reads one pool of episodes at a time, so caching a pool decodes each once.
-    pool = config.shuffle_pool
+    pool, features = config.shuffle_pool, data.features
+    train_ids, val_ids = data.split["train_episodes"], data.split["val_episodes"]
     train_set = DrivingDataset(
         config.data, episodes=train_ids, features=features, cache_episodes=pool
     )
@@ -705,144 +558,121 @@ def _train(config: TrainConfig) -> Path:
     )
     if len(train_set) == 0:
         raise ValueError(f"dataset {config.data}: the training episodes hold no frames")
+    return train_set, val_set
 
-    # -- 3. model, loss, optimizer ----------------------------------------------------------
+
+def _build_run(
+    config: TrainConfig, kind: ModelKind, model_config: ModelConfig, resumed: dict | None
+) -> _Run:
+    """The network (initialised from ``config.seed``), loss and AdamW; restored on resume."""
     torch.manual_seed(config.seed)
-    if config.agent == "pcsg":
-        model: nn.Module = PCSG(model_config)
-        loss_fn: Callable = PCSGLoss(model_config)
-    else:
-        model = LateFusion(model_config)
-        loss_fn = LateFusionLoss(model_config)
-    has_heads = config.agent == "pcsg"
+    model = kind.model_cls(model_config)
+    loss_fn = kind.loss_cls(model_config)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
-    history: list[dict] = []
-    start_epoch, best_value, best_epoch = 1, math.inf, 0
+    run = _Run(model, loss_fn, optimizer)
     if resumed is not None:
         model.load_state_dict(resumed["model"], strict=True)
         optimizer.load_state_dict(resumed["optimizer"])
-        history = json.loads(resumed["history"])
-        start_epoch = int(resumed["epoch"]) + 1
-        best_value, best_epoch = float(resumed["best_value"]), int(resumed["best_epoch"])
+        run.history = json.loads(resumed["history"])
+        run.start_epoch = int(resumed["epoch"]) + 1
+        run.best_value, run.best_epoch = float(resumed["best_value"]), int(resumed["best_epoch"])
+    return run
 
-    sampler = EpisodePoolSampler(
-        [train_set.episode_frames(e) for e in train_set.episode_ids],
-        config.shuffle_pool,
-        config.seed,
-    )
-    train_loader = _make_loader(train_set, config, sampler, config.seed)
-    val_loader = _make_loader(val_set, config, None, config.seed) if val_set is not None else None
-    meta_base = {
+
+def _checkpoint_metadata(config: TrainConfig, data: _Data) -> dict[str, Any]:
+    """The metadata every checkpoint of the run shares (the epoch's is added)."""
+    return {
         "dataset": str(Path(config.data).resolve()),
-        "sensor_preset": model_config.sensor_preset,
-        "train_towns": split["train_towns"],
-        "val_towns": split["val_towns"],
+        "sensor_preset": data.model_config.sensor_preset,
+        "train_towns": data.split["train_towns"],
+        "val_towns": data.split["val_towns"],
         "train": config.to_dict(),
         "best_metric": config.best_metric,
     }
 
-    # -- 4. epochs --------------------------------------------------------------------------
-    for epoch in range(start_epoch, config.epochs + 1):
-        sampler.set_epoch(epoch)
-        torch.manual_seed(_epoch_seed(config.seed, epoch))
-        model.train()
-        terms = _Mean()
-        t0 = time.perf_counter()
-        bar = tqdm(
-            train_loader,
-            desc=f"epoch {epoch}/{config.epochs}",
-            unit="batch",
-            leave=False,
-            disable=not config.progress,
-        )
-        for step, batch in enumerate(bar):
-            outputs = model(batch)
-            loss, t = loss_fn(outputs, batch)
-            if not math.isfinite(t["total"]):
-                raise ValueError(
-                    f"non-finite training loss {t['total']} at epoch {epoch}, batch {step} "
-                    f"(terms {t}); lower the learning rate or check the dataset"
-                )
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            terms.add(t, int(batch["rgb"].shape[0]))
-            bar.set_postfix(loss=f"{t['total']:.3f}", l1=f"{t['waypoint_l1']:.3f}")
-        train_time = time.perf_counter() - t0
-        tm = terms.means()
-        record: dict[str, Any] = {
-            "epoch": epoch,
-            "lr": config.lr,
-            "train_samples": terms.n,
-            "train_time_s": train_time,
-            "train_samples_per_s": terms.n / train_time if train_time > 0 else None,
-            "train_loss": tm["total"],
-            "train_waypoint_l1": tm["waypoint_l1"],
-            "train_penalty_red_light": tm.get("penalty_red_light"),
-            "train_penalty_stop_sign": tm.get("penalty_stop_sign"),
-            "train_penalty_speed": tm.get("penalty_speed"),
-            "train_terms": tm,
-        }
-        if val_loader is not None:
-            record.update(_validate(model, loss_fn, val_loader, has_heads, config.progress))
-        else:
-            record.update({k: None for k in METRIC_KEYS if k.startswith("val_")})
-            record["val_samples"] = 0
-        source = "val" if val_loader is not None else "train"
-        value = record[f"{source}_{config.best_metric}"]
-        is_best = value is not None and math.isfinite(value) and value < best_value
-        if is_best:
-            best_value, best_epoch = float(value), epoch
-        record["best_value"] = _finite_or_none(best_value)
-        record["is_best"] = bool(is_best)
-        record = {k: record[k] for k in METRIC_KEYS}
-        history.append(record)
 
-        # Outputs of the epoch; the training state goes last, so after a crash anywhere in
-        # here the resume redoes this epoch and rewrites every file identically.
-        metadata = {**meta_base, "epoch": epoch, "metrics": record, "best_epoch": best_epoch}
-        if is_best:
-            save_checkpoint(out / BEST_DIR, model, model_config, metadata)
-        save_checkpoint(out / LAST_DIR, model, model_config, metadata)
-        atomic_write_bytes(
-            out / METRICS_FILE,
-            "".join(
-                json.dumps(r, sort_keys=True, allow_nan=False) + "\n" for r in history
-            ).encode(),
-        )
-        _plot_curves(history, out / CURVE_FILE)
-        buf = io.BytesIO()
-        torch.save(
-            {
-                "format_version": STATE_FORMAT_VERSION,
-                "epoch": epoch,
-                "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
-                "optimizer": optimizer.state_dict(),
-                "best_value": best_value,
-                "best_epoch": best_epoch,
-                # JSON text keeps the state loadable with weights_only=True.
-                "history": json.dumps(history, allow_nan=False),
-                "train_config": config.to_dict(),
-                "split": split,
-            },
-            buf,
-        )
-        atomic_write_bytes(out / STATE_FILE, buf.getvalue())
-        model.train()
-        if config.progress:
-            val_txt = (
-                f"val loss {record['val_loss']:.4f}, val L1 {record['val_waypoint_l1']:.3f} m"
-                if record["val_loss"] is not None
-                else "no validation"
+def _train_epoch(run: _Run, loader: DataLoader, epoch: int, config: TrainConfig) -> dict[str, Any]:
+    """One pass of AdamW steps over ``loader``: the ``train_*`` entries of the epoch's record.
+
+    Raises:
+        ValueError: On a non-finite loss (epoch, batch and loss terms named).
+    """
+    run.model.train()
+    terms = _Mean()
+    t0 = time.perf_counter()
+    bar = tqdm(
+        loader,
+        desc=f"epoch {epoch}/{config.epochs}",
+        unit="batch",
+        leave=False,
+        disable=not config.progress,
+    )
+    for step, batch in enumerate(bar):
+        outputs = run.model(batch)
+        loss, t = run.loss_fn(outputs, batch)
+        if not math.isfinite(t["total"]):
+            raise ValueError(
+                f"non-finite training loss {t['total']} at epoch {epoch}, batch {step} "
+                f"(terms {t}); lower the learning rate or check the dataset"
             )
-            tqdm.write(
-                f"epoch {epoch}/{config.epochs}: train loss {record['train_loss']:.4f}, "
-                f"{val_txt}, {record['train_samples_per_s'] or 0:.0f} samples/s"
-                + (" (best)" if is_best else "")
-            )
-    if not (out / BEST_DIR / "config.json").is_file():
-        # Only possible when every epoch's metric was non-finite or the run was already done.
-        raise ValueError(f"run {out} has no best checkpoint (no epoch gave a finite metric)")
-    return out / BEST_DIR
+        run.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        run.optimizer.step()
+        terms.add(t, int(batch["rgb"].shape[0]))
+        bar.set_postfix(loss=f"{t['total']:.3f}", l1=f"{t['waypoint_l1']:.3f}")
+    train_time = time.perf_counter() - t0
+    tm = terms.means()
+    return {
+        "train_samples": terms.n,
+        "train_time_s": train_time,
+        "train_samples_per_s": terms.n / train_time if train_time > 0 else None,
+        "train_loss": tm["total"],
+        "train_waypoint_l1": tm["waypoint_l1"],
+        "train_penalty_red_light": tm.get("penalty_red_light"),
+        "train_penalty_stop_sign": tm.get("penalty_stop_sign"),
+        "train_penalty_speed": tm.get("penalty_speed"),
+        "train_terms": tm,
+    }
+
+
+def _write_metrics(path: Path, history: list[dict]) -> None:
+    """``metrics.jsonl``: one line per finished epoch."""
+    text = "".join(json.dumps(r, sort_keys=True, allow_nan=False) + "\n" for r in history)
+    atomic_write_bytes(path, text.encode())
+
+
+def _save_state(path: Path, run: _Run, epoch: int, config: TrainConfig, split: dict) -> None:
+    """``training_state.pt``: everything a resume needs, in one self-contained file."""
+    buf = io.BytesIO()
+    torch.save(
+        {
+            "format_version": STATE_FORMAT_VERSION,
+            "epoch": epoch,
+            "model": {k: v.detach().cpu() for k, v in run.model.state_dict().items()},
+            "optimizer": run.optimizer.state_dict(),
+            "best_value": run.best_value,
+            "best_epoch": run.best_epoch,
+            # JSON text keeps the state loadable with weights_only=True.
+            "history": json.dumps(run.history, allow_nan=False),
+            "train_config": config.to_dict(),
+            "split": split,
+        },
+        buf,
+    )
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def _print_epoch(record: dict[str, Any], epochs: int) -> None:
+    """The one-line summary of a finished epoch (below the progress bars)."""
+    val_txt = (
+        f"val loss {record['val_loss']:.4f}, val L1 {record['val_waypoint_l1']:.3f} m"
+        if record["val_loss"] is not None
+        else "no validation"
+    )
+    tqdm.write(
+        f"epoch {record['epoch']}/{epochs}: train loss {record['train_loss']:.4f}, "
+        f"{val_txt}, {record['train_samples_per_s'] or 0:.0f} samples/s"
+        + (" (best)" if record["is_best"] else "")
+    )

@@ -47,7 +47,7 @@ class CollectConfig:
         episodes: Number of episodes (exclusive with ``frames``).
         frames: Stop once this many frames are recorded (the dataset keeps the first episodes,
             in plan order, that reach it).
-        sensors: Sensor preset (``paper`` or ``small``).
+        sensors: Sensor preset name (a key of ``pcsg_bench.envs.sensors.SENSOR_PRESETS``).
         workers: Parallel worker processes.
         seed: Collection seed (episode seeds derive from it).
         noise: DART noise: standard deviation of the Gaussian added to the executed steer and

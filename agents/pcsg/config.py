@@ -20,15 +20,13 @@ options (``waypoint_features="encoder"``, ``PenaltyConfig.release()``,
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
+from pcsg_bench.agents.model_config import NO_PENALTY, ModelConfig
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig
-from pcsg_bench.envs.sensors import SensorPreset, get_sensor_preset
 
 #: Classes of the segmentation labels (``docs/contracts.md`` §Labels): road, non-drivable, objects, other.
 NUM_SEG_CLASSES = 4
@@ -39,11 +37,35 @@ NUM_STOP_CLASSES = 2
 #: Measurements vector: speed [m/s], last steer, last throttle, last brake.
 NUM_MEASUREMENTS = 4
 
-ABLATIONS = ("no_csg", "no_penalty")
+#: GRU step inputs: "sum" (waypoint + target point) or "concat" ([waypoint, target]).
+GRU_INPUTS = ("sum", "concat")
+#: Reductions of the L1 waypoint loss: "mean" absolute error or the paper's per-frame "sum".
+WAYPOINT_L1_REDUCTIONS = ("mean", "sum")
+#: Sizes that must be >= 1 (``branch_hidden`` and ``seg_upsamples`` may be 0).
+POSITIVE_SIZES = (
+    "feature_dim",
+    "gru_hidden",
+    "num_waypoints",
+    "seg_channels",
+    "seg_out_stride",
+    "head_hidden",
+)
+#: Loss and penalty weights (finite, >= 0).
+LOSS_WEIGHTS = (
+    "w_waypoints",
+    "w_front",
+    "w_topdown",
+    "w_light",
+    "w_stop",
+    "w_align",
+    "lambda_red",
+    "lambda_speed",
+    "lambda_stop",
+)
 
 
 @dataclass
-class PCSGConfig:
+class PCSGConfig(ModelConfig):
     """P-CSG architecture, loss weights and penalty parameters.
 
     Attributes:
@@ -118,63 +140,39 @@ class PCSGConfig:
     red_light_stop_target: bool = False
     penalty: PenaltyConfig = field(default_factory=PenaltyConfig)
 
+    #: The ``small`` preset: the paper's topology at 1/4 width at the ``small`` sensors.
+    SMALL: ClassVar[Mapping[str, Any]] = {
+        "sensor_preset": "small",
+        "rgb_width": 0.25,
+        "lidar_width": 0.25,
+        "branch_hidden": 64,
+        "feature_dim": 64,
+        "fusion_hidden": (128,),
+        "gru_hidden": 64,
+        "seg_channels": 32,
+        "seg_upsamples": 2,
+        "seg_out_stride": 4,
+        "head_hidden": 32,
+    }
+    #: The paper's Table II ablations (λ variants are plain overrides).
+    ABLATIONS: ClassVar[Mapping[str, Mapping[str, Any]]] = {
+        "no_csg": {"csg": False},
+        "no_penalty": NO_PENALTY,
+    }
+
     def __post_init__(self) -> None:
         # JSON turns tuples into lists and nested dataclasses into dicts: normalise back.
         self.fusion_hidden = tuple(int(h) for h in self.fusion_hidden)
         self.seg_class_weights = tuple(float(w) for w in self.seg_class_weights)
-        if isinstance(self.penalty, Mapping):
-            self.penalty = PenaltyConfig.from_dict(self.penalty)
-        if not isinstance(self.penalty, PenaltyConfig):
-            raise ValueError(f"PCSGConfig.penalty must be a PenaltyConfig, got {self.penalty!r}")
-        self.sensors  # noqa: B018 - validates the preset name (ValueError listing valid names)
-        for name in ("rgb_depth", "lidar_depth"):
-            if getattr(self, name) not in (18, 34):
-                raise ValueError(f"PCSGConfig.{name} must be 18 or 34, got {getattr(self, name)}")
-        for name in ("rgb_width", "lidar_width"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"PCSGConfig.{name} must be > 0, got {v}")
-        positive = (
-            "feature_dim",
-            "gru_hidden",
-            "num_waypoints",
-            "seg_channels",
-            "seg_out_stride",
-            "head_hidden",
-        )
-        for name in positive:
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"PCSGConfig.{name} must be >= 1, got {getattr(self, name)}")
-        if self.branch_hidden < 0 or self.seg_upsamples < 0:
-            raise ValueError("PCSGConfig.branch_hidden and seg_upsamples must be >= 0")
-        if any(h < 1 for h in self.fusion_hidden):
-            raise ValueError(f"PCSGConfig.fusion_hidden sizes must be >= 1: {self.fusion_hidden}")
-        if self.gru_input not in ("sum", "concat"):
-            raise ValueError(f"PCSGConfig.gru_input must be 'sum' or 'concat': {self.gru_input!r}")
-        if self.waypoint_features not in ("csg", "encoder"):
-            raise ValueError(
-                f"PCSGConfig.waypoint_features must be 'csg' or 'encoder': "
-                f"{self.waypoint_features!r}"
-            )
-        if self.waypoint_l1 not in ("mean", "sum"):
-            raise ValueError(
-                f"PCSGConfig.waypoint_l1 must be 'mean' or 'sum': {self.waypoint_l1!r}"
-            )
-        weights = (
-            "w_waypoints",
-            "w_front",
-            "w_topdown",
-            "w_light",
-            "w_stop",
-            "w_align",
-            "lambda_red",
-            "lambda_speed",
-            "lambda_stop",
-        )
-        for name in weights:
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"PCSGConfig.{name} must be finite and >= 0, got {v}")
+        self._check_model()
+        self._check_positive("rgb_width", "lidar_width")
+        self._check_at_least(1, *POSITIVE_SIZES)
+        self._check_at_least(0, "branch_hidden", "seg_upsamples")
+        self._check_sizes("fusion_hidden")
+        self._check_choice("gru_input", GRU_INPUTS)
+        self._check_choice("waypoint_features", ("csg", "encoder"))
+        self._check_choice("waypoint_l1", WAYPOINT_L1_REDUCTIONS)
+        self._check_weights(*LOSS_WEIGHTS)
         if len(self.seg_class_weights) != NUM_SEG_CLASSES or any(
             not (math.isfinite(w) and w >= 0) for w in self.seg_class_weights
         ):
@@ -182,95 +180,4 @@ class PCSGConfig:
                 f"PCSGConfig.seg_class_weights needs {NUM_SEG_CLASSES} finite weights >= 0, "
                 f"got {self.seg_class_weights}"
             )
-        if len(self.penalty.red_light_weights) != self.num_waypoints:
-            raise ValueError(
-                f"penalty.red_light_weights has {len(self.penalty.red_light_weights)} entries, "
-                f"need one per waypoint ({self.num_waypoints})"
-            )
-
-    @property
-    def sensors(self) -> SensorPreset:
-        """The sensor preset (sizes of rgb, lidar_bev and the segmentation labels)."""
-        return get_sensor_preset(self.sensor_preset)
-
-    @property
-    def rgb_hw(self) -> tuple[int, int]:
-        """Camera (and front segmentation) grid (H, W) [px]."""
-        s = self.sensors
-        return (s.rgb_height, s.rgb_width)
-
-    @property
-    def bev_hw(self) -> tuple[int, int]:
-        """LiDAR pseudo-image (and top-down segmentation) grid (Hb, Wb) [cells]."""
-        return self.sensors.lidar_bev_shape[1:]
-
-    @property
-    def lidar_channels(self) -> int:
-        """Planes of the LiDAR pseudo-image (2: below / above the height split)."""
-        return self.sensors.lidar_bev_shape[0]
-
-    @classmethod
-    def paper(cls, **overrides: Any) -> PCSGConfig:
-        """The paper's network at the ``paper`` sensors (≈ 36 M parameters)."""
-        return cls(**overrides)
-
-    @classmethod
-    def small(cls, **overrides: Any) -> PCSGConfig:
-        """Same topology at 1/4 width at the ``small`` sensors (CPU training, tests)."""
-        base: dict[str, Any] = dict(
-            sensor_preset="small",
-            rgb_width=0.25,
-            lidar_width=0.25,
-            branch_hidden=64,
-            feature_dim=64,
-            fusion_hidden=(128,),
-            gru_hidden=64,
-            seg_channels=32,
-            seg_upsamples=2,
-            seg_out_stride=4,
-            head_hidden=32,
-        )
-        base.update(overrides)
-        return cls(**base)
-
-    def ablation(self, name: str) -> PCSGConfig:
-        """A copy with one of the paper's Table II ablations applied.
-
-        Args:
-            name: "no_csg" (csg off) or "no_penalty" (all λ = 0). λ variants are plain
-                overrides, e.g. ``dataclasses.replace(cfg, lambda_red=0.3)``.
-
-        Raises:
-            ValueError: On an unknown ablation name.
-        """
-        if name == "no_csg":
-            return dataclasses.replace(self, csg=False)
-        if name == "no_penalty":
-            return dataclasses.replace(self, lambda_red=0.0, lambda_speed=0.0, lambda_stop=0.0)
-        raise ValueError(f"unknown ablation {name!r}; valid: {list(ABLATIONS)}")
-
-    def to_dict(self) -> dict:
-        """JSON-serialisable dict of every field (nested penalty config as a dict)."""
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: Mapping) -> PCSGConfig:
-        """Build from :meth:`to_dict` output (or its JSON round trip).
-
-        Raises:
-            ValueError: On unknown keys (listing them) or invalid values.
-        """
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown PCSGConfig fields {unknown}; valid: {sorted(known)}")
-        return cls(**dict(data))
-
-    def to_json(self) -> str:
-        """The config as a JSON string."""
-        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
-
-    @classmethod
-    def from_json(cls, text: str) -> PCSGConfig:
-        """Inverse of :meth:`to_json`."""
-        return cls.from_dict(json.loads(text))
+        self._check_penalty_per_waypoint()

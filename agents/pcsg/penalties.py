@@ -37,9 +37,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 import torch
+
+from pcsg_bench.agents.config_dict import DictConfig
 
 #: Traffic-light label values (``docs/contracts.md`` §Labels).
 LIGHT_RED, LIGHT_YELLOW, LIGHT_GREEN, LIGHT_NONE = 0, 1, 2, 3
@@ -269,7 +271,7 @@ def speed_penalty(
 
 
 @dataclass
-class PenaltyConfig:
+class PenaltyConfig(DictConfig):
     """Parameters of the three penalties (the λ weights live in the model/loss config).
 
     Attributes:
@@ -356,19 +358,6 @@ class PenaltyConfig:
             heading_span="horizon",
             heading_source="label",
         )
-
-    def to_dict(self) -> dict:
-        """JSON-serialisable dict (tuples become lists in JSON; ``from_dict`` restores them)."""
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: Mapping) -> PenaltyConfig:
-        """Build from :meth:`to_dict` output; unknown keys raise ValueError."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown PenaltyConfig fields {unknown}; valid: {sorted(known)}")
-        return cls(**dict(data))
 
 
 def compute_penalties(

@@ -29,12 +29,15 @@ __all__ = ["EvalConfig", "evaluate", "plan_runs"]
 ENV_ID = "PCSGUrban-v0"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class EvalConfig:
     """An evaluation.
 
+    Built from keyword arguments only: ``routes`` has a default, ``agent`` and ``out`` have none.
+
     Attributes:
-        routes: Route suite name (``town05-long-like``, ``town05-short-like``, ``smoke``, ...).
+        routes: Route suite: a registered name (``town05-long-like``, ``town05-short-like``,
+            ``smoke``, ...) or a suite file.
         agent: Agent name (``expert``, ``random``, ``no-rules``, ``pcsg``...) or ``module:Class``.
         out: Output directory (``results.json``, ``videos/``).
         seeds: Number of evaluation seeds (0 … seeds-1).
@@ -46,7 +49,7 @@ class EvalConfig:
         agent_kwargs: Extra keyword arguments for the agent's constructor.
     """
 
-    routes: str
+    routes: str = "town05-long-like"
     agent: str
     out: str
     seeds: int = 1

@@ -17,11 +17,9 @@ from pcsg_bench.agents.training import (
     METRIC_KEYS,
     EpisodePoolSampler,
     TrainConfig,
-    add_train_arguments,
     build_model_config,
     default_val_towns,
     train,
-    train_config_from_args,
 )
 from pcsg_bench.dataset import DatasetError, DatasetWriter, dataset_features
 
@@ -200,31 +198,6 @@ def test_train_config_validation() -> None:
         TrainConfig(data="d", out="o", val_towns="town01-like")
     c = TrainConfig(data="d", out="o", val_towns=["a", "b"])
     assert c.val_towns == ("a", "b") and TrainConfig.from_dict(c.to_dict()) == c
-
-
-def test_cli_arguments_build_the_config() -> None:
-    import argparse
-
-    parser = argparse.ArgumentParser()
-    add_train_arguments(parser)
-    ns = parser.parse_args(
-        "--agent pcsg --data D --preset small --epochs 3 --out R --no-penalty --resume".split()
-    )
-    c = train_config_from_args(**vars(ns))
-    assert (c.agent, c.data, c.out, c.epochs, c.no_penalty, c.resume) == (
-        "pcsg",
-        "D",
-        "R",
-        3,
-        True,
-        True,
-    )
-    assert c.batch_size == 32 and c.lr == 1e-4 and c.val_towns is None and c.progress
-    ns = parser.parse_args("--data D --out R --lambda-red 0.3 --val-towns".split())
-    c = train_config_from_args(**vars(ns))
-    assert c.lambda_red == 0.3 and c.val_towns == () and not c.no_csg
-    with pytest.raises(ValueError, match="unknown TrainConfig fields"):
-        train_config_from_args(data="D", out="R", lamda_red=0.3)
 
 
 def test_episode_pool_sampler_is_a_seeded_permutation() -> None:

@@ -1,0 +1,91 @@
+"""The trainable model kinds: one registry that training and checkpoints both read.
+
+A kind's name is what ``pcsg-bench train --agent`` takes and what a checkpoint's ``config.json``
+records under ``"kind"``; its :class:`ModelKind` says which classes build it and what it can do,
+so no code branches on a kind's name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from torch import nn
+
+from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig, LateFusionLoss
+from pcsg_bench.agents.model_config import ModelConfig
+from pcsg_bench.agents.pcsg.config import PCSGConfig
+from pcsg_bench.agents.pcsg.loss import PCSGLoss
+from pcsg_bench.agents.pcsg.model import PCSG
+
+__all__ = ["MODEL_KINDS", "ModelKind", "get_model_kind", "kind_of_config"]
+
+
+@dataclass(frozen=True)
+class ModelKind:
+    """One trainable model kind.
+
+    Attributes:
+        name: Kind name in checkpoints and on the command line ("pcsg", "late_fusion").
+        title: Name in messages ("P-CSG", "LateFusion").
+        config_cls: Its config dataclass (a :class:`ModelConfig`, with the presets).
+        model_cls: Its network, built as ``model_cls(config)``.
+        loss_cls: Its training loss, ``loss_cls(config)(outputs, batch) -> (total, terms)``.
+        has_csg: It has cross-semantics-generation decoders: the ``no_csg`` ablation switches
+            them off, and while on they need the segmentation labels [bool].
+        has_heads: It has traffic-light and stop-sign heads, whose accuracy validation
+            reports [bool].
+    """
+
+    name: str
+    title: str
+    config_cls: type[ModelConfig]
+    model_cls: type[nn.Module]
+    loss_cls: Callable[[Any], Callable]
+    has_csg: bool
+    has_heads: bool
+
+
+#: Kind name → kind, in the order the command line lists them.
+MODEL_KINDS: Mapping[str, ModelKind] = {
+    kind.name: kind
+    for kind in (
+        ModelKind("pcsg", "P-CSG", PCSGConfig, PCSG, PCSGLoss, has_csg=True, has_heads=True),
+        ModelKind(
+            "late_fusion",
+            "LateFusion",
+            LateFusionConfig,
+            LateFusion,
+            LateFusionLoss,
+            has_csg=False,
+            has_heads=False,
+        ),
+    )
+}
+
+
+def get_model_kind(name: str) -> ModelKind:
+    """The kind called ``name``.
+
+    Raises:
+        ValueError: For an unknown name (the message lists the valid ones).
+    """
+    if name not in MODEL_KINDS:
+        raise ValueError(f"unknown model kind {name!r}; valid: {sorted(MODEL_KINDS)}")
+    return MODEL_KINDS[name]
+
+
+def kind_of_config(config: Any) -> ModelKind:
+    """The kind whose config class ``config`` is an instance of.
+
+    Raises:
+        ValueError: For an unsupported config type.
+    """
+    for kind in MODEL_KINDS.values():
+        if isinstance(config, kind.config_cls):
+            return kind
+    raise ValueError(
+        f"unsupported config type {type(config).__name__}; "
+        f"known: {[k.config_cls.__name__ for k in MODEL_KINDS.values()]}"
+    )

@@ -1,0 +1,184 @@
+"""The configuration of a training run (:class:`TrainConfig`) and the model config it builds.
+
+:func:`build_model_config` turns a run's model kind, preset and ablation switches into the
+model's config (``PCSGConfig`` / ``LateFusionConfig``), which the checkpoints store.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from pcsg_bench.agents.config_dict import DictConfig
+from pcsg_bench.agents.model_config import MODEL_PRESETS, ModelConfig
+from pcsg_bench.agents.model_kinds import MODEL_KINDS, get_model_kind
+
+__all__ = ["AGENT_KINDS", "BEST_METRICS", "MODEL_PRESETS", "TrainConfig", "build_model_config"]
+
+#: The model kinds a run can train (``TrainConfig.agent``).
+AGENT_KINDS = tuple(MODEL_KINDS)
+#: Quantities that can select the best checkpoint (lower is better).
+BEST_METRICS = ("loss", "waypoint_l1")
+#: The penalty weights a run may override (``TrainConfig.lambda_*``).
+LAMBDAS = ("lambda_red", "lambda_speed", "lambda_stop")
+#: Ablation switches of a run, applied in this order to the model preset.
+ABLATION_SWITCHES = ("no_csg", "no_penalty")
+
+
+@dataclass
+class TrainConfig(DictConfig):
+    """Everything that defines a training run (the ``pcsg-bench train`` options).
+
+    Attributes:
+        data: Dataset directory (written by ``pcsg-bench collect`` / ``DatasetWriter``).
+        out: Run directory receiving checkpoints, metrics and plots.
+        agent: Model kind: "pcsg" or "late_fusion".
+        preset: Model preset "small" or "paper"; the dataset must use the same sensor preset.
+        epochs: Total epochs of the run [-] (on resume: train until this many are done).
+        batch_size: Frames per optimiser step [-]; release 32.
+        lr: AdamW learning rate [-]; release 1e-4.
+        weight_decay: AdamW decoupled weight decay [-] (torch default 0.01).
+        no_csg: P-CSG "No CSG" ablation: no cross-generation decoders, no alignment [bool].
+        no_penalty: All penalty weights λ = 0 (pure imitation) [bool].
+        lambda_red: λ1 red-light penalty weight [1/m]; None = the model preset's (P-CSG 0.5).
+        lambda_speed: λ2 speed penalty weight [s/m]; None = preset (P-CSG 0.01).
+        lambda_stop: λ3 stop-sign penalty weight [s/m]; None = preset (P-CSG 0.5).
+        val_towns: Towns whose episodes form the validation set; None = the last dataset town
+            in alphabetical order (needs >= 2 towns); () = no validation (the best checkpoint
+            is then chosen on the training loss).
+        best_metric: Which validation quantity selects ``best/``: "loss" (total loss) or
+            "waypoint_l1" [m]; lower is better.
+        exclude_flagged: Leave out episodes whose expert committed an infraction [bool].
+        model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
+            after the preset and ablations; validated by the model config.
+        seed: Seed of the initialisation, shuffling and any stochastic layer [-].
+        num_workers: DataLoader worker processes [-]; 0 loads in the training process (fastest
+            on the 2-core reference machine: workers compete with the two compute threads).
+        shuffle_pool: Episodes whose frames are shuffled together (see
+            :class:`EpisodePoolSampler`); also the size of the decoded-episode cache [-].
+        threads: torch intra-op threads during the run [-]; None = leave torch's setting.
+        progress: Show tqdm progress bars and a per-epoch summary on stderr [bool].
+        resume: Continue the run in ``out`` from its last finished epoch [bool].
+    """
+
+    data: str
+    out: str
+    agent: str = "pcsg"
+    preset: str = "small"
+    epochs: int = 10
+    batch_size: int = 32
+    lr: float = 1e-4
+    weight_decay: float = 0.01
+    no_csg: bool = False
+    no_penalty: bool = False
+    lambda_red: float | None = None
+    lambda_speed: float | None = None
+    lambda_stop: float | None = None
+    val_towns: tuple[str, ...] | None = None
+    best_metric: str = "loss"
+    exclude_flagged: bool = False
+    model_overrides: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+    num_workers: int = 0
+    shuffle_pool: int = 8
+    threads: int | None = None
+    progress: bool = True
+    resume: bool = False
+
+    def __post_init__(self) -> None:
+        self.data = os.fspath(self.data)
+        self.out = os.fspath(self.out)
+        if not self.data:
+            raise ValueError("TrainConfig.data must name the dataset directory")
+        if not self.out:
+            raise ValueError("TrainConfig.out must name the run directory")
+        if self.agent not in AGENT_KINDS:
+            raise ValueError(f"TrainConfig.agent must be one of {AGENT_KINDS}, got {self.agent!r}")
+        if self.preset not in MODEL_PRESETS:
+            raise ValueError(
+                f"TrainConfig.preset must be one of {MODEL_PRESETS}, got {self.preset!r}"
+            )
+        for name in ("epochs", "batch_size", "shuffle_pool"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"TrainConfig.{name} must be an integer >= 1, got {v!r}")
+        for name in ("seed", "num_workers"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"TrainConfig.{name} must be an integer >= 0, got {v!r}")
+        if self.threads is not None and (
+            isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1
+        ):
+            raise ValueError(f"TrainConfig.threads must be None or >= 1, got {self.threads!r}")
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
+        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
+            raise ValueError(f"TrainConfig.weight_decay must be >= 0, got {self.weight_decay}")
+        for name in LAMBDAS:
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"TrainConfig.{name} must be finite and >= 0, got {v}")
+            if self.no_penalty and v is not None and v > 0:
+                raise ValueError(
+                    f"no_penalty sets every λ to 0 but {name} = {v} was given; use one or the other"
+                )
+        if self.no_csg and not MODEL_KINDS[self.agent].has_csg:
+            raise ValueError(
+                f"no_csg is a P-CSG ablation; {MODEL_KINDS[self.agent].title} has no CSG to "
+                "switch off"
+            )
+        if self.val_towns is not None:
+            if isinstance(self.val_towns, str):
+                raise ValueError(
+                    f"TrainConfig.val_towns must be a list of town names, got the string "
+                    f"{self.val_towns!r}"
+                )
+            self.val_towns = tuple(str(t) for t in self.val_towns)
+            if len(set(self.val_towns)) != len(self.val_towns):
+                raise ValueError(f"TrainConfig.val_towns has duplicates: {self.val_towns}")
+        if self.best_metric not in BEST_METRICS:
+            raise ValueError(
+                f"TrainConfig.best_metric must be one of {BEST_METRICS}, got {self.best_metric!r}"
+            )
+        if not isinstance(self.model_overrides, Mapping):
+            raise ValueError("TrainConfig.model_overrides must be a dict of model config fields")
+        self.model_overrides = dict(self.model_overrides)
+        try:
+            json.dumps(self.model_overrides, allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"TrainConfig.model_overrides must be JSON-serialisable: {e}") from e
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable dict of every field (``val_towns`` as a list, as JSON reads it)."""
+        d = super().to_dict()
+        if d["val_towns"] is not None:
+            d["val_towns"] = list(d["val_towns"])
+        return d
+
+
+def build_model_config(config: TrainConfig) -> ModelConfig:
+    """The model config of a run: preset, then ablations, then λ, then ``model_overrides``.
+
+    Raises:
+        ValueError: If an override names an unknown field or gives an invalid value.
+    """
+    mc = get_model_kind(config.agent).config_cls.preset(config.preset)
+    for name in ABLATION_SWITCHES:
+        if getattr(config, name):
+            mc = mc.ablation(name)
+    lambdas = {k: getattr(config, k) for k in LAMBDAS if getattr(config, k) is not None}
+    overrides = {**lambdas, **config.model_overrides}
+    if overrides:
+        known = {f.name for f in fields(mc)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ValueError(
+                f"unknown {type(mc).__name__} field(s) {unknown} in model_overrides; "
+                f"valid: {sorted(known)}"
+            )
+        mc = type(mc).from_dict({**mc.to_dict(), **overrides})
+    return mc

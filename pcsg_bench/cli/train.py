@@ -1,0 +1,81 @@
+"""``pcsg-bench train``: train P-CSG or LateFusion on a dataset (flags from ``TrainConfig``)."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from pcsg_bench.agents.model_kinds import MODEL_KINDS
+from pcsg_bench.agents.train_config import BEST_METRICS, MODEL_PRESETS, TrainConfig
+from pcsg_bench.cli.common import add_command
+from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
+
+__all__ = ["add_train_arguments", "register", "train_config_from_args"]
+
+#: How the TrainConfig fields differ on the command line.
+TRAIN_FLAGS = {
+    "agent": Flag(choices=MODEL_KINDS),
+    "preset": Flag(choices=MODEL_PRESETS),
+    "best_metric": Flag(choices=BEST_METRICS),
+    "val_towns": Flag(
+        nargs="*",
+        help="validation towns (default: the last town alphabetically; none given = no validation)",
+    ),
+    "progress": Flag(help="no progress bars or per-epoch summaries"),
+}
+#: Fields set from Python only.
+TRAIN_LIBRARY_ONLY = ("model_overrides",)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``train``."""
+    tr = add_command(
+        sub,
+        "train",
+        "train P-CSG or LateFusion on a dataset (CPU or GPU)",
+        [
+            "pcsg-bench train --agent pcsg --data data/small --preset small --epochs 10 --out runs/pcsg",
+            "pcsg-bench train --agent pcsg --data data/small --no-penalty --out runs/pcsg-nopen",
+            "pcsg-bench train --agent pcsg --data data/small --no-csg --out runs/pcsg-nocsg",
+            "pcsg-bench train --agent pcsg --data data/small --lambda-red 0.7 --out runs/pcsg-l07",
+            "pcsg-bench train --agent late_fusion --data data/small --out runs/lf",
+            "pcsg-bench train --agent pcsg --data data/small --epochs 20 --out runs/pcsg --resume",
+        ],
+        _cmd_train,
+    )
+    add_train_arguments(tr)
+
+
+def add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``pcsg-bench train`` options (one per :class:`TrainConfig` field) to ``parser``.
+
+    ``train_config_from_args(**vars(ns))`` builds the config back, after removing the parser's
+    own keys (e.g. the sub-command name).
+    """
+    add_config_arguments(parser, TrainConfig, flags=TRAIN_FLAGS, exclude=TRAIN_LIBRARY_ONLY)
+
+
+def train_config_from_args(**kwargs: Any) -> TrainConfig:
+    """Build a :class:`TrainConfig` from CLI-like keyword arguments.
+
+    Arguments that are ``None`` take the field default, so a parsed namespace can be passed as
+    ``**vars(ns)``; dashes in names are accepted (``lambda-red``). Unknown keys raise, so typos
+    are caught: drop the parser's own keys (e.g. the sub-command) first.
+
+    Raises:
+        ValueError: On unknown keys or invalid values.
+    """
+    clean = {k.replace("-", "_"): v for k, v in kwargs.items() if v is not None}
+    return TrainConfig.from_dict(clean)
+
+
+def _cmd_train(args: argparse.Namespace) -> None:
+    from pcsg_bench.agents.training import train
+
+    config = config_from_args(TrainConfig, args)
+    best = train(config)
+    print(f"best checkpoint: {best}")
+    print(
+        f"evaluate it with: pcsg-bench evaluate --routes town05-long-like --agent {config.agent} "
+        f"--checkpoint {best} --out runs/{config.agent}"
+    )
