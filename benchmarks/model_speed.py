@@ -20,6 +20,7 @@ import time
 import torch
 
 from pcsg_bench.agents.backbones import count_parameters
+from pcsg_bench.agents.model_config import MODEL_PRESETS
 from pcsg_bench.agents.pcsg import PCSG, PCSGConfig, PCSGLoss
 from pcsg_bench.agents.pcsg.synthetic import synthetic_batch
 
@@ -65,7 +66,7 @@ def measure_training(
 def main() -> None:
     """Run the measurements and print the JSON line."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--presets", nargs="+", default=["paper", "small"], choices=["paper", "small"])
+    p.add_argument("--presets", nargs="+", default=["paper", "small"], choices=MODEL_PRESETS)
     p.add_argument("--small-train-batch", type=int, default=32, help="samples per step")
     p.add_argument("--paper-train-batch", type=int, default=8, help="samples per step")
     p.add_argument("--small-repeats", type=int, default=50, help="timed inference runs")
@@ -74,7 +75,7 @@ def main() -> None:
     result: dict[str, float | int] = {}
     for name in args.presets:
         torch.manual_seed(0)
-        config = PCSGConfig.paper() if name == "paper" else PCSGConfig.small()
+        config = PCSGConfig.preset(name)
         model = PCSG(config)
         if name == "paper":
             infer = measure_inference(model, config, warmup=2, repeats=args.paper_repeats)

@@ -124,6 +124,35 @@ def render_route_frame(
     if int(frame_k) < 0:
         raise ValueError(f"frame_k must be >= 0, got {frame_k}")
     frame_k = int(frame_k)
+    captured = _capture_frame(suite, route, frame_k, seed, sensors, agent_name)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = _write_images(out, captured)
+    labels = captured["labels"]
+    line = labels["stop_line"]
+    info = {
+        "suite": suite,
+        "route": captured["route_id"],
+        "seed": int(seed),
+        "frame": frame_k,
+        "sensors": sensors,
+        "agent": agent_name,
+        "traffic_light": int(labels["traffic_light"]),
+        "stop_sign": int(labels["stop_sign"]),
+        "stop_line": None if np.isnan(line).any() else np.round(line.astype(float), 3).tolist(),
+    }
+    path = out / "labels.json"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(info, indent=2) + "\n")
+    os.replace(tmp, path)
+    paths["labels"] = path
+    return paths
+
+
+def _capture_frame(
+    suite: str, route: int | str, frame_k: int, seed: int, sensors: str, agent_name: str
+) -> dict:
+    """Drive to frame ``frame_k``: its observation, labels, debug view and route id."""
     agent = make_agent(agent_name)
     captured: dict = {}
     calls = [0]
@@ -147,8 +176,11 @@ def render_route_frame(
         raise ValueError(
             f"route {route!r} ended after {result.steps} steps, before frame {frame_k}"
         )
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    return captured
+
+
+def _write_images(out: Path, captured: dict) -> dict[str, Path]:
+    """The PNGs of a captured frame: sensors, segmentations (colourised) and debug view."""
     obs, labels = captured["obs"], captured["labels"]
     images = {
         "camera": obs["rgb"],
@@ -163,21 +195,4 @@ def render_route_frame(
         if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1])):
             raise OSError(f"could not write {path}")
         paths[name] = path
-    line = labels["stop_line"]
-    info = {
-        "suite": suite,
-        "route": captured["route_id"],
-        "seed": int(seed),
-        "frame": frame_k,
-        "sensors": sensors,
-        "agent": agent_name,
-        "traffic_light": int(labels["traffic_light"]),
-        "stop_sign": int(labels["stop_sign"]),
-        "stop_line": None if np.isnan(line).any() else np.round(line.astype(float), 3).tolist(),
-    }
-    path = out / "labels.json"
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(info, indent=2) + "\n")
-    os.replace(tmp, path)
-    paths["labels"] = path
     return paths

@@ -44,45 +44,11 @@ def synthetic_batch(
     s = get_sensor_preset(sensors)
     g = generator
     b, h, w, hb = batch_size, s.rgb_height, s.rgb_width, s.bev_size
-
-    def uniform(lo: float, hi: float, *shape: int) -> torch.Tensor:
-        return lo + (hi - lo) * torch.rand(*shape, generator=g)
-
-    rgb = torch.randint(0, 256, (b, h, w, 3), generator=g, dtype=torch.uint8)
-    lidar = torch.randint(0, 6, (b, 2, hb, hb), generator=g).float() / 5.0
-    speed = uniform(0.0, 8.0, b)
-    steer = uniform(-0.3, 0.3, b)
-    throttle = uniform(0.0, 0.75, b)
-    brake = (torch.rand(b, generator=g) < 0.2).float()
-    measurements = torch.stack([speed, steer, throttle, brake], dim=1)
-
-    # Constant-speed arcs: heading rate omega [rad/s], positions at t = dt, 2dt, ...
-    omega = uniform(-0.4, 0.4, b)
-    t = dt * torch.arange(1, num_waypoints + 1, dtype=torch.float32)
-    theta = omega[:, None] * t[None, :]
-    safe = torch.where(omega.abs() < 1e-6, torch.full_like(omega, 1e-6), omega)[:, None]
-    x = speed[:, None] * torch.sin(theta) / safe
-    y = speed[:, None] * (1.0 - torch.cos(theta)) / safe
-    waypoints = torch.stack([x, y], dim=-1)
-    heading_end = omega * 4.0
-    dist = uniform(15.0, 40.0, b)
-    target_point = torch.stack(
-        [dist * torch.cos(heading_end / 2), dist * torch.sin(heading_end / 2)], dim=1
-    )
-
-    traffic_light = torch.randint(0, 4, (b,), generator=g)
-    stop_sign = (torch.rand(b, generator=g) < 0.2).long()
-    has_line = (traffic_light == 0) | (stop_sign == 1) | (torch.rand(b, generator=g) < 0.2)
-    line_x = uniform(2.0, 20.0, b)
-    stop_line = torch.stack(
-        [
-            torch.stack([line_x, uniform(-3.5, -1.0, b)], 1),
-            torch.stack([line_x, uniform(1.0, 3.5, b)], 1),
-        ],
-        dim=1,
-    )
-    stop_line[~has_line] = math.nan
-
+    # The draws happen in this order (sensors, arcs, rule labels, command, segmentations), so a
+    # generator state gives the same batch as it always did.
+    rgb, lidar, measurements = _sensor_readings(g, b, h, w, hb)
+    waypoints, target_point = _arc_waypoints(g, measurements[:, 0], num_waypoints, dt)
+    traffic_light, stop_sign, stop_line = _rule_labels(g, b)
     obs = {
         "rgb": rgb,
         "lidar_bev": lidar,
@@ -101,3 +67,59 @@ def synthetic_batch(
         "target_point": target_point.clone(),
     }
     return obs, labels
+
+
+def _uniform(g: torch.Generator, lo: float, hi: float, *shape: int) -> torch.Tensor:
+    return lo + (hi - lo) * torch.rand(*shape, generator=g)
+
+
+def _sensor_readings(
+    g: torch.Generator, b: int, h: int, w: int, hb: int
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Random camera, LiDAR BEV (multiples of 1/5) and measurements (speed, steer, throttle,
+    brake)."""
+    rgb = torch.randint(0, 256, (b, h, w, 3), generator=g, dtype=torch.uint8)
+    lidar = torch.randint(0, 6, (b, 2, hb, hb), generator=g).float() / 5.0
+    speed = _uniform(g, 0.0, 8.0, b)
+    steer = _uniform(g, -0.3, 0.3, b)
+    throttle = _uniform(g, 0.0, 0.75, b)
+    brake = (torch.rand(b, generator=g) < 0.2).float()
+    return rgb, lidar, torch.stack([speed, steer, throttle, brake], dim=1)
+
+
+def _arc_waypoints(
+    g: torch.Generator, speed: torch.Tensor, num_waypoints: int, dt: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Waypoints on constant-speed arcs (heading rate omega [rad/s], positions at t = dt,
+    2dt, ...) and a target point ahead along the arc's mean heading."""
+    b = speed.shape[0]
+    omega = _uniform(g, -0.4, 0.4, b)
+    t = dt * torch.arange(1, num_waypoints + 1, dtype=torch.float32)
+    theta = omega[:, None] * t[None, :]
+    safe = torch.where(omega.abs() < 1e-6, torch.full_like(omega, 1e-6), omega)[:, None]
+    x = speed[:, None] * torch.sin(theta) / safe
+    y = speed[:, None] * (1.0 - torch.cos(theta)) / safe
+    waypoints = torch.stack([x, y], dim=-1)
+    heading_end = omega * 4.0
+    dist = _uniform(g, 15.0, 40.0, b)
+    target_point = torch.stack(
+        [dist * torch.cos(heading_end / 2), dist * torch.sin(heading_end / 2)], dim=1
+    )
+    return waypoints, target_point
+
+
+def _rule_labels(g: torch.Generator, b: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Light states, stop-sign flags and stop lines (NaN rows where there is none)."""
+    traffic_light = torch.randint(0, 4, (b,), generator=g)
+    stop_sign = (torch.rand(b, generator=g) < 0.2).long()
+    has_line = (traffic_light == 0) | (stop_sign == 1) | (torch.rand(b, generator=g) < 0.2)
+    line_x = _uniform(g, 2.0, 20.0, b)
+    stop_line = torch.stack(
+        [
+            torch.stack([line_x, _uniform(g, -3.5, -1.0, b)], 1),
+            torch.stack([line_x, _uniform(g, 1.0, 3.5, b)], 1),
+        ],
+        dim=1,
+    )
+    stop_line[~has_line] = math.nan
+    return traffic_light, stop_sign, stop_line
