@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 
-__all__ = ["CLIError", "add_command", "examples", "formatter", "positive_int"]
+__all__ = ["CLIError", "add_command", "add_group", "examples", "formatter", "positive_int"]
 
 
 class CLIError(Exception):
@@ -41,6 +41,14 @@ def add_command(
     if func is not None:
         parser.set_defaults(func=func)
     return parser
+
+
+def add_group(
+    sub: argparse._SubParsersAction, name: str, help: str, example_lines: Sequence[str]
+) -> argparse._SubParsersAction:
+    """Add command group ``name`` (``routes``, ``suite``, ...): the sub-parsers of its actions."""
+    group = add_command(sub, name, help, example_lines)
+    return group.add_subparsers(dest=f"{name}_command", metavar="ACTION", required=True)
 
 
 def positive_int(text: str) -> int:

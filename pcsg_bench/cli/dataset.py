@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from pcsg_bench.cli.common import add_command
+from pcsg_bench.cli.common import add_command, add_group
 
 __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``dataset info``."""
-    ds = add_command(sub, "dataset", "inspect datasets", ["pcsg-bench dataset info data/small"])
-    dsub = ds.add_subparsers(dest="dataset_command", metavar="ACTION", required=True)
+    dsub = add_group(sub, "dataset", "inspect datasets", ["pcsg-bench dataset info data/small"])
     dinfo = add_command(
         dsub,
         "info",

@@ -4,20 +4,19 @@ from __future__ import annotations
 
 import argparse
 
-from pcsg_bench.cli.common import CLIError, add_command, positive_int
+from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int
 
 __all__ = ["register", "split_route"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``routes list`` and ``routes show``."""
-    routes = add_command(
+    rsub = add_group(
         sub,
         "routes",
         "list route suites and routes",
         ["pcsg-bench routes list", "pcsg-bench routes list --suite smoke"],
     )
-    rsub = routes.add_subparsers(dest="routes_command", metavar="ACTION", required=True)
     rlist = add_command(
         rsub,
         "list",

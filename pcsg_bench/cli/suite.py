@@ -5,14 +5,14 @@ from __future__ import annotations
 import argparse
 import time
 
-from pcsg_bench.cli.common import CLIError, add_command, positive_int
+from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int
 
 __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``suite generate``."""
-    su = add_command(
+    ssub = add_group(
         sub,
         "suite",
         "make route suites (held-out towns and routes)",
@@ -20,7 +20,6 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench suite generate --town-seed 7 --routes 10 --length 500-2000 --out heldout.json"
         ],
     )
-    ssub = su.add_subparsers(dest="suite_command", metavar="ACTION", required=True)
     sgen = add_command(
         ssub,
         "generate",
