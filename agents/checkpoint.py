@@ -21,7 +21,6 @@ from typing import Any
 import torch
 from torch import nn
 
-# MODEL_KINDS is re-exported: checkpoints name their kind in that registry.
 from pcsg_bench.agents.model_kinds import MODEL_KINDS, get_model_kind, kind_of_config
 from pcsg_bench.core.atomic import atomic_write
 

@@ -62,10 +62,7 @@ from tqdm import tqdm
 from pcsg_bench.agents.checkpoint import save_checkpoint
 from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
-from pcsg_bench.agents.train_config import (
-    TrainConfig,
-    build_model_config,
-)
+from pcsg_bench.agents.train_config import TrainConfig, build_model_config  # also re-exported
 from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.torch_dataset import DrivingDataset

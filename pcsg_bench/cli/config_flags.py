@@ -110,8 +110,8 @@ def add_config_arguments(
             exclusive group, placed where its first field is).
 
     Raises:
-        TypeError: A field has no docstring entry or a type no flag can parse (exclude it or
-            give it a :class:`Flag` with a ``type``).
+        TypeError: A field has no docstring entry, or a type no flag can parse (a dict: exclude
+            it).
     """
     flags = flags or {}
     docs = field_docs(cls)
