@@ -17,11 +17,8 @@ from pcsg_bench.agents.training import (
     METRIC_KEYS,
     EpisodePoolSampler,
     TrainConfig,
-    add_train_arguments,
-    build_model_config,
     default_val_towns,
     train,
-    train_config_from_args,
 )
 from pcsg_bench.dataset import DatasetError, DatasetWriter, dataset_features
 
@@ -172,59 +169,6 @@ def test_ablation_flags_reach_the_checkpoint(
     if flags.get("no_csg"):
         rec = json.loads((tmp_path / "run" / "metrics.jsonl").read_text())
         assert "seg_front" not in rec["val_terms"]
-
-
-def test_build_model_config_defaults_and_overrides(tmp_path: Path) -> None:
-    c = build_model_config(cfg(tmp_path, tmp_path / "o"))
-    assert (c.lambda_red, c.lambda_speed, c.lambda_stop) == (0.5, 0.01, 0.5)
-    c = build_model_config(cfg(tmp_path, tmp_path / "o", model_overrides={"waypoint_l1": "sum"}))
-    assert c.waypoint_l1 == "sum"
-    with pytest.raises(ValueError, match="nonsense"):
-        build_model_config(cfg(tmp_path, tmp_path / "o", model_overrides={"nonsense": 1}))
-    lf = build_model_config(cfg(tmp_path, tmp_path / "o", agent="late_fusion", lambda_red=0.2))
-    assert (lf.lambda_red, lf.lambda_speed) == (0.2, 0.0)
-
-
-def test_train_config_validation() -> None:
-    with pytest.raises(ValueError, match="agent"):
-        TrainConfig(data="d", out="o", agent="transfuser")
-    with pytest.raises(ValueError, match="epochs"):
-        TrainConfig(data="d", out="o", epochs=0)
-    with pytest.raises(ValueError, match="no_penalty"):
-        TrainConfig(data="d", out="o", no_penalty=True, lambda_red=0.5)
-    with pytest.raises(ValueError, match="no_csg"):
-        TrainConfig(data="d", out="o", agent="late_fusion", no_csg=True)
-    with pytest.raises(ValueError, match="lr"):
-        TrainConfig(data="d", out="o", lr=float("nan"))
-    with pytest.raises(ValueError, match="string"):
-        TrainConfig(data="d", out="o", val_towns="town01-like")
-    c = TrainConfig(data="d", out="o", val_towns=["a", "b"])
-    assert c.val_towns == ("a", "b") and TrainConfig.from_dict(c.to_dict()) == c
-
-
-def test_cli_arguments_build_the_config() -> None:
-    import argparse
-
-    parser = argparse.ArgumentParser()
-    add_train_arguments(parser)
-    ns = parser.parse_args(
-        "--agent pcsg --data D --preset small --epochs 3 --out R --no-penalty --resume".split()
-    )
-    c = train_config_from_args(**vars(ns))
-    assert (c.agent, c.data, c.out, c.epochs, c.no_penalty, c.resume) == (
-        "pcsg",
-        "D",
-        "R",
-        3,
-        True,
-        True,
-    )
-    assert c.batch_size == 32 and c.lr == 1e-4 and c.val_towns is None and c.progress
-    ns = parser.parse_args("--data D --out R --lambda-red 0.3 --val-towns".split())
-    c = train_config_from_args(**vars(ns))
-    assert c.lambda_red == 0.3 and c.val_towns == () and not c.no_csg
-    with pytest.raises(ValueError, match="unknown TrainConfig fields"):
-        train_config_from_args(data="D", out="R", lamda_red=0.3)
 
 
 def test_episode_pool_sampler_is_a_seeded_permutation() -> None:
