@@ -24,6 +24,7 @@ import numpy as np
 
 import pcsg_bench  # noqa: F401  (registers PCSGUrban-v0)
 from pcsg_bench.agents.registry import make_agent
+from pcsg_bench.core.atomic import atomic_write
 from pcsg_bench.envs.sensors.suite import colorize_bev, colorize_segmentation
 from pcsg_bench.envs.video import VideoWriter
 from pcsg_bench.rollout import run_episode
@@ -142,9 +143,8 @@ def render_route_frame(
         "stop_line": None if np.isnan(line).any() else np.round(line.astype(float), 3).tolist(),
     }
     path = out / "labels.json"
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(info, indent=2) + "\n")
-    os.replace(tmp, path)
+    text = json.dumps(info, indent=2) + "\n"
+    atomic_write(path, lambda f: f.write(text), "w")
     paths["labels"] = path
     return paths
 
