@@ -147,6 +147,67 @@ def _ego_pose(world) -> np.ndarray:
     return np.array([rx, ry, world.ego.heading], dtype=np.float64)
 
 
+class _FrameRecorder:
+    """The action hook of one recorded episode (:func:`pcsg_bench.rollout.run_episode`).
+
+    Before every step it records the frame the expert saw (every ``RECORD_EVERY``-th step) with
+    the expert's clean control and hazard flags, then returns the control to execute: the clean
+    one plus DART noise when ``config.noise`` > 0.
+
+    Args:
+        config: The collection (noise, sensor preset).
+        expert: The expert driving the episode (its hazard flags are recorded).
+        seed: The episode's reset seed (seeds the noise).
+    """
+
+    def __init__(self, config: CollectConfig, expert, seed: int) -> None:
+        from pcsg_bench.envs.sensors.suite import SensorSuite
+
+        self.config = config
+        self.expert = expert
+        self.sensors = SensorSuite(config.sensors)
+        self.noise_rng = np.random.default_rng([seed, 7])
+        self.frames: list[dict] = []
+        self.poses: list[np.ndarray] = []
+        self._step = 0
+
+    def on_action(self, env, obs: dict, clean: np.ndarray) -> np.ndarray:
+        """Record the frame if it is due; return the executed (noisy, clipped) control."""
+        if self._step % RECORD_EVERY == 0:
+            self._record(env.unwrapped, obs, clean)
+        self._step += 1
+        executed = clean.astype(np.float64)
+        if self.config.noise > 0:
+            executed[0] += self.noise_rng.normal(0.0, self.config.noise)
+            executed[1] += self.noise_rng.normal(0.0, self.config.noise)
+        return np.clip(executed, [-1, 0, 0], [1, 1, 1])
+
+    def _record(self, base, obs: dict, clean: np.ndarray) -> None:
+        frame = dict(obs)
+        frame.update(self.sensors.observe(base.world))
+        frame.update(self.sensors.labels(base.world, base.criteria))
+        frame["control"] = clean.astype(np.float32)
+        frame["hazards"] = self.expert.hazards.copy()
+        pose = _ego_pose(base.world)
+        frame["pose"] = pose.astype(np.float32)
+        self.frames.append(frame)
+        self.poses.append(pose)
+
+    def kept_frames(self) -> list[dict]:
+        """The frames with a complete future, each with its ``waypoints``."""
+        from pcsg_bench.envs.road.frame import world_to_ego
+
+        kept = []
+        for i in range(max(len(self.frames) - N_WAYPOINTS, 0)):
+            pose = self.poses[i]
+            future = np.array([p[:2] for p in self.poses[i + 1 : i + 1 + N_WAYPOINTS]])
+            self.frames[i]["waypoints"] = world_to_ego(
+                future, (pose[0], pose[1]), float(pose[2])
+            ).astype(np.float32)
+            kept.append(self.frames[i])
+        return kept
+
+
 def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, np.ndarray], dict]:
     """Drive one planned episode with the expert and return its frames and metadata.
 
@@ -157,9 +218,8 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
 
     import pcsg_bench  # noqa: F401  (registers the env)
     from pcsg_bench.dataset import dataset_features, stack_frames
-    from pcsg_bench.envs.road.frame import world_to_ego
-    from pcsg_bench.envs.sensors.suite import SensorSuite
     from pcsg_bench.expert.autopilot import Expert
+    from pcsg_bench.rollout import run_episode
 
     env = gym.make(
         "PCSGUrban-v0",
@@ -168,50 +228,16 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
         vehicle_density=config.vehicle_density,
         pedestrian_density=config.pedestrian_density,
     )
-    base = env.unwrapped
-    sensors = SensorSuite(config.sensors)
-    obs, _ = env.reset(seed=plan.seed)
     expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
-    expert.bind(base)
-    expert.reset(base.route.public_info())
-    noise_rng = np.random.default_rng([plan.seed, 7])
-    steps: list[dict] = []
-    poses: list[np.ndarray] = []
-    k = 0
-    while True:
-        clean = expert.act(obs)
-        if k % RECORD_EVERY == 0:
-            frame = dict(obs)
-            frame.update(sensors.observe(base.world))
-            frame.update(sensors.labels(base.world, base.criteria))
-            frame["control"] = clean.astype(np.float32)
-            frame["hazards"] = expert.hazards.copy()
-            pose = _ego_pose(base.world)
-            frame["pose"] = pose.astype(np.float32)
-            steps.append(frame)
-            poses.append(pose)
-        executed = clean.astype(np.float64)
-        if config.noise > 0:
-            executed[0] += noise_rng.normal(0.0, config.noise)
-            executed[1] += noise_rng.normal(0.0, config.noise)
-        obs, _, terminated, truncated, _ = env.step(np.clip(executed, [-1, 0, 0], [1, 1, 1]))
-        k += 1
-        if terminated or truncated:
-            break
-    summary = base.criteria.summary()
-    env.close()
-    n = len(steps) - N_WAYPOINTS
-    kept = []
-    for i in range(max(n, 0)):
-        pose = poses[i]
-        future = np.array([p[:2] for p in poses[i + 1 : i + 1 + N_WAYPOINTS]])
-        steps[i]["waypoints"] = world_to_ego(future, (pose[0], pose[1]), float(pose[2])).astype(
-            np.float32
-        )
-        kept.append(steps[i])
-    frames = stack_frames(kept, dataset_features(config.sensors))
+    recorder = _FrameRecorder(config, expert, plan.seed)
+    try:
+        result = run_episode(env, expert, plan.seed, on_action=recorder.on_action, reraise=True)
+    finally:
+        env.close()
+    frames = stack_frames(recorder.kept_frames(), dataset_features(config.sensors))
+    summary = result.summary
     meta = {
-        "town": base.route.town,
+        "town": env.unwrapped.route.town,
         "route": plan.route_id,
         "seed": plan.seed,
         "index": plan.index,
@@ -222,7 +248,7 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
             k: int(v) for k, v in summary["infractions"].items() if k != "outside_route_lanes"
         },
         "outside_route_lanes_pct": summary["outside_route_lanes_pct"],
-        "steps": k,
+        "steps": result.steps,
     }
     return frames, meta
 

@@ -46,6 +46,9 @@ def run_episode(
     seed: int,
     route: int | str | None = None,
     on_step: Callable[[Any, dict, dict], None] | None = None,
+    *,
+    on_action: Callable[[Any, dict, np.ndarray], np.ndarray] | None = None,
+    reraise: bool = False,
 ) -> EpisodeResult:
     """Reset ``env`` on a route and drive it with ``agent`` until the route ends.
 
@@ -54,11 +57,17 @@ def run_episode(
         agent: The agent; privileged agents are bound to the unwrapped env after the reset.
         seed: Reset seed (route draw and world).
         route: Route id or index (default: drawn from the seed).
-        on_step: Called after every step with ``(env, obs, info)`` (videos, recorders).
+        on_step: Called after the reset and after every step with ``(env, obs, info)``
+            (videos, recorders).
+        on_action: Called before every step with ``(env, obs, action)``, ``action`` the agent's
+            output as float32; what it returns is the action stepped (the recorder records the
+            frame the agent saw with its clean control here, then adds DART noise).
+        reraise: Let an exception of the agent or a callback propagate instead of recording it
+            (data collection must not keep a failed episode).
 
     Returns:
-        The episode's result. An exception raised by the agent ends the route as failed; it
-        is recorded in ``error`` and does not propagate.
+        The episode's result. Unless ``reraise``, an exception raised by the agent ends the
+        route as failed; it is recorded in ``error`` and does not propagate.
     """
     t0 = time.perf_counter()
     options = {"route": route} if route is not None else None
@@ -75,6 +84,8 @@ def run_episode(
             on_step(env, obs, info)
         while True:
             action = np.asarray(agent.act(obs), dtype=np.float32)
+            if on_action is not None:
+                action = on_action(env, obs, action)
             obs, _reward, terminated, truncated, info = env.step(action)
             steps += 1
             events += info["events"]
@@ -83,6 +94,8 @@ def run_episode(
             if terminated or truncated:
                 break
     except Exception as exc:  # the agent (or a callback) failed: record it, keep evaluating
+        if reraise:
+            raise
         error = f"{type(exc).__name__}: {exc}"
     summary = base.criteria.summary()
     return EpisodeResult(
