@@ -13,7 +13,8 @@ atan2(−y, x), so a point to the right (y < 0) gives a positive error and a pos
 
 Each PID keeps the last ``n`` errors in a window pre-filled with zeros (as TransFuser does, so
 the integral ramps up over the first ``n`` steps): integral = mean of the window, derivative =
-difference of its last two entries.
+difference of its last two entries. The expert (:mod:`pcsg_bench.expert.autopilot`) steers and
+keeps its speed with the same :class:`PIDController`.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+__all__ = ["ControllerConfig", "PIDController", "WaypointController"]
+
 
 class PIDController:
     """Discrete PID with a moving-window integral.
@@ -33,12 +36,23 @@ class PIDController:
         k_i: Integral gain (on the window mean).
         k_d: Derivative gain (on the last difference, per step).
         n: Window length [steps].
+        python_mean: Take the window mean as Python's ``sum(window) / n`` instead of
+            ``numpy.mean`` (pairwise summation). Both are the mean; they differ in the last bits,
+            and the expert's driving (and so every recorded dataset) was defined with the former.
     """
 
-    def __init__(self, k_p: float = 1.0, k_i: float = 0.0, k_d: float = 0.0, n: int = 20) -> None:
+    def __init__(
+        self,
+        k_p: float = 1.0,
+        k_i: float = 0.0,
+        k_d: float = 0.0,
+        n: int = 20,
+        python_mean: bool = False,
+    ) -> None:
         if n < 2:
             raise ValueError(f"PID window n must be >= 2 steps, got {n}")
         self.k_p, self.k_i, self.k_d, self.n = float(k_p), float(k_i), float(k_d), int(n)
+        self.python_mean = bool(python_mean)
         self._window: deque[float] = deque([0.0] * self.n, maxlen=self.n)
 
     def reset(self) -> None:
@@ -48,6 +62,8 @@ class PIDController:
     @property
     def integral(self) -> float:
         """Mean of the error window."""
+        if self.python_mean:
+            return sum(self._window) / self.n
         return float(np.mean(self._window))
 
     @property

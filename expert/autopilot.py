@@ -27,13 +27,13 @@ imperfect expert the paper's penalties are meant to correct).
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from pcsg_bench.agents.base import Agent
+from pcsg_bench.agents.controller import ControllerConfig, PIDController
 from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle
 from pcsg_bench.envs.road.routes import RouteOption
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
@@ -114,20 +114,6 @@ class ExpertConfig:
         return asdict(self)
 
 
-class _PID:
-    """TransFuser's PID: integral = mean of the last ``n`` errors, derivative = last difference."""
-
-    def __init__(self, kp: float, ki: float, kd: float, n: int = 40) -> None:
-        self.kp, self.ki, self.kd = kp, ki, kd
-        self.window: deque[float] = deque([0.0] * n, maxlen=n)
-
-    def step(self, error: float) -> float:
-        self.window.append(error)
-        integral = sum(self.window) / len(self.window)
-        derivative = self.window[-1] - self.window[-2]
-        return self.kp * error + self.ki * integral + self.kd * derivative
-
-
 class Expert(Agent):
     """The privileged rule-based expert (``expert`` in the agent registry).
 
@@ -159,8 +145,11 @@ class Expert(Agent):
         route = self.route
         # TransFuser's gains with its 2 s integral window (n = 40 at CARLA's 20 Hz; 20 at our 10 Hz).
         n = max(2, round(2.0 / self.world.dt))
-        self._turn = _PID(1.25, 0.75, 0.3, n)
-        self._speed = _PID(5.0, 0.5, 1.0, n)
+        gains = ControllerConfig()
+        self._turn = PIDController(gains.turn_kp, gains.turn_ki, gains.turn_kd, n, python_mean=True)
+        self._speed = PIDController(
+            gains.speed_kp, gains.speed_ki, gains.speed_kd, n, python_mean=True
+        )
         self._index = 0
         self._yellow: dict[tuple[int, int], bool] = {}
         self._stop_served: set[int] = set()

@@ -112,3 +112,21 @@ def test_expert_on_a_generated_town_it_never_saw(tmp_path):
     assert all(r.summary["status"] == "Completed" for r in results), totals
     assert totals["red_light"] == 0 and totals["stop_infraction"] == 0
     assert totals["collisions_vehicle"] + totals["collisions_pedestrian"] == 0
+
+
+def test_expert_pids_are_the_agents_pid_with_the_python_mean():
+    from pcsg_bench.agents.controller import PIDController
+
+    env = gym.make("PCSGUrban-v0", suite="smoke")
+    env.reset(seed=0)
+    expert = Expert()
+    expert.bind(env.unwrapped)
+    env.close()
+    assert isinstance(expert._turn, PIDController) and expert._turn.python_mean
+    assert isinstance(expert._speed, PIDController) and expert._speed.python_mean
+    # The two means differ in the last bits on some windows; the expert keeps Python's sum.
+    errors = [float(e) for e in np.random.default_rng(6).normal(size=20)]
+    pid = PIDController(0.0, 1.0, 0.0, n=20, python_mean=True)
+    for e in errors:
+        pid.step(e)
+    assert pid.integral == sum(errors) / 20
