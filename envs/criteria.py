@@ -318,7 +318,7 @@ class RouteCriteria:
         ]
         out = []
         for actor, kind, type_id in self.world.ego_collisions:
-            aid = int(getattr(actor, "actor_id", -1))
+            aid = int(actor.actor_id)
             if (
                 self._last_actor is not None
                 and self._last_actor[0] == aid

@@ -21,11 +21,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from highway_env.road.road import Road
 
-from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle, Pedestrian, StaticObstacle
+from pcsg_bench.envs.actors.base import (
+    Actor,
+    ActorKind,
+    BackgroundVehicle,
+    Pedestrian,
+    RoadUser,
+    StaticObstacle,
+)
 from pcsg_bench.envs.actors.contacts import footprint, penetration
 from pcsg_bench.envs.actors.ego import EgoSpec, EgoVehicle
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig, PedestrianManager
@@ -34,7 +42,7 @@ from pcsg_bench.envs.road.lanes import LaneHit
 from pcsg_bench.envs.road.signals import SignalController
 from pcsg_bench.envs.road.town import Arm, Town
 
-__all__ = ["LayoutSolid", "World", "WorldConfig"]
+__all__ = ["EgoContact", "LayoutSolid", "World", "WorldConfig"]
 
 # LB1.0-style type ids of the other party in collision events.
 TYPE_IDS = {
@@ -67,8 +75,25 @@ class WorldConfig:
             raise ValueError("WorldConfig.dt must be in [0.01, 0.5] s")
 
 
+class EgoContact(NamedTuple):
+    """A contact of the ego in the step just simulated (the criteria make events of them).
+
+    Attributes:
+        actor: What the ego touches.
+        kind: Its :class:`ActorKind` name.
+        type_id: LB1.0-style type id of the other party (``vehicle.car``, ``static.prop``...).
+    """
+
+    actor: Actor
+    kind: str
+    type_id: str
+
+
 class LayoutSolid:
-    """A static solid of the town (building, pole, parked car) for collisions and sensors."""
+    """A static solid of the town (building, pole, parked car) for collisions and sensors.
+
+    An :class:`~pcsg_bench.envs.actors.base.Actor` without a speed (not a road user).
+    """
 
     __slots__ = (
         "LENGTH",
@@ -177,7 +202,7 @@ class World:
         self.signals = SignalController(town, self.rng)
         self.ego: EgoVehicle | None = None
         self.ego_lane_hits: list[LaneHit] = []
-        self.ego_collisions: list[tuple[object, str, str]] = []
+        self.ego_collisions: list[EgoContact] = []
         self._ego_contacts: set[int] = set()
         self.traffic = TrafficManager(self, self.config.traffic)
         self.pedestrians = PedestrianManager(self, self.config.pedestrians)
@@ -341,11 +366,11 @@ class World:
         self.pedestrians.populate(initial=False)
 
     # -------------------------------------------------------------------- collisions
-    def _ego_candidates(self) -> list[object]:
+    def _ego_candidates(self) -> list[Actor]:
         ego = self.ego
         x, y = float(ego.position[0]), float(ego.position[1])
         reach = 0.5 * ego.diagonal
-        out: list[object] = []
+        out: list[Actor] = []
         for v in self.traffic.vehicles:
             r = reach + 0.5 * v.diagonal
             if abs(v.position[0] - x) < r and abs(v.position[1] - y) < r:
@@ -367,7 +392,7 @@ class World:
                 out.append(s)
         return out
 
-    def _ego_collisions(self, prev: _EgoPose) -> list[tuple[object, str, str]]:
+    def _ego_collisions(self, prev: _EgoPose) -> list[EgoContact]:
         """Contacts of the step just integrated; no step ends with the ego inside a solid.
 
         Pedestrians are knocked down (the ego loses 30 % of its speed and drives on, as before).
@@ -386,10 +411,10 @@ class World:
         for other in self._ego_candidates():
             if penetration(me, footprint(other)).depth <= 0.0:
                 continue
-            kind = getattr(other, "kind", ActorKind.LAYOUT)
+            kind = other.kind
             aid = int(other.actor_id)
             contacts.add(aid)
-            hits.append((other, kind, TYPE_IDS.get(kind, "static.prop")))
+            hits.append(EgoContact(other, kind, TYPE_IDS.get(kind, "static.prop")))
             if isinstance(other, Pedestrian):
                 # Walkers, and the scripted cyclists of S4, are knocked down and removed after 5 s.
                 other.down_until = self.time + 5.0
@@ -424,7 +449,7 @@ class World:
             v.ignores_rules = False
         self._hold_if_pointing_at(v, ego)
 
-    def _hold_if_pointing_at(self, v: BackgroundVehicle, other) -> None:
+    def _hold_if_pointing_at(self, v: BackgroundVehicle, other: Actor) -> None:
         """A vehicle pointing into what it touches stays put this step: the one ahead drives out
         of the contact, nobody drives through."""
         dx, dy = other.position[0] - v.position[0], other.position[1] - v.position[1]
@@ -432,7 +457,7 @@ class World:
             v.crashed_until = max(v.crashed_until, self.time + self.dt)
             v.speed = 0.0
 
-    def _solids_near_ego(self) -> list[object]:
+    def _solids_near_ego(self) -> list[Actor]:
         return [o for o in self._ego_candidates() if not isinstance(o, Pedestrian)]
 
     def _separate_ego(self, iterations: int = 4) -> None:
@@ -522,7 +547,7 @@ class World:
         }
 
     # ------------------------------------------------------------------------- views
-    def actors(self) -> list[object]:
+    def actors(self) -> list[RoadUser]:
         """Every dynamic and static actor except the ego and the town's layout."""
         return [*self.traffic.vehicles, *[p for p in self.pedestrians.peds], *self.obstacles]
 

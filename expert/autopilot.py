@@ -34,7 +34,7 @@ import numpy as np
 
 from pcsg_bench.agents.base import Agent
 from pcsg_bench.agents.controller import ControllerConfig, PIDController
-from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle
+from pcsg_bench.envs.actors.base import Actor, ActorKind, BackgroundVehicle, RoadUser
 from pcsg_bench.envs.road.routes import RouteOption
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.expert.forecast import StateForecaster
@@ -375,7 +375,7 @@ class Expert(Agent):
         times = np.arange(0.0, horizon + 1e-9, 0.25)
         half_ego = 0.5 * ego.WIDTH + cfg.corridor_margin
         leader: tuple[float, float, int] | None = None
-        actors = []
+        actors: list[RoadUser] = []
         for v in world.traffic.vehicles:
             if abs(v.position[0] - ex) < reach + 10 and abs(v.position[1] - ey) < reach + 10:
                 actors.append(v)
@@ -390,7 +390,7 @@ class Expert(Agent):
             if abs(ob.position[0] - ex) < reach and abs(ob.position[1] - ey) < reach:
                 actors.append(ob)
         for a in actors:
-            kind = getattr(a, "kind", ActorKind.OBSTACLE)
+            kind = a.kind
             flag = 1 if kind == ActorKind.PEDESTRIAN else 0
             half = 0.5 * max(a.WIDTH, 0.5) if kind != ActorKind.PEDESTRIAN else 0.4
             # Where is it now relative to the corridor?
@@ -569,7 +569,7 @@ class Expert(Agent):
         return True
 
 
-def _footprint(a: Any) -> np.ndarray:
+def _footprint(a: Actor) -> np.ndarray:
     """Centre, corners and side mid-points of an actor's footprint (7, 2)."""
     c, s = math.cos(a.heading), math.sin(a.heading)
     hl, hw = 0.5 * a.LENGTH, 0.5 * a.WIDTH

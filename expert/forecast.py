@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pcsg_bench.envs.actors.base import BackgroundVehicle
+from pcsg_bench.envs.actors.base import BackgroundVehicle, RoadUser
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.road.town import Town
@@ -115,7 +115,7 @@ class StateForecaster:
         return out
 
     @staticmethod
-    def constant_velocity(actor, times: np.ndarray) -> np.ndarray:
+    def constant_velocity(actor: RoadUser, times: np.ndarray) -> np.ndarray:
         """Predicted positions ``(len(times), 2)`` of an actor keeping its velocity."""
         times = np.asarray(times, dtype=np.float64)
         c, s = math.cos(actor.heading), math.sin(actor.heading)

@@ -4,17 +4,32 @@ Each is a highway-env road object (so highway-env's geometry helpers, polygons a
 containers work on them) extended with the state the urban traffic logic needs. Background
 vehicles move along lanes: their position is the lane's centre line at ``(s, lateral)``, which keeps
 them exactly in lane through curves and junctions at 10 Hz without a lateral controller.
+
+What the rest of the world reads of them is typed by three protocols, each a subset of the next
+one's implementers: :class:`Actor` (everything with a footprint: these classes, the ego and the
+town's layout solids), :class:`RoadUser` (an actor with a speed: everything but the layout) and
+:class:`JunctionUser` (a road user in the junctions' right-of-way order: background vehicles and
+the ego).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.objects import Obstacle, RoadObject
 
-__all__ = ["ActorKind", "BackgroundVehicle", "Pedestrian", "StaticObstacle"]
+__all__ = [
+    "Actor",
+    "ActorKind",
+    "BackgroundVehicle",
+    "JunctionUser",
+    "Pedestrian",
+    "RoadUser",
+    "StaticObstacle",
+]
 
 
 class ActorKind:
@@ -25,6 +40,58 @@ class ActorKind:
     PEDESTRIAN = "pedestrian"
     OBSTACLE = "static"  # debris, cones, parked cars: layout collisions
     LAYOUT = "layout"  # buildings, poles
+    EGO = "ego"
+
+
+@runtime_checkable
+class Actor(Protocol):
+    """Anything with a footprint in the world: collisions, sensors and events read these.
+
+    Attributes:
+        actor_id: Unique id within the episode (ego = 0).
+        kind: An :class:`ActorKind` name.
+        position: Footprint centre (x, y) [m].
+        heading: Yaw of the footprint's long side [rad].
+        LENGTH: Footprint length [m] (highway-env's name).
+        WIDTH: Footprint width [m].
+        diagonal: Footprint diagonal [m] (bounding-circle tests).
+        height: Height [m] (sensors).
+    """
+
+    actor_id: int
+    kind: str
+    position: np.ndarray
+    heading: float
+    LENGTH: float
+    WIDTH: float
+    diagonal: float
+    height: float
+
+
+@runtime_checkable
+class RoadUser(Actor, Protocol):
+    """An actor on the road network: vehicles, cyclists, pedestrians, the ego, static obstacles.
+
+    Attributes:
+        speed: Speed along its heading [m/s] (0 for static obstacles).
+    """
+
+    speed: float
+
+
+@runtime_checkable
+class JunctionUser(RoadUser, Protocol):
+    """A road user in the junctions' right-of-way order: background vehicles and the ego.
+
+    Attributes:
+        stopped_since: Standing still since [s] (ties between vehicles waiting at their lines).
+        stop_served_at: Time its current stop sign was served [s] (``None``: not served).
+        junction_entry_time: Time it entered the junction it is in [s] (``None``: not in one).
+    """
+
+    stopped_since: float | None
+    stop_served_at: float | None
+    junction_entry_time: float | None
 
 
 class BackgroundVehicle(IDMVehicle):

@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from pcsg_bench.envs.actors.base import Actor
 
 __all__ = ["Footprint", "Penetration", "footprint", "penetration"]
 
@@ -58,7 +61,7 @@ class Penetration:
 _APART = Penetration(0.0)
 
 
-def footprint(actor: Any) -> Footprint:
+def footprint(actor: Actor) -> Footprint:
     """The footprint of any world object with ``position``, ``heading``, ``LENGTH``, ``WIDTH``."""
     return Footprint(
         float(actor.position[0]),

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 
 from highway_env.vehicle.kinematics import Vehicle
 
+from pcsg_bench.envs.actors.base import ActorKind
 from pcsg_bench.envs.road.frame import wheel_angle_from_steer
 
 __all__ = ["EgoSpec", "EgoVehicle"]
@@ -107,12 +108,16 @@ class EgoVehicle(Vehicle):
         self.diagonal = math.hypot(spec.length, spec.width)
         self.height = spec.height
         self.actor_id = 0
-        self.kind = "ego"
+        self.kind = ActorKind.EGO
         self.control = (0.0, 0.0, 0.0)  # last applied [steer, throttle, brake]
         self.accel = 0.0
         self.yaw_rate = 0.0
         self.odometer = 0.0
         self.stopped_since: float | None = None  # standing still since [s] (for right-of-way ties)
+        # The ego is a JunctionUser outside the background traffic's reservation order: it never
+        # holds a served stop sign or an entry time there (traffic yields to it by position).
+        self.stop_served_at: float | None = None
+        self.junction_entry_time: float | None = None
 
     @property
     def rear_axle(self) -> tuple[float, float]:

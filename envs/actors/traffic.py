@@ -28,11 +28,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle
+from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle, JunctionUser, RoadUser
 from pcsg_bench.envs.actors.contacts import Footprint, footprint, penetration
 from pcsg_bench.envs.road.signals import RED, YELLOW
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE, Conflict
@@ -111,12 +111,21 @@ class TrafficConfig:
             raise ValueError("TrafficConfig static_pass_range and static_patience must be > 0")
 
 
+class _Participant(NamedTuple):
+    """A road user that matters for yielding at one junction (see ``_junction_participants``)."""
+
+    actor: JunctionUser
+    connector: int  # the connector it is on or may take (-1: unknown)
+    inside: bool  # on the connector (else on the approach)
+    d: float  # inside: its s on the connector; approaching: its front's distance to the line [m]
+
+
 class _Entry:
     """A road user's extent along one lane (bucket element)."""
 
     __slots__ = ("actor", "front", "rear", "speed")
 
-    def __init__(self, rear: float, front: float, speed: float, actor: object) -> None:
+    def __init__(self, rear: float, front: float, speed: float, actor: RoadUser) -> None:
         self.rear = rear
         self.front = front
         self.speed = speed
@@ -170,7 +179,7 @@ class TrafficManager:
             limit = min(limit, math.sqrt(self.config.turn_lateral_acc * float(radius)))
         return limit
 
-    def add_static(self, actor, lanes: list[tuple[int, float]]) -> None:
+    def add_static(self, actor: RoadUser, lanes: list[tuple[int, float]]) -> None:
         """Enter a static obstacle in the buckets of the lanes it blocks (``(lane, s)`` pairs)."""
         extent = 0.5 * max(actor.LENGTH, actor.WIDTH)
         for lane, s in lanes:
@@ -647,7 +656,7 @@ class TrafficManager:
         return best
 
     # --------------------------------------------------------------------- junctions
-    def _junction_participants(self) -> dict[int, list[tuple[object, int, bool, float]]]:
+    def _junction_participants(self) -> dict[int, list[_Participant]]:
         """Per junction: ``(actor, connector, inside, d)`` of the road users that matter for yielding.
 
         Inside a junction ``d`` is the actor's ``s`` on its connector. On an approach only the
@@ -655,14 +664,14 @@ class TrafficManager:
         ones queued behind it cannot arrive first); the ego's movement is unknown, so it appears
         once per connector it could take.
         """
-        parts: dict[int, list[tuple[object, int, bool, float]]] = {}
-        first: dict[int, tuple[float, object, list[int]]] = {}
+        parts: dict[int, list[_Participant]] = {}
+        first: dict[int, tuple[float, JunctionUser, list[int]]] = {}
         info = self.info
         length = self.table.length
         for v in self.vehicles:
             li = info[v.lane_uid]
             if li.kind == "connector":
-                parts.setdefault(li.junction, []).append((v, v.lane_uid, True, v.s))
+                parts.setdefault(li.junction, []).append(_Participant(v, v.lane_uid, True, v.s))
             elif li.ends_at is not None:
                 d = length[v.lane_uid] - v.s - v.half_length
                 if d < 60.0 and (v.lane_uid not in first or d < first[v.lane_uid][0]):
@@ -678,7 +687,9 @@ class TrafficManager:
                 if dh > math.radians(50):
                     continue
                 if hi.kind == "connector":
-                    parts.setdefault(hi.junction, []).append((ego, hit.lane, True, hit.s))
+                    parts.setdefault(hi.junction, []).append(
+                        _Participant(ego, hit.lane, True, hit.s)
+                    )
                 elif hi.ends_at is not None:
                     d = length[hit.lane] - hit.s - 0.5 * ego.LENGTH
                     if d < 60.0 and (hit.lane not in first or d < first[hit.lane][0]):
@@ -686,7 +697,7 @@ class TrafficManager:
         for lane, (d, actor, conns) in first.items():
             j = info[lane].ends_at[0]
             for c in conns:
-                parts.setdefault(j, []).append((actor, c, False, d))
+                parts.setdefault(j, []).append(_Participant(actor, c, False, d))
         return parts
 
     def _junction_stop(
@@ -845,7 +856,7 @@ class TrafficManager:
                 continue  # same approach: car following handles it
             u_speed = max(u.speed, 0.0)
             if junction.control == "all_way_stop":
-                served_u = getattr(u, "stop_served_at", None)
+                served_u = u.stop_served_at
                 served_v = v.stop_served_at
                 if served_u is not None and (
                     served_v is None
@@ -861,7 +872,7 @@ class TrafficManager:
             # Deadlock breaker: among vehicles standing at their lines, the longest waiting goes.
             # (A total order on (standing since, id) so exactly one of them goes first.)
             if u_speed < 0.3 and du < 4.0 and v.speed < 0.3 and dist < 4.0:
-                wait_u = getattr(u, "stopped_since", None)
+                wait_u = u.stopped_since
                 wait_v = v.stopped_since
                 if (
                     wait_v is not None
@@ -879,7 +890,7 @@ class TrafficManager:
                 return True
         return False
 
-    def _will_stop(self, u, junction, arm_u: str, du: float, t: float) -> bool:
+    def _will_stop(self, u: JunctionUser, junction, arm_u: str, du: float, t: float) -> bool:
         """Whether an approaching road user is bound to stop at its line (red, unserved stop sign)."""
         if junction.control == "signal":
             state = self.world.signals.state(junction.id, arm_u, t)
@@ -889,7 +900,7 @@ class TrafficManager:
                 return not u.yellow_choice[2]
             return False
         if junction.arms[arm_u].stop_controlled:
-            return getattr(u, "stop_served_at", None) is None
+            return u.stop_served_at is None
         return False
 
     def _inside_yield(
@@ -920,7 +931,7 @@ class TrafficManager:
                 continue  # it has cleared the zone
             u_front = du + 0.5 * u.LENGTH
             in_zone = u_front > z.other_start
-            u_entered = getattr(u, "junction_entry_time", None)
+            u_entered = u.junction_entry_time
             # Entry order (time, id) is a strict total order: simultaneous entries still rank.
             earlier = u_entered is not None and (u_entered, u.actor_id) < (entered, v.actor_id)
             if u is self.world.ego:
