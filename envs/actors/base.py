@@ -15,21 +15,34 @@ the ego).
 from __future__ import annotations
 
 import math
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 from highway_env.vehicle.objects import Obstacle, RoadObject
 
 __all__ = [
+    "CYCLIST_DIMENSIONS",
     "Actor",
     "ActorKind",
     "BackgroundVehicle",
+    "Dimensions",
     "JunctionUser",
     "Pedestrian",
     "RoadUser",
     "StaticObstacle",
 ]
+
+
+class Dimensions(NamedTuple):
+    """The size of an actor [m]."""
+
+    length: float
+    width: float
+    height: float
+
+
+CYCLIST_DIMENSIONS = Dimensions(1.8, 0.7, 1.7)  # a bicycle with its rider
 
 
 class ActorKind:

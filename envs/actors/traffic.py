@@ -32,7 +32,14 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle, JunctionUser, RoadUser
+from pcsg_bench.envs.actors.base import (
+    CYCLIST_DIMENSIONS,
+    ActorKind,
+    BackgroundVehicle,
+    Dimensions,
+    JunctionUser,
+    RoadUser,
+)
 from pcsg_bench.envs.actors.contacts import Footprint, footprint, penetration
 from pcsg_bench.envs.road.signals import RED, YELLOW
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE, Conflict
@@ -45,6 +52,29 @@ __all__ = ["TrafficConfig", "TrafficManager"]
 INF = float("inf")
 RUNNER_GIVE_UP_SPEED = 1.0  # [m/s] a scenario runner slowed below this before its junction quits
 
+# Geometry of the background vehicles [m]: a car's length and width and a van's length are drawn
+# from these ranges; cyclists (``CYCLIST_DIMENSIONS``) ride this far inside the lane's right edge.
+CAR_LENGTH_RANGE = (4.2, 5.0)
+CAR_WIDTH_RANGE = (1.8, 2.0)
+CAR_HEIGHT = 1.5
+VAN_LENGTH_RANGE = (6.0, 7.5)
+VAN_WIDTH = 2.2
+VAN_HEIGHT = 2.6
+CYCLIST_EDGE_OFFSET = 0.7
+# Extents and tolerances along a lane [m].
+PEDESTRIAN_EXTENT = 0.4  # half the stretch of lane a pedestrian on the road blocks
+CONTACT_GAP = 0.05  # a bumper gap this small is a contact: the IDM brakes at its maximum
+AHEAD_TOLERANCE = 0.5  # a road user reaching this far behind a front still counts as ahead
+LEADER_MATCH = 0.5  # the leader is the static obstacle when their gaps agree within this
+ZONE_TOLERANCE = 0.3  # a front this far into a conflict zone is in it (it clears the zone)
+MIN_BRAKING_DISTANCE = 0.5  # curve speeds are reached over at least this distance
+MIN_STOP_DISTANCE = 0.1  # the yellow-light deceleration is computed over at least this distance
+# The ego counts as in a lane within this of its edge, heading within this angle of it.
+EGO_LANE_MARGIN = 0.5
+EGO_LANE_HEADING = math.radians(50)
+MAX_PATH_LANES = 10  # lanes planned ahead at most
+IMPLAUSIBLE_ACCEL = 10  # [m/s2] a speed gain above this in one step is counted as an anomaly
+
 
 @dataclass(frozen=True)
 class TrafficConfig:
@@ -53,13 +83,16 @@ class TrafficConfig:
     Attributes:
         vehicle_density: Background vehicles per km of lane within ``radius`` [1/km].
         cyclist_fraction: Fraction of background vehicles that are cyclists.
+        van_fraction: Fraction of the cars that are vans or small trucks.
         radius: Vehicles are simulated within this distance of the ego [m].
         spawn_min_radius: After the first step, new vehicles appear at least this far away [m].
         despawn_margin: Vehicles beyond ``radius + despawn_margin`` are removed [m].
         car_speed_mean: Mean free-road speed of cars [m/s] (capped by the lane speed limit).
         car_speed_std: Standard deviation of the cars' free-road speed [m/s].
+        car_speed_min: Slowest free-road speed drawn for a car [m/s].
         cyclist_speed_min: Slowest cyclist [m/s].
         cyclist_speed_max: Fastest cyclist [m/s].
+        default_speed_limit: Speed limit of lanes that carry none [m/s].
         turn_lateral_acc: Lateral acceleration that sets the speed in curves [m/s2].
         yellow_decel: A vehicle stops for yellow if it can with at most this deceleration [m/s2].
         stop_hold: Time a vehicle stands still at a stop line before it may go [s].
@@ -70,17 +103,80 @@ class TrafficConfig:
             a free neighbour lane, however slow it is [m].
         static_patience: A vehicle standing behind a static obstacle for longer than this (no
             neighbour lane, or never a gap) is removed [s]; nothing waits behind one for ever.
+        static_wait_speed: Below this speed a vehicle behind a static obstacle is waiting [m/s].
+        static_wait_gap: A vehicle waits behind a static obstacle at most this far from it [m].
+        lookahead_min: Shortest path planned ahead of a vehicle [m].
+        lookahead_time: Path planned ahead per m/s of speed [s].
+        lookahead_base: Path planned ahead on top of ``lookahead_time`` × speed [m].
+        min_desired_speed: A desired speed below this makes the IDM brake [m/s].
+        stop_headway: IDM time headway to a stop point (shorter than the IDM's: a crisp stop) [s].
+        stopped_speed: Below this speed a vehicle stands (stop signs, waiting order) [m/s].
+        creep_speed: Below this speed a road user counts as standing in yield decisions [m/s].
+        junction_range: Junction rules apply within this distance of the stop line [m].
+        yield_range: Away from signals, yielding is decided within this distance of the line [m].
+        commit_decel: A vehicle that would need more than this to stop at the line goes [m/s2].
+        stop_line_reach: A vehicle standing this close to its stop line has stopped at it [m].
+        waiting_distance: Standing vehicles this close to their lines break ties by waiting
+            time [m].
+        yield_min_speed: Slowest speed assumed for a vehicle clearing a conflict zone [m/s].
+        eta_min_speed: Slowest speed assumed for a moving road user arriving at a zone [m/s].
+        start_speed: Mean speed assumed for a standing road user to reach a zone [m/s].
+        start_delay: Time a standing road user takes to start [s].
+        inside_eta_min_speed: Slowest speed assumed for a road user inside the junction [m/s].
+        exit_margin: A junction exit has room for a vehicle's length, its jam gap and this [m].
+        exit_moving_speed: A vehicle in the exit lane faster than this leaves room [m/s].
+        exit_queue_speed: A vehicle on the connector slower than this queues into the exit [m/s].
+        merge_reach: Vehicles on a merging connector within this of the merge are leaders [m].
+        replan_distance: A pending lane change is given up this close to the stop line [m].
+        replan_speed: A pending lane change is given up by a vehicle slower than this [m/s].
+        lane_change_cooldown: Time between two lane changes of a vehicle [s].
+        lane_change_after_junction: No lane change on the first metres after a junction [m].
+        lateral_speed_max: Fastest lateral speed of a lane change [m/s].
+        lateral_speed_min: Slowest lateral speed of a lane change [m/s].
+        lateral_speed_gain: Lateral speed per m/s of speed [1/s].
+        lane_change_yaw_speed: Below this speed a lane change slides without yawing [m/s].
+        mandatory_change_room: A lane change for the next turn needs this much road left, plus
+            ``mandatory_change_time`` × speed [m].
+        mandatory_change_time: Road needed for that lane change per m/s of speed [s].
+        static_change_room: A lane change round a static obstacle needs this much road left [m].
+        pass_gap_min: Passing a slow leader needs a gap above this plus 1 s × speed [m].
+        pass_gap_max: Passing is for leaders closer than this [m].
+        pass_speed_ratio: Passing is for leaders slower than this fraction of the desired speed.
+        pass_room: Passing needs this much road left [m].
+        better_gap: A neighbour lane is better with this much more gap ahead [m].
+        better_speed: A neighbour lane is better with a leader this much faster [m/s].
+        merge_gap: Smallest gap accepted in the target lane of a lane change [m].
+        merge_ahead_time: Gap added per m/s of closing speed on the vehicle ahead [s].
+        merge_behind_time: Gap added per m/s of closing speed of the follower [s].
+        merge_follower_headway: Gap added per m/s of the follower's speed [s].
+        spawn_interval: Time between two spawn rounds after the first step [s].
+        spawn_tries_initial: Spawn attempts per missing vehicle at reset.
+        spawn_max_per_round: Missing vehicles attempted per spawn round after the first step.
+        spawn_tries: Spawn attempts per attempted vehicle after the first step.
+        spawn_lane_margin: Vehicles spawn at least this far from either end of a lane [m].
+        spawn_queue_clearance: Vehicles spawn at least this far before a stop line (not in a
+            junction queue) [m].
+        spawn_ego_clearance: Vehicles spawn at least this far from the ego [m].
+        spawn_vehicle_clearance: Vehicles spawn at least this far beyond another vehicle's half
+            length [m].
+        spawn_lookahead: Path searched for a leader when choosing a spawn speed [m].
+        spawn_speed_fraction: Spawn speed as a fraction of the desired speed (free road).
+        spawn_decel: Deceleration from which a spawned vehicle can stop behind its leader [m/s2].
+        spawn_gap: Bumper gap it stops at behind that leader [m].
     """
 
     vehicle_density: float = 4.5  # ≈ 120 vehicles over town05-like's 26 km of lane (LB1.0's Town05)
     cyclist_fraction: float = 0.06
+    van_fraction: float = 0.1
     radius: float = 300.0
     spawn_min_radius: float = 220.0
     despawn_margin: float = 20.0
     car_speed_mean: float = 8.5
     car_speed_std: float = 1.0
+    car_speed_min: float = 3.0
     cyclist_speed_min: float = 3.5
     cyclist_speed_max: float = 5.5
+    default_speed_limit: float = 20.0
     turn_lateral_acc: float = 2.5
     yellow_decel: float = 3.5
     stop_hold: float = 1.0
@@ -89,6 +185,66 @@ class TrafficConfig:
     turn_right_prob: float = 0.25
     static_pass_range: float = 40.0
     static_patience: float = 40.0
+    static_wait_speed: float = 0.5
+    static_wait_gap: float = 10.0
+    # Car following.
+    lookahead_min: float = 40.0
+    lookahead_time: float = 3.5
+    lookahead_base: float = 20.0
+    min_desired_speed: float = 0.1
+    stop_headway: float = 0.6
+    # Junctions.
+    stopped_speed: float = 0.1
+    creep_speed: float = 0.3
+    junction_range: float = 60.0
+    yield_range: float = 25.0
+    commit_decel: float = 6.0
+    stop_line_reach: float = 3.0
+    waiting_distance: float = 4.0
+    yield_min_speed: float = 2.0
+    eta_min_speed: float = 1.0
+    start_speed: float = 2.0
+    start_delay: float = 1.0
+    inside_eta_min_speed: float = 0.5
+    exit_margin: float = 1.0
+    exit_moving_speed: float = 3.0
+    exit_queue_speed: float = 1.0
+    merge_reach: float = 5.0
+    replan_distance: float = 15.0
+    replan_speed: float = 3.0
+    # Lane changes.
+    lane_change_cooldown: float = 4.0
+    lane_change_after_junction: float = 15.0
+    lateral_speed_max: float = 1.0
+    lateral_speed_min: float = 0.4
+    lateral_speed_gain: float = 0.25
+    lane_change_yaw_speed: float = 0.5
+    mandatory_change_room: float = 20.0
+    mandatory_change_time: float = 4.0
+    static_change_room: float = 15.0
+    pass_gap_min: float = 5.0
+    pass_gap_max: float = 30.0
+    pass_speed_ratio: float = 0.6
+    pass_room: float = 40.0
+    better_gap: float = 10.0
+    better_speed: float = 1.0
+    merge_gap: float = 4.0
+    merge_ahead_time: float = 1.5
+    merge_behind_time: float = 2.0
+    merge_follower_headway: float = 0.5
+    # Spawning.
+    spawn_interval: float = 1.0
+    spawn_tries_initial: int = 4
+    spawn_max_per_round: int = 3
+    spawn_tries: int = 2
+    spawn_lane_margin: float = 4.0
+    spawn_queue_clearance: float = 30.0
+    spawn_ego_clearance: float = 15.0
+    spawn_vehicle_clearance: float = 12.0
+    spawn_lookahead: float = 60.0
+    spawn_speed_fraction: float = 0.8
+    spawn_decel: float = 3.0
+    spawn_gap: float = 4.0
 
     def __post_init__(self) -> None:
         if self.vehicle_density < 0:
@@ -173,7 +329,8 @@ class TrafficManager:
     # ------------------------------------------------------------------ construction
     def _lane_vmax(self, uid: int) -> float:
         lane = self.town.lanes[uid]
-        limit = float(getattr(lane, "speed_limit", 20.0) or 20.0)
+        default = self.config.default_speed_limit
+        limit = float(getattr(lane, "speed_limit", default) or default)
         radius = getattr(lane, "radius", None)
         if radius:
             limit = min(limit, math.sqrt(self.config.turn_lateral_acc * float(radius)))
@@ -211,14 +368,20 @@ class TrafficManager:
         c = self.config
         if kind == ActorKind.CYCLIST:
             v0 = desired_speed or float(rng.uniform(c.cyclist_speed_min, c.cyclist_speed_max))
-            dims = (1.8, 0.7, 1.7)
-            lateral = -(self.table.width[lane] / 2 - 0.7)
+            dims = CYCLIST_DIMENSIONS
+            lateral = -(self.table.width[lane] / 2 - CYCLIST_EDGE_OFFSET)
         else:
-            v0 = desired_speed or float(max(3.0, rng.normal(c.car_speed_mean, c.car_speed_std)))
-            if rng.random() < 0.1:
-                dims = (float(rng.uniform(6.0, 7.5)), 2.2, 2.6)  # vans and small trucks
+            v0 = desired_speed or float(
+                max(c.car_speed_min, rng.normal(c.car_speed_mean, c.car_speed_std))
+            )
+            if rng.random() < c.van_fraction:
+                dims = Dimensions(float(rng.uniform(*VAN_LENGTH_RANGE)), VAN_WIDTH, VAN_HEIGHT)
             else:
-                dims = (float(rng.uniform(4.2, 5.0)), float(rng.uniform(1.8, 2.0)), 1.5)
+                dims = Dimensions(
+                    float(rng.uniform(*CAR_LENGTH_RANGE)),
+                    float(rng.uniform(*CAR_WIDTH_RANGE)),
+                    CAR_HEIGHT,
+                )
             lateral = 0.0
         v = BackgroundVehicle(
             actor_id=self.world.next_actor_id(),
@@ -227,9 +390,9 @@ class TrafficManager:
             s=s,
             speed=v0 if speed is None else speed,
             desired_speed=v0,
-            length=dims[0],
-            width=dims[1],
-            height=dims[2],
+            length=dims.length,
+            width=dims.width,
+            height=dims.height,
             lateral=lateral,
         )
         v.road = self.world.road
@@ -303,7 +466,7 @@ class TrafficManager:
         # movement yet, and once the planned connector is on the path the search stops at the
         # following stop line.
         planned_used = info[cur].kind == "connector"
-        while covered < lookahead and len(lanes) < 10:
+        while covered < lookahead and len(lanes) < MAX_PATH_LANES:
             ci = info[cur]
             if ci.ends_at is not None:
                 if planned_used:
@@ -344,7 +507,9 @@ class TrafficManager:
                     _Entry(hit.s - ext, hit.s + ext, ego.speed * math.cos(dh), ego)
                 )
         for ped, lane, s in world.pedestrians.on_road_entries():
-            buckets.setdefault(lane, []).append(_Entry(s - 0.4, s + 0.4, 0.0, ped))
+            buckets.setdefault(lane, []).append(
+                _Entry(s - PEDESTRIAN_EXTENT, s + PEDESTRIAN_EXTENT, 0.0, ped)
+            )
         for lst in buckets.values():
             lst.sort(key=lambda e: e.rear)
         self.buckets = buckets
@@ -356,7 +521,7 @@ class TrafficManager:
         self._build_buckets()
         self._participants = self._junction_participants()
         for v in self.vehicles:
-            if v.speed < 0.1:
+            if v.speed < self.config.stopped_speed:
                 if v.stopped_since is None:
                     v.stopped_since = t
             else:
@@ -373,7 +538,7 @@ class TrafficManager:
         for v in self.vehicles:
             v0 = v.speed
             v.step(dt)
-            if v.speed < 0 or (v0 > 0 and v.speed > v0 + 10 * dt):
+            if v.speed < 0 or (v0 > 0 and v.speed > v0 + IMPLAUSIBLE_ACCEL * dt):
                 self.reverse_events += 1
             self._advance_lanes(v, t)
             lateral, prev_lane = v.lateral, v.prev_lane
@@ -405,19 +570,24 @@ class TrafficManager:
         if undo is None or v.prev_lane != undo[0] or v.lane_uid != undo[1]:
             return  # already past the lane it left: nothing to go back to
         old, target, shift, connector = undo
-        v.s = v.s * self.table.length[old] / max(self.table.length[target], 1e-6)
+        v.s = self._s_across(v.s, target, old)
         v.lane_uid = old
         v.lateral -= shift
         v.lateral_target = 0.0
         v.prev_lane = target  # it still overlaps the target lane until it is back
         v.next_connector = connector
         v.lane_change_undo = None
-        v.lane_change_cooldown = 4.0
+        v.lane_change_cooldown = self.config.lane_change_cooldown
+
+    def _s_across(self, s: float, lane: int, target: int) -> float:
+        """``s`` on ``lane`` carried over to the parallel ``target`` (same fraction of its length)."""
+        length = self.table.length
+        return s * length[target] / max(length[lane], 1e-6)
 
     def _pose(self, v: BackgroundVehicle) -> tuple[float, float, float]:
         """World pose of a vehicle from its lane coordinates (yawed while changing lanes)."""
         x, y, h = self.table.pose(v.lane_uid, v.s, v.lateral)
-        if v.lateral != v.lateral_target and v.speed > 0.5:
+        if v.lateral != v.lateral_target and v.speed > self.config.lane_change_yaw_speed:
             h += math.atan2(math.copysign(1.0, v.lateral_target - v.lateral), v.speed)
         return x, y, h
 
@@ -442,7 +612,10 @@ class TrafficManager:
             return
         # Lateral speed up to 1 m/s (a lane change takes about 3.5 s), gentler when slow so the
         # yaw offset atan(v_lat / v) stays small.
-        step = min(1.0, max(0.4, 0.25 * v.speed)) * dt
+        c = self.config
+        step = (
+            min(c.lateral_speed_max, max(c.lateral_speed_min, c.lateral_speed_gain * v.speed)) * dt
+        )
         d = v.lateral_target - v.lateral
         if abs(d) <= step:
             v.lateral = v.lateral_target
@@ -510,8 +683,8 @@ class TrafficManager:
         headway: float | None = None,
     ) -> float:
         """IDM acceleration for a bumper gap ``gap`` to a leader moving at ``v_lead``."""
-        free = 1.0 - (v / v0) ** self.IDM_DELTA if v0 > 0.1 else -1.0
-        if gap <= 0.05:
+        free = 1.0 - (v / v0) ** self.IDM_DELTA if v0 > self.config.min_desired_speed else -1.0
+        if gap <= CONTACT_GAP:
             return -BackgroundVehicle.MAX_DECEL
         T = self.IDM_T if headway is None else headway
         s_star = s0 + max(0.0, v * T + v * (v - v_lead) / self._sqrt_ab)
@@ -531,15 +704,20 @@ class TrafficManager:
         # meet the ego; see pcsg_bench.envs.actors.scenarios).
         reckless = v.ignores_rules
         v0 = v.target_speed if reckless else min(v.target_speed, self.lane_vmax[v.lane_uid])
-        lookahead = max(40.0, speed * 3.5 + 20.0)
+        c = self.config
+        lookahead = max(c.lookahead_min, speed * c.lookahead_time + c.lookahead_base)
         lanes, offsets, blocked = self._path(v, lookahead)
         front = v.s + v.half_length
-        a = self.IDM_A * (1.0 - (speed / v0) ** self.IDM_DELTA) if v0 > 0.1 else -self.IDM_B
+        a = (
+            self.IDM_A * (1.0 - (speed / v0) ** self.IDM_DELTA)
+            if v0 > c.min_desired_speed
+            else -self.IDM_B
+        )
         # Curves ahead: reach the lower limit by the start of the lane.
         for lane, off in zip(lanes[1:], offsets[1:], strict=True):
             vmax = self.lane_vmax[lane]
             if speed > vmax and not reckless:
-                d = max(off - front, 0.5)
+                d = max(off - front, MIN_BRAKING_DISTANCE)
                 a = min(a, (vmax * vmax - speed * speed) / (2.0 * d))
         # Leader on the path (and, while changing lanes, in the lane being left).
         gap, v_lead = self._leader(v, lanes, offsets, front, lookahead)
@@ -553,9 +731,8 @@ class TrafficManager:
         stop = self._junction_stop(v, lanes, offsets, front, t, blocked)
         if stop < INF:
             # A shorter headway to a fixed stop point: stop crisply instead of creeping up to it.
-            a = min(
-                a, self._idm(speed, v0, stop - front - v.STOP_GAP + 0.05, 0.0, 0.05, headway=0.6)
-            )
+            gap_to_stop = stop - front - v.STOP_GAP + CONTACT_GAP
+            a = min(a, self._idm(speed, v0, gap_to_stop, 0.0, CONTACT_GAP, headway=c.stop_headway))
         # Lane changes (decided here, executed immediately; the lateral motion follows).
         static = self._static_gap(lanes, offsets, front)
         self._track_static_wait(v, static, gap, t)
@@ -570,13 +747,19 @@ class TrafficManager:
                 break
             for e in self.static_entries.get(lane, ()):
                 gap = off + e.rear - front
-                if gap > -0.5:
+                if gap > -AHEAD_TOLERANCE:
                     return gap if gap <= reach else INF
         return INF
 
     def _track_static_wait(self, v: BackgroundVehicle, static: float, gap: float, t: float) -> None:
         """Time a vehicle has stood with a static obstacle as its leader (for the patience rule)."""
-        if v.speed < 0.5 and static < INF and gap >= static - 0.5 and static < 10.0:
+        c = self.config
+        if (
+            v.speed < c.static_wait_speed
+            and static < INF
+            and gap >= static - LEADER_MATCH
+            and static < c.static_wait_gap
+        ):
             if v.static_wait_since is None:
                 v.static_wait_since = t
             self.max_static_wait = max(self.max_static_wait, t - v.static_wait_since)
@@ -601,12 +784,12 @@ class TrafficManager:
                 if e.actor is v or (v.ignores_rules and e.actor is self.world.ego):
                     continue
                 rear = off + e.rear
-                if rear >= front - 0.05:
+                if rear >= front - CONTACT_GAP:
                     found = (rear - front, e.speed)
                     break
                 if off + e.front > center and lane == v.lane_uid and off == 0.0:
                     # Overlapping from ahead (a merge or a crash): brake.
-                    return 0.05, 0.0
+                    return CONTACT_GAP, 0.0
             if found[0] < INF:
                 break
         # Diverging connectors share their first metres: whoever is there is a leader too.
@@ -616,7 +799,7 @@ class TrafficManager:
     def _leader_in_lane(self, v: BackgroundVehicle, lane: int, front: float) -> tuple[float, float]:
         """First road user ahead in one lane (same longitudinal coordinate as the vehicle's)."""
         for e in self.buckets.get(lane, ()):
-            if e.actor is not v and e.rear >= front - 0.05:
+            if e.actor is not v and e.rear >= front - CONTACT_GAP:
                 return e.rear - front, e.speed
         return INF, 0.0
 
@@ -642,16 +825,16 @@ class TrafficManager:
                         if e.actor is v or e.rear > z.other_end:
                             continue
                         gap = off + e.rear - front
-                        if -0.5 < gap < best[0]:
-                            best = (max(gap, 0.05), e.speed)
+                        if -AHEAD_TOLERANCE < gap < best[0]:
+                            best = (max(gap, CONTACT_GAP), e.speed)
                 elif z.kind == "merge":
                     shift = length[lane] - length[z.other]  # other-connector s -> this path's s
                     for e in self.buckets.get(z.other, ()):
-                        if e.actor is v or e.front < z.other_start - 5.0:
+                        if e.actor is v or e.front < z.other_start - self.config.merge_reach:
                             continue
                         gap = off + shift + e.rear - front
-                        if -0.5 < gap < best[0]:
-                            best = (max(gap, 0.05), e.speed)
+                        if -AHEAD_TOLERANCE < gap < best[0]:
+                            best = (max(gap, CONTACT_GAP), e.speed)
             break
         return best
 
@@ -668,23 +851,24 @@ class TrafficManager:
         first: dict[int, tuple[float, JunctionUser, list[int]]] = {}
         info = self.info
         length = self.table.length
+        reach = self.config.junction_range
         for v in self.vehicles:
             li = info[v.lane_uid]
             if li.kind == "connector":
                 parts.setdefault(li.junction, []).append(_Participant(v, v.lane_uid, True, v.s))
             elif li.ends_at is not None:
                 d = length[v.lane_uid] - v.s - v.half_length
-                if d < 60.0 and (v.lane_uid not in first or d < first[v.lane_uid][0]):
+                if d < reach and (v.lane_uid not in first or d < first[v.lane_uid][0]):
                     c = v.next_connector if v.next_connector in li.successors else -1
                     first[v.lane_uid] = (d, v, [c])
         ego = self.world.ego
         if ego is not None:
             for hit in self.world.ego_lane_hits:
                 hi = info[hit.lane]
-                if abs(hit.lateral) > self.table.width[hit.lane] / 2 + 0.5:
+                if abs(hit.lateral) > self.table.width[hit.lane] / 2 + EGO_LANE_MARGIN:
                     continue
                 dh = abs((ego.heading - hit.heading + math.pi) % (2 * math.pi) - math.pi)
-                if dh > math.radians(50):
+                if dh > EGO_LANE_HEADING:
                     continue
                 if hi.kind == "connector":
                     parts.setdefault(hi.junction, []).append(
@@ -692,7 +876,7 @@ class TrafficManager:
                     )
                 elif hi.ends_at is not None:
                     d = length[hit.lane] - hit.s - 0.5 * ego.LENGTH
-                    if d < 60.0 and (hit.lane not in first or d < first[hit.lane][0]):
+                    if d < reach and (hit.lane not in first or d < first[hit.lane][0]):
                         first[hit.lane] = (d, ego, list(hi.successors))
         for lane, (d, actor, conns) in first.items():
             j = info[lane].ends_at[0]
@@ -722,7 +906,7 @@ class TrafficManager:
             if ends is None:
                 continue
             line = offsets[k] + self.table.length[lane]
-            if line - front > 60.0:
+            if line - front > self.config.junction_range:
                 return INF
             if blocked and k == len(lanes) - 1:
                 self._maybe_replan(v, lane, line - front)
@@ -734,7 +918,7 @@ class TrafficManager:
             dist = line - front
             # Committed: too close (or too fast) to stop before the line any more. Stopping there
             # would leave the car on the crosswalk; it enters and only yields to occupied zones.
-            committed = dist < 0.0 or v.speed * v.speed > 2.0 * 6.0 * dist
+            committed = dist < 0.0 or v.speed * v.speed > 2.0 * self.config.commit_decel * dist
             if not committed and self._must_stop_at_line(v, j, arm, conn, dist, t, k == 0):
                 return line
             inside = self._inside_yield(v, j, conn, line, front, t, approaching=True)
@@ -745,7 +929,8 @@ class TrafficManager:
 
     def _maybe_replan(self, v: BackgroundVehicle, lane: int, dist: float) -> None:
         """Give up a lane change that can no longer happen: take a movement from this lane."""
-        if dist < 15.0 and v.speed < 3.0 and lane == v.lane_uid:
+        c = self.config
+        if dist < c.replan_distance and v.speed < c.replan_speed and lane == v.lane_uid:
             succ = self.info[lane].successors
             if succ:
                 v.next_connector = succ[int(self.world.rng.integers(len(succ)))]
@@ -771,7 +956,8 @@ class TrafficManager:
             if state == YELLOW:
                 cyc = self.world.signals.cycle_index(j, t)
                 if v.yellow_choice is None or v.yellow_choice[:2] != (j, cyc):
-                    can_stop = dist > 0 and speed * speed / (2.0 * max(dist, 0.1)) <= c.yellow_decel
+                    need = speed * speed / (2.0 * max(dist, MIN_STOP_DISTANCE))
+                    can_stop = dist > 0 and need <= c.yellow_decel
                     v.yellow_choice = (j, cyc, not can_stop)
                 if not v.yellow_choice[2]:
                     return True
@@ -780,7 +966,7 @@ class TrafficManager:
             if v.stop_served_at is None:
                 if (
                     v.stopped_since is not None
-                    and dist < 3.0
+                    and dist < c.stop_line_reach
                     and t - v.stopped_since >= c.stop_hold
                 ):
                     v.stop_served_at = t
@@ -790,20 +976,22 @@ class TrafficManager:
             return True
         if on_last_lane and not self._exit_has_room(v, conn):
             return True
-        if dist > 25.0 and control != "signal":
+        if dist > c.yield_range and control != "signal":
             return False  # yielding decisions are made near the line
         return self._must_yield(v, junction, arm, conn, dist, t)
 
     def _exit_has_room(self, v: BackgroundVehicle, conn: int) -> bool:
         exit_lane = self.info[conn].successors[0]
-        need = v.LENGTH + v.JAM_GAP + 1.0
+        c = self.config
+        need = v.LENGTH + v.JAM_GAP + c.exit_margin
         for e in self.buckets.get(exit_lane, ()):
             if e.actor is v:
                 continue
-            return e.rear >= need or e.speed > 3.0
+            return e.rear >= need or e.speed > c.exit_moving_speed
         # Vehicles still on the same connector ahead also occupy the exit.
+        queue = c.exit_queue_speed
         for e in self.buckets.get(conn, ()):
-            if e.actor is not v and e.speed < 1.0 and e.rear > self.table.length[conn] - need:
+            if e.actor is not v and e.speed < queue and e.rear > self.table.length[conn] - need:
                 return False
         return True
 
@@ -837,9 +1025,10 @@ class TrafficManager:
     ) -> bool:
         """Gap acceptance before entering the junction."""
         info = self.info
+        c = self.config
         move_v = info[conn].movement
         speed = max(v.speed, 0.0)
-        v_eff = max(0.5 * (speed + min(v.target_speed, self.lane_vmax[conn])), 2.0)
+        v_eff = max(0.5 * (speed + min(v.target_speed, self.lane_vmax[conn])), c.yield_min_speed)
         for u, cu, inside, du in self._participants.get(junction.id, ()):
             if u is v or cu < 0:
                 continue
@@ -871,7 +1060,12 @@ class TrafficManager:
                 continue
             # Deadlock breaker: among vehicles standing at their lines, the longest waiting goes.
             # (A total order on (standing since, id) so exactly one of them goes first.)
-            if u_speed < 0.3 and du < 4.0 and v.speed < 0.3 and dist < 4.0:
+            if (
+                u_speed < c.creep_speed
+                and du < c.waiting_distance
+                and v.speed < c.creep_speed
+                and dist < c.waiting_distance
+            ):
                 wait_u = u.stopped_since
                 wait_v = v.stopped_since
                 if (
@@ -881,12 +1075,12 @@ class TrafficManager:
                 ):
                     continue
             eta_u = (
-                (du + z.other_start) / max(u_speed, 1.0)
-                if u_speed > 0.3
-                else (du + z.other_start) / 2.0 + 1.0
+                (du + z.other_start) / max(u_speed, c.eta_min_speed)
+                if u_speed > c.creep_speed
+                else (du + z.other_start) / c.start_speed + c.start_delay
             )
             t_clear = (max(dist, 0.0) + z.end + v.LENGTH) / v_eff
-            if eta_u < t_clear + self.config.gap_margin:
+            if eta_u < t_clear + c.gap_margin:
                 return True
         return False
 
@@ -915,6 +1109,7 @@ class TrafficManager:
     ) -> float:
         """Stop point before a conflict zone occupied by (or promised to) another vehicle."""
         junction = self.town.junctions[j]
+        c = self.config
         s_front = front - off  # the vehicle's front in the connector's coordinate
         entered = v.junction_entry_time if not approaching else INF
         best = INF
@@ -924,7 +1119,7 @@ class TrafficManager:
             z = self._conflict(conn, cu, junction)
             if z is None or z.kind == "diverge":
                 continue
-            if s_front > z.start + 0.3:
+            if s_front > z.start + ZONE_TOLERANCE:
                 continue  # already in the zone: clear it
             u_rear = du - 0.5 * u.LENGTH
             if u_rear >= z.other_end:
@@ -935,17 +1130,17 @@ class TrafficManager:
             # Entry order (time, id) is a strict total order: simultaneous entries still rank.
             earlier = u_entered is not None and (u_entered, u.actor_id) < (entered, v.actor_id)
             if u is self.world.ego:
-                if not in_zone and u.speed < 0.3:
+                if not in_zone and u.speed < c.creep_speed:
                     continue  # a standing ego outside the zone is letting us through
                 earlier = True  # the ego is not part of the reservation order: never cut it off
             if not (in_zone or earlier):
                 continue
             if not in_zone:
-                u_speed = max(u.speed, 0.5)
+                u_speed = max(u.speed, c.inside_eta_min_speed)
                 eta_u = (z.other_start - u_front) / u_speed
-                v_eff = max(v.speed, 2.0)
+                v_eff = max(v.speed, c.yield_min_speed)
                 t_clear = (z.end - s_front + v.LENGTH) / v_eff
-                if eta_u > t_clear + self.config.gap_margin:
+                if eta_u > t_clear + c.gap_margin:
                     continue
             best = min(best, off + z.start)
         return best
@@ -968,10 +1163,11 @@ class TrafficManager:
         li = self.info[v.lane_uid]
         if li.kind != "road" or v.prev_lane is not None:
             return
-        blocked = static < INF and gap >= static - 0.5
+        blocked = static < INF and gap >= static - LEADER_MATCH
         if v.kind == ActorKind.CYCLIST and not blocked:
             return  # cyclists keep their lane, except to get round a static obstacle
-        if li.starts_at is not None and v.s < 15.0 + v.half_length:
+        cfg = self.config
+        if li.starts_at is not None and v.s < cfg.lane_change_after_junction + v.half_length:
             return  # no lane changes while leaving a junction (others are still merging in)
         target = None
         remaining = self.table.length[v.lane_uid] - v.s
@@ -984,18 +1180,22 @@ class TrafficManager:
         if (
             c is not None
             and self.info[c].lane_pos != li.lane_pos
-            and remaining_road > 20.0 + 4.0 * v.speed
+            and remaining_road > cfg.mandatory_change_room + cfg.mandatory_change_time * v.speed
         ):
             target = li.left if self.info[c].lane_pos < li.lane_pos else li.right
         # A static obstacle is the leader: move to a free neighbour lane, even from a standstill
         # right behind it (it will never move; CARLA's S1 traffic goes around too).
-        elif blocked and remaining_road > 15.0:
+        elif blocked and remaining_road > cfg.static_change_room:
             for side in (li.left, li.right):
                 if side is not None and self._lane_is_better(side, v, static):
                     target = side
                     break
         # Discretionary: pass a blocked lane (cyclist, stopped vehicle) far from a junction.
-        elif 5.0 + v.speed < gap < 30.0 and v_lead < 0.6 * v.target_speed and remaining_road > 40.0:
+        elif (
+            cfg.pass_gap_min + v.speed < gap < cfg.pass_gap_max
+            and v_lead < cfg.pass_speed_ratio * v.target_speed
+            and remaining_road > cfg.pass_room
+        ):
             for side in (li.left, li.right):
                 if side is not None and self._lane_is_better(side, v, gap):
                     target = side
@@ -1003,14 +1203,14 @@ class TrafficManager:
         if target is None or not self._gap_ok(target, v):
             return
         lat_sign = 1.0 if target == li.right else -1.0  # the old lane lies to the target's left
-        s_new = v.s * self.table.length[target] / max(self.table.length[v.lane_uid], 1e-6)
+        s_new = self._s_across(v.s, v.lane_uid, target)
         v.lane_change_undo = (v.lane_uid, target, lat_sign * self.table.width[target], c)
         v.prev_lane = v.lane_uid
         v.lane_uid = target
         v.s = s_new
         v.lateral = lat_sign * self.table.width[target] + v.lateral
         v.lateral_target = 0.0
-        v.lane_change_cooldown = 4.0
+        v.lane_change_cooldown = self.config.lane_change_cooldown
         if self._upcoming_arm(target) is not None and (
             c is None or self.info[c].lane_pos != self.info[target].lane_pos
         ):
@@ -1039,12 +1239,14 @@ class TrafficManager:
     def _lane_is_better(self, lane: int, v: BackgroundVehicle, gap_here: float) -> bool:
         for e in self.buckets.get(lane, ()):
             if e.rear > v.s:
-                return e.rear - v.s > gap_here + 10.0 or e.speed > v.speed + 1.0
+                c = self.config
+                return e.rear - v.s > gap_here + c.better_gap or e.speed > v.speed + c.better_speed
         return True
 
     def _gap_ok(self, lane: int, v: BackgroundVehicle) -> bool:
         """Gap acceptance in the target lane (and the lanes feeding it, for followers)."""
-        s = v.s * self.table.length[lane] / max(self.table.length[v.lane_uid], 1e-6)
+        c = self.config
+        s = self._s_across(v.s, v.lane_uid, lane)
         entries = [(e, 0.0) for e in self.buckets.get(lane, ())]
         for pred in self.info[lane].predecessors:
             off = -self.table.length[pred]
@@ -1055,10 +1257,11 @@ class TrafficManager:
             ahead = off + e.rear - (s + v.half_length)
             behind = (s - v.half_length) - (off + e.front)
             if ahead >= 0:
-                if ahead < 4.0 + max(0.0, v.speed - e.speed) * 1.5:
+                if ahead < c.merge_gap + max(0.0, v.speed - e.speed) * c.merge_ahead_time:
                     return False
             elif behind >= 0:
-                if behind < 4.0 + max(0.0, e.speed - v.speed) * 2.0 + e.speed * 0.5:
+                closing = max(0.0, e.speed - v.speed) * c.merge_behind_time
+                if behind < c.merge_gap + closing + e.speed * c.merge_follower_headway:
                     return False
             else:
                 return False
@@ -1085,7 +1288,7 @@ class TrafficManager:
             elif v.static_wait_since is not None and t - v.static_wait_since > c.static_patience:
                 self.remove_vehicle(v)  # no way around the obstacle: leave instead of a jam
                 self.static_removals += 1
-        if initial or t - self._spawn_budget_t >= 1.0:
+        if initial or t - self._spawn_budget_t >= c.spawn_interval:
             self._spawn_budget_t = t
             gx = self.table.gx[self._road_samples] - ex
             gy = self.table.gy[self._road_samples] - ey
@@ -1099,7 +1302,11 @@ class TrafficManager:
         if missing <= 0 or len(self._candidates) == 0:
             return
         rng = self.world.rng
-        tries = missing * 4 if initial else min(missing, 3) * 2
+        tries = (
+            missing * c.spawn_tries_initial
+            if initial
+            else min(missing, c.spawn_max_per_round) * c.spawn_tries
+        )
         for _ in range(tries):
             if len(self.vehicles) >= self._target:
                 break
@@ -1113,31 +1320,32 @@ class TrafficManager:
                 self._insert_bucket(v)
 
     def _spawn_ok(self, lane: int, s: float, ex: float, ey: float, initial: bool) -> bool:
+        c = self.config
         info = self.info[lane]
         length = self.table.length[lane]
-        if s < 4.0 or s > length - 4.0:
+        if s < c.spawn_lane_margin or s > length - c.spawn_lane_margin:
             return False
-        if info.ends_at is not None and length - s < 30.0:
+        if info.ends_at is not None and length - s < c.spawn_queue_clearance:
             return False  # not in a junction queue
         x, y, _ = self.table.pose(lane, s)
-        if (x - ex) ** 2 + (y - ey) ** 2 < 15.0**2:
+        if (x - ex) ** 2 + (y - ey) ** 2 < c.spawn_ego_clearance**2:
             return False
         # Current positions, not the buckets: vehicles may have changed lanes since they were built.
         for v in self.vehicles:
             dx, dy = v.position[0] - x, v.position[1] - y
-            if dx * dx + dy * dy < (12.0 + v.half_length) ** 2:
+            if dx * dx + dy * dy < (c.spawn_vehicle_clearance + v.half_length) ** 2:
                 return False
         return True
 
     def _safe_speed(self, v: BackgroundVehicle) -> float:
-        lanes, offsets, _ = self._path(v, 60.0)
-        gap, v_lead = self._leader(v, lanes, offsets, v.s + v.half_length, 60.0)
+        c = self.config
+        lanes, offsets, _ = self._path(v, c.spawn_lookahead)
+        gap, v_lead = self._leader(v, lanes, offsets, v.s + v.half_length, c.spawn_lookahead)
         if gap == INF:
-            return v.target_speed * 0.8
+            return v.target_speed * c.spawn_speed_fraction
         # Speed from which it can stop comfortably behind the leader.
-        return float(
-            min(v.target_speed * 0.8, v_lead + math.sqrt(max(0.0, 2.0 * 3.0 * max(gap - 4.0, 0.0))))
-        )
+        stop = math.sqrt(max(0.0, 2.0 * c.spawn_decel * max(gap - c.spawn_gap, 0.0)))
+        return float(min(v.target_speed * c.spawn_speed_fraction, v_lead + stop))
 
     def _insert_bucket(self, v: BackgroundVehicle) -> None:
         lst = self.buckets.setdefault(v.lane_uid, [])
