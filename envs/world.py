@@ -44,6 +44,23 @@ from pcsg_bench.envs.road.town import Arm, Town
 
 __all__ = ["EgoContact", "LayoutSolid", "World", "WorldConfig"]
 
+# Actor ids of the town's layout solids: these bases plus their index (ego 0, actors from 2).
+BUILDING_ID_BASE = 1_000_000
+POLE_ID_BASE = 2_000_000
+PARKED_CAR_ID_BASE = 3_000_000
+PARKED_CAR_HEIGHT = 1.5  # [m]
+LAYOUT_CELL = 20.0  # [m] grid cell of the layout solids' index
+ARM_CELL = 50.0  # [m] grid cell of the junction arms' index (nearby_arms reaches <= 50 m)
+EGO_LANE_SEARCH = 4.5  # [m] lanes whose centre is this close to the ego are its lane hits
+OBSTACLE_LANE_SEARCH = 4.0  # [m] lanes this close to a static obstacle are checked for it
+# The ego drives in a lane it is within this of the edge of, heading within this angle of it.
+EGO_LANE_MARGIN = 0.5  # [m]
+EGO_LANE_HEADING = math.radians(60)
+STOP_SEARCH_LANES = 6  # lanes followed ahead of the ego looking for the next stop line
+# Bounding margins around a vehicle's half diagonal within which a pedestrian is tested [m].
+EGO_PEDESTRIAN_REACH = 0.5
+TRAFFIC_PEDESTRIAN_REACH = 0.3
+
 # LB1.0-style type ids of the other party in collision events.
 TYPE_IDS = {
     ActorKind.CAR: "vehicle.car",
@@ -63,12 +80,23 @@ class WorldConfig:
         traffic: Background vehicles.
         pedestrians: Pedestrians.
         ego: Ego vehicle dimensions and limits.
+        knockdown_time: A pedestrian (or S4 cyclist) that is hit is down this long, then
+            removed [s].
+        pedestrian_hit_slowdown: Fraction of its speed the ego keeps when it hits a pedestrian.
+        contact_hold: A vehicle the ego touches stays stopped this long [s].
+        crash_hold: Two background vehicles that collide stay stopped this long [s].
+        pedestrian_hit_speed: Background vehicles slower than this do not hit pedestrians [m/s].
     """
 
     dt: float = 0.1
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     pedestrians: PedestrianConfig = field(default_factory=PedestrianConfig)
     ego: EgoSpec = field(default_factory=EgoSpec)
+    knockdown_time: float = 5.0
+    pedestrian_hit_slowdown: float = 0.7
+    contact_hold: float = 3.0
+    crash_hold: float = 2.0
+    pedestrian_hit_speed: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.dt <= 0.5:
@@ -228,34 +256,45 @@ class World:
         for k, (cx, cy, hl, hw, yaw, h) in enumerate(town.buildings):
             solids.append(
                 LayoutSolid(
-                    1_000_000 + k, cx, cy, 2 * hl, 2 * hw, yaw, h, ActorKind.LAYOUT, "building"
-                )
-            )
-        for k, (px, py, r, h) in enumerate(town.poles):
-            solids.append(
-                LayoutSolid(2_000_000 + k, px, py, 2 * r, 2 * r, 0.0, h, ActorKind.LAYOUT, "pole")
-            )
-        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
-            solids.append(
-                LayoutSolid(
-                    3_000_000 + k,
+                    BUILDING_ID_BASE + k,
                     cx,
                     cy,
                     2 * hl,
                     2 * hw,
                     yaw,
-                    1.5,
+                    h,
+                    ActorKind.LAYOUT,
+                    "building",
+                )
+            )
+        for k, (px, py, r, h) in enumerate(town.poles):
+            solids.append(
+                LayoutSolid(
+                    POLE_ID_BASE + k, px, py, 2 * r, 2 * r, 0.0, h, ActorKind.LAYOUT, "pole"
+                )
+            )
+        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
+            solids.append(
+                LayoutSolid(
+                    PARKED_CAR_ID_BASE + k,
+                    cx,
+                    cy,
+                    2 * hl,
+                    2 * hw,
+                    yaw,
+                    PARKED_CAR_HEIGHT,
                     ActorKind.OBSTACLE,
                     "parked_car",
                 )
             )
         self.layout = solids
-        self._layout_cell = 20.0
+        self._layout_cell = LAYOUT_CELL
+        cell = LAYOUT_CELL
         grid: dict[tuple[int, int], list[LayoutSolid]] = {}
         for s in solids:
             r = 0.5 * s.diagonal
-            x0, x1 = math.floor((s.position[0] - r) / 20.0), math.floor((s.position[0] + r) / 20.0)
-            y0, y1 = math.floor((s.position[1] - r) / 20.0), math.floor((s.position[1] + r) / 20.0)
+            x0, x1 = math.floor((s.position[0] - r) / cell), math.floor((s.position[0] + r) / cell)
+            y0, y1 = math.floor((s.position[1] - r) / cell), math.floor((s.position[1] + r) / cell)
             for i in range(x0, x1 + 1):
                 for j in range(y0, y1 + 1):
                     grid.setdefault((i, j), []).append(s)
@@ -263,21 +302,22 @@ class World:
 
     def layout_near(self, x: float, y: float) -> list[LayoutSolid]:
         """Static solids whose footprint may touch the 20 m cell around a point."""
-        return self._layout_grid.get((math.floor(x / 20.0), math.floor(y / 20.0)), [])
+        key = (math.floor(x / LAYOUT_CELL), math.floor(y / LAYOUT_CELL))
+        return self._layout_grid.get(key, [])
 
     def _build_arm_index(self) -> dict[tuple[int, int], list[tuple[int, str, Arm]]]:
         grid: dict[tuple[int, int], list[tuple[int, str, Arm]]] = {}
         for j in self.town.junctions:
             for name, arm in j.arms.items():
                 mid = arm.stop_line.mean(axis=0)
-                key = (math.floor(mid[0] / 50.0), math.floor(mid[1] / 50.0))
+                key = (math.floor(mid[0] / ARM_CELL), math.floor(mid[1] / ARM_CELL))
                 grid.setdefault(key, []).append((j.id, name, arm))
         return grid
 
     def nearby_arms(self, x: float, y: float, radius: float) -> list[tuple[int, str, Arm]]:
         """Junction arms whose stop line lies within about ``radius`` (<= 50 m) of a point."""
         out = []
-        cx, cy = math.floor(x / 50.0), math.floor(y / 50.0)
+        cx, cy = math.floor(x / ARM_CELL), math.floor(y / ARM_CELL)
         for i in (cx - 1, cx, cx + 1):
             for j in (cy - 1, cy, cy + 1):
                 for item in self._arm_index.get((i, j), ()):
@@ -304,7 +344,7 @@ class World:
         ego.lane = self.town.lanes[lane]
         self.ego = ego
         self.road.vehicles.insert(0, ego)
-        self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
+        self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=EGO_LANE_SEARCH)
         return ego
 
     def add_obstacle(
@@ -325,7 +365,7 @@ class World:
         margin = 0.5 * width
         lanes = [
             (h.lane, h.s)
-            for h in self.town.table.locate(x, y, max_lateral=4.0)
+            for h in self.town.table.locate(x, y, max_lateral=OBSTACLE_LANE_SEARCH)
             if abs(h.lateral) <= self.town.table.width[h.lane] / 2 + margin
         ]
         self.traffic.add_static(ob, lanes)
@@ -356,8 +396,9 @@ class World:
         if ego is not None:
             self.ego_collisions = self._ego_collisions(prev)
             x, y = float(ego.position[0]), float(ego.position[1])
-            self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
-            if ego.speed < 0.1:
+            self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=EGO_LANE_SEARCH)
+            # Standing as the background traffic counts it (the ego is in its waiting order).
+            if ego.speed < self.config.traffic.stopped_speed:
                 ego.stopped_since = self.time if ego.stopped_since is None else ego.stopped_since
             else:
                 ego.stopped_since = None
@@ -378,8 +419,8 @@ class World:
         for p in self.pedestrians.peds:
             if (
                 p.down_until < 0
-                and abs(p.position[0] - x) < reach + 0.5
-                and abs(p.position[1] - y) < reach + 0.5
+                and abs(p.position[0] - x) < reach + EGO_PEDESTRIAN_REACH
+                and abs(p.position[1] - y) < reach + EGO_PEDESTRIAN_REACH
             ):
                 out.append(p)
         for ob in self.obstacles:
@@ -417,11 +458,11 @@ class World:
             hits.append(EgoContact(other, kind, TYPE_IDS.get(kind, "static.prop")))
             if isinstance(other, Pedestrian):
                 # Walkers, and the scripted cyclists of S4, are knocked down and removed after 5 s.
-                other.down_until = self.time + 5.0
+                other.down_until = self.time + self.config.knockdown_time
                 other.collidable = False
                 other.crossing = False
                 if kind == ActorKind.PEDESTRIAN:
-                    ego.speed *= 0.7
+                    ego.speed *= self.config.pedestrian_hit_slowdown
                     continue
             solid = True
             if isinstance(other, BackgroundVehicle):
@@ -442,7 +483,7 @@ class World:
         """Stop a vehicle the ego touched; one pointing at the ego stays stopped while in contact."""
         ego = self.ego
         if new:
-            v.crashed_until = self.time + 3.0
+            v.crashed_until = self.time + self.config.contact_hold
             v.speed = 0.0
             # A scenario's rule breaker that hit the ego is a normal driver again: it sees the
             # ego from now on instead of pushing on along its script.
@@ -495,18 +536,18 @@ class World:
                     self.background_crashes += 1
                     self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
                     for v in (a, b):
-                        v.crashed_until = self.time + 2.0
+                        v.crashed_until = self.time + self.config.crash_hold
                 self._hold_if_pointing_at(a, b)
                 self._hold_if_pointing_at(b, a)
         for v in vs:
-            if v.speed < 0.5:
+            if v.speed < self.config.pedestrian_hit_speed:
                 continue
             x, y = v.position
             for p in self.pedestrians.peds:
                 if (
                     p.down_until < 0
-                    and abs(p.position[0] - x) < 0.5 * v.diagonal + 0.3
-                    and abs(p.position[1] - y) < 0.5 * v.diagonal + 0.3
+                    and abs(p.position[0] - x) < 0.5 * v.diagonal + TRAFFIC_PEDESTRIAN_REACH
+                    and abs(p.position[1] - y) < 0.5 * v.diagonal + TRAFFIC_PEDESTRIAN_REACH
                 ):
                     if penetration(footprint(v), footprint(p)).depth > 0.0:
                         self.pedestrian_hits_by_traffic += 1
@@ -523,7 +564,7 @@ class World:
                                 },
                             )
                         )
-                        p.down_until = self.time + 5.0
+                        p.down_until = self.time + self.config.knockdown_time
                         p.collidable = False
                         p.crossing = False
         self._bg_contacts = contacts
@@ -556,10 +597,10 @@ class World:
         ego = self.ego
         best = None
         for hit in self.ego_lane_hits:
-            if abs(hit.lateral) > self.town.table.width[hit.lane] / 2 + 0.5:
+            if abs(hit.lateral) > self.town.table.width[hit.lane] / 2 + EGO_LANE_MARGIN:
                 continue
             d = abs((ego.heading - hit.heading + math.pi) % (2 * math.pi) - math.pi)
-            if d < math.radians(60) and (best is None or abs(hit.lateral) < abs(best.lateral)):
+            if d < EGO_LANE_HEADING and (best is None or abs(hit.lateral) < abs(best.lateral)):
                 best = hit
         return best
 
@@ -576,7 +617,7 @@ class World:
         info = self.town.lane_info
         lane, s = hit.lane, hit.s
         dist = self.town.table.length[lane] - s - 0.5 * self.ego.LENGTH
-        for _ in range(6):
+        for _ in range(STOP_SEARCH_LANES):
             li = info[lane]
             if li.ends_at is not None:
                 return (li.ends_at[0], li.ends_at[1], dist) if dist <= max_distance else None

@@ -25,6 +25,13 @@ if TYPE_CHECKING:
 
 __all__ = ["PedestrianConfig", "PedestrianManager"]
 
+# Geometry [m].
+SPAWN_SPACING = 2.0  # spawn candidates every this far along sidewalk edges...
+SPAWN_END_MARGIN = 1.0  # ... from this far after an edge's start to this far before its end
+HEADING_SPAN = 0.5  # a walker's heading is the direction between the points this far around it
+LANE_SEARCH = 2.2  # lanes whose centre is this close to a walker on the road are checked...
+ON_LANE_MARGIN = 0.4  # ... and blocked when it stands within this of the lane's edge
+
 
 @dataclass(frozen=True)
 class PedestrianConfig:
@@ -36,9 +43,17 @@ class PedestrianConfig:
         spawn_min_radius: After the first step, new pedestrians appear at least this far away [m].
         speed_min: Slowest walking speed [m/s].
         speed_max: Fastest walking speed [m/s].
+        despawn_margin: Pedestrians beyond ``radius + despawn_margin`` are removed [m].
+        initial_min_radius: At reset, pedestrians appear at least this far from the ego [m].
+        spawn_interval: Time between two spawn rounds after the first step [s].
+        spawn_max_per_round: Pedestrians spawned per round after the first step at most.
+        lateral_offset_max: Walkers keep within this of the sidewalk's centre line [m].
         cross_prob: Probability of taking a crosswalk when a node offers one.
         gap_time: At unsignalised crossings, required time before the next vehicle arrives [s].
+        crossing_margin: A vehicle within this of a crosswalk stands on it [m].
+        moving_speed: Vehicles slower than this do not count for the crossing gap [m/s].
         lookahead: A pedestrian on the road blocks the lanes it will reach within this time [s].
+        standing_speed: A walker slower than this blocks only the lanes it stands in [m/s].
     """
 
     density: float = 12.0
@@ -46,9 +61,17 @@ class PedestrianConfig:
     spawn_min_radius: float = 80.0
     speed_min: float = 1.0
     speed_max: float = 1.6
+    despawn_margin: float = 20.0
+    initial_min_radius: float = 5.0
+    spawn_interval: float = 1.0
+    spawn_max_per_round: int = 2
+    lateral_offset_max: float = 0.8
     cross_prob: float = 0.5
     gap_time: float = 4.0
+    crossing_margin: float = 0.5
+    moving_speed: float = 0.5
     lookahead: float = 1.5
+    standing_speed: float = 0.1
 
     def __post_init__(self) -> None:
         if self.density < 0:
@@ -85,7 +108,7 @@ class PedestrianManager:
         for e, cum in zip(town.ped_edges, self.cum, strict=True):
             if e.kind != "sidewalk":
                 continue
-            for d in np.arange(1.0, cum[-1] - 1.0, 2.0):
+            for d in np.arange(SPAWN_END_MARGIN, cum[-1] - SPAWN_END_MARGIN, SPAWN_SPACING):
                 pts.append(self._point(e.id, d))
                 ids.append(e.id)
                 ds.append(d)
@@ -120,8 +143,9 @@ class PedestrianManager:
         length = self.edge_len[edge]
         d = p.d if p.forward else length - p.d
         x, y = self._point(edge, d)
-        x2, y2 = self._point(edge, min(d + 0.5, length) if p.forward else max(d - 0.5, 0.0))
-        x1, y1 = self._point(edge, max(d - 0.5, 0.0) if p.forward else min(d + 0.5, length))
+        ahead, behind = min(d + HEADING_SPAN, length), max(d - HEADING_SPAN, 0.0)
+        x2, y2 = self._point(edge, ahead if p.forward else behind)
+        x1, y1 = self._point(edge, behind if p.forward else ahead)
         h = math.atan2(y2 - y1, x2 - x1)
         return x - p.offset * math.sin(h), y + p.offset * math.cos(h), h
 
@@ -143,7 +167,7 @@ class PedestrianManager:
             forward=forward,
             d=d,
             speed=float(rng.uniform(c.speed_min, c.speed_max)) if speed is None else speed,
-            offset=float(rng.uniform(-0.8, 0.8)) if offset is None else offset,
+            offset=self._draw_offset() if offset is None else offset,
         )
         p.speed = p.walk_speed
         p.crossing = self.town.ped_edges[edge].kind == "crosswalk"
@@ -179,24 +203,25 @@ class PedestrianManager:
         if center is None or len(self._spawn_xy) == 0:
             return
         ex, ey = center
-        limit = (c.radius + 20.0) ** 2
+        limit = (c.radius + c.despawn_margin) ** 2
         t = self.world.time
         for p in list(self.peds):
             far = (p.position[0] - ex) ** 2 + (p.position[1] - ey) ** 2 > limit
             if (far and p.jaywalk is None) or (p.down_until > 0 and t > p.down_until):
                 self.remove(p)
-        if initial or t - self._last_spawn >= 1.0:
+        if initial or t - self._last_spawn >= c.spawn_interval:
             self._last_spawn = t
             d2 = np.sum((self._spawn_xy - (ex, ey)) ** 2, axis=1)
-            inner = 5.0**2 if initial else c.spawn_min_radius**2
+            inner = c.initial_min_radius**2 if initial else c.spawn_min_radius**2
             self._cand = np.flatnonzero((d2 <= c.radius**2) & (d2 >= inner))
-            self._target = round(c.density * np.count_nonzero(d2 <= c.radius**2) * 2.0 / 1000.0)
+            in_disc = np.count_nonzero(d2 <= c.radius**2)  # spawn candidates, SPAWN_SPACING apart
+            self._target = round(c.density * in_disc * SPAWN_SPACING / 1000.0)
         free = [p for p in self.peds if p.jaywalk is None]
         missing = self._target - len(free)
         if missing <= 0 or len(self._cand) == 0:
             return
         rng = self.world.rng
-        for _ in range(missing if initial else min(missing, 2)):
+        for _ in range(missing if initial else min(missing, c.spawn_max_per_round)):
             k = int(self._cand[int(rng.integers(len(self._cand)))])
             edge, d = int(self._spawn_edge[k]), float(self._spawn_d[k])
             forward = bool(rng.random() < 0.5)
@@ -258,13 +283,19 @@ class PedestrianManager:
         p.crossing = False
         if edge.kind == "crosswalk":
             p.d = 0.0
-            p.offset = float(rng.uniform(-0.8, 0.8))
+            p.offset = self._draw_offset()
             p.waiting = True
         else:
             p.d = min(rest, self.edge_len[choice])
-            p.offset = float(rng.uniform(-0.8, 0.8))
+            p.offset = self._draw_offset()
+
+    def _draw_offset(self) -> float:
+        """A walker's lateral offset from the sidewalk's centre line (drawn from the world's rng)."""
+        m = self.config.lateral_offset_max
+        return float(self.world.rng.uniform(-m, m))
 
     def _may_cross(self, p: Pedestrian, t: float) -> bool:
+        c = self.config
         cw = self.town.ped_edges[p.edge].crosswalk
         signals = self.world.signals
         if signals.is_signalised(cw) and not signals.walk(cw, t):
@@ -273,10 +304,10 @@ class PedestrianManager:
         info = self.town.lane_info
         for lane, sa, sb in self.cw_lanes.get(cw, ()):
             for e in buckets.get(lane, ()):
-                if e.front > sa - 0.5 and e.rear < sb + 0.5:
+                if e.front > sa - c.crossing_margin and e.rear < sb + c.crossing_margin:
                     return False  # a vehicle is on the crossing
-                if not signals.is_signalised(cw) and e.rear < sa and e.speed > 0.5:
-                    if (sa - e.front) / e.speed < self.config.gap_time:
+                if not signals.is_signalised(cw) and e.rear < sa and e.speed > c.moving_speed:
+                    if (sa - e.front) / e.speed < c.gap_time:
                         return False
             if signals.is_signalised(cw):
                 continue
@@ -284,7 +315,7 @@ class PedestrianManager:
             for pred in info[lane].predecessors:
                 length = self.world.town.table.length[pred]
                 for e in buckets.get(pred, ()):
-                    if e.speed > 0.5 and (length - e.front + sa) / e.speed < self.config.gap_time:
+                    if e.speed > c.moving_speed and (length - e.front + sa) / e.speed < c.gap_time:
                         return False
         return True
 
@@ -298,7 +329,7 @@ class PedestrianManager:
                 continue
             x, y = float(p.position[0]), float(p.position[1])
             points = [(x, y)]
-            if p.speed > 0.1:
+            if p.speed > self.config.standing_speed:
                 points.append(
                     (
                         x + math.cos(p.heading) * p.speed * look,
@@ -307,8 +338,9 @@ class PedestrianManager:
                 )
             seen = set()
             for px, py in points:
-                for hit in table.locate(px, py, max_lateral=2.2):
-                    if abs(hit.lateral) <= table.width[hit.lane] / 2 + 0.4 and hit.lane not in seen:
+                for hit in table.locate(px, py, max_lateral=LANE_SEARCH):
+                    on_lane = abs(hit.lateral) <= table.width[hit.lane] / 2 + ON_LANE_MARGIN
+                    if on_lane and hit.lane not in seen:
                         seen.add(hit.lane)
                         entries.append((p, hit.lane, hit.s))
         return entries

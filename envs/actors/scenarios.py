@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pcsg_bench.envs.actors.base import ActorKind
+from pcsg_bench.envs.actors.base import CYCLIST_DIMENSIONS, ActorKind, Dimensions
 from pcsg_bench.envs.actors.contacts import Footprint, footprint, penetration
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE, Conflict
 
@@ -38,6 +38,7 @@ if TYPE_CHECKING:
 __all__ = [
     "SCENARIO_TYPES",
     "Scenario",
+    "ScenarioConfig",
     "attach_scenarios",
     "place_broken_down_car",
     "validate_scenario",
@@ -45,6 +46,51 @@ __all__ = [
 
 SCENARIO_TYPES = ("S1", "S3", "S4", "S7", "S8", "S9", "S10")
 _RUNNER_MOVE = {"S7": "straight", "S8": "left", "S9": "right"}
+
+# The ego's progress is searched among the dense route points this far behind / ahead of the last.
+PROGRESS_BACK = 3
+PROGRESS_AHEAD = 40
+LANE_SEARCH = 4.0  # [m] the route's lane is looked up within this of the dense route point
+# Scenario geometry [m]. Crossers start beyond the right curb and walk / ride to beyond the left.
+PEDESTRIAN_START = 1.5  # S3's walker, from the sidewalk just past the van's front...
+PEDESTRIAN_END = 1.2  # ... to beyond the far curb
+CYCLIST_START = 1.0
+CYCLIST_END = 1.5
+CYCLIST_AFTER_TURN = 14.0  # S4 crosses this far after the end of the route's turn
+OCCLUDER = Dimensions(5.0, 2.0, 2.4)  # S3's parked van...
+OCCLUDER_CURB_OFFSET = 1.2  # ... centred this far beyond the curb (its side 0.2 m beyond it)...
+OCCLUDER_BEFORE = 3.5  # ... and this far before the crossing point
+BROKEN_DOWN_CAR = Dimensions(4.6, 1.9, 1.5)
+CONE = Dimensions(0.4, 0.4, 0.7)
+CONE_PLACES = ((4.5, 0.8), (6.5, -0.8))  # (behind the car's centre, left of it) of each cone
+RUNNER_MIN_S = 5.0  # a runner starts at least this far into its approach lane...
+RUNNER_LINE_GAP = 3.0  # ... and at least this far before its stop line
+# Background vehicles within these margins of a runner's footprint are removed when it appears.
+RUNNER_CLEAR_LENGTH = 1.0
+RUNNER_CLEAR_WIDTH = 0.5
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """Speeds and timing of the scenarios (a definition's own ``speed`` or ``trigger`` wins).
+
+    Attributes:
+        pedestrian_speed: S3's walker [m/s].
+        cyclist_speed: S4's cyclist [m/s].
+        runner_speed: The crossing vehicle of S7-S10 [m/s].
+        runner_trigger: S7-S10 are released this many route metres before the junction [m].
+        release_min_ego_speed: S3/S4 are timed for an ego at least this fast [m/s].
+        release_margin: S3/S4 are released this much before the exact collision course [m].
+        runner_min_ego_speed: S7-S10 runners are timed for an ego at least this fast [m/s].
+    """
+
+    pedestrian_speed: float = 3.8
+    cyclist_speed: float = 4.0
+    runner_speed: float = 8.0
+    runner_trigger: float = 30.0
+    release_min_ego_speed: float = 3.0
+    release_margin: float = 1.0
+    runner_min_ego_speed: float = 4.0
 
 
 def validate_scenario(spec: dict, route: Route, town) -> None:
@@ -87,8 +133,8 @@ class _Progress:
     def __call__(self, world: World) -> float:
         ego = world.ego
         dense = self.route.dense
-        lo = max(0, self.index - 3)
-        hi = min(len(dense), self.index + 40)
+        lo = max(0, self.index - PROGRESS_BACK)
+        hi = min(len(dense), self.index + PROGRESS_AHEAD)
         d2 = (dense[lo:hi, 0] - ego.position[0]) ** 2 + (dense[lo:hi, 1] - ego.position[1]) ** 2
         self.index = lo + int(np.argmin(d2))
         return float(self.route.dense_s[self.index])
@@ -130,11 +176,18 @@ def _offset(
 
 
 class ScenarioRunner:
-    """Triggers a route's scenarios from the ego's progress (called by :meth:`World.step`)."""
+    """Triggers a route's scenarios from the ego's progress (called by :meth:`World.step`).
 
-    def __init__(self, world: World, route: Route) -> None:
+    Args:
+        world: The world the scenarios play in.
+        route: The route whose scenarios they are.
+        config: Speeds and timing (defaults: :class:`ScenarioConfig`).
+    """
+
+    def __init__(self, world: World, route: Route, config: ScenarioConfig | None = None) -> None:
         self.world = world
         self.route = route
+        self.config = config or ScenarioConfig()
         self.progress = _Progress(route)
         self.scenarios: list[Scenario] = []
         for spec in route.scenarios:
@@ -148,6 +201,7 @@ class ScenarioRunner:
 
     # ------------------------------------------------------------------------ update
     def update(self) -> None:
+        cfg = self.config
         s = self.progress(self.world)
         for sc in self.scenarios:
             if sc.fired:
@@ -160,8 +214,10 @@ class ScenarioRunner:
                     continue  # the cyclist waits until the ego has entered the turn
                 front = s + 0.5 * self.world.ego.LENGTH
                 at, reach = self._crossing_point(sc)
-                speed = float(sc.spec.get("speed", 3.8 if kind == "S3" else 4.0))
-                lead = max(self.world.ego.speed, 3.0) * reach / speed + 1.0
+                default = cfg.pedestrian_speed if kind == "S3" else cfg.cyclist_speed
+                speed = float(sc.spec.get("speed", default))
+                v_ego = max(self.world.ego.speed, cfg.release_min_ego_speed)
+                lead = v_ego * reach / speed + cfg.release_margin
                 if at - front <= lead:
                     if kind == "S3":
                         self._release_pedestrian(sc)
@@ -170,17 +226,17 @@ class ScenarioRunner:
             elif kind in _RUNNER_MOVE or kind == "S10":
                 k = sc.spec["junction"]
                 start = self._junction_start(k)
-                lead = float(sc.spec.get("trigger", 30.0))
+                lead = float(sc.spec.get("trigger", cfg.runner_trigger))
                 if start - s <= lead:
                     self._release_runner(sc, k, start - s)
 
     def _crossing_point(self, sc: Scenario) -> tuple[float, float]:
         """Route metres of an S3/S4 crossing and the crosser's distance to the ego's lane centre."""
         if sc.spec["type"] == "S3":
-            at, margin = float(sc.spec["at"]), 1.5
+            at, margin = float(sc.spec["at"]), PEDESTRIAN_START
         else:
             end = float(self.route.dense_s[self.route.junction_spans()[sc.spec["junction"]][1]])
-            at, margin = min(end + 14.0, self.route.length - 1.0), 1.0
+            at, margin = min(end + CYCLIST_AFTER_TURN, self.route.length - 1.0), CYCLIST_START
         _x, _y, _h, right_curb, _left = self._crossing_geometry(at)
         return at, right_curb + margin
 
@@ -214,7 +270,7 @@ class ScenarioRunner:
         x, y, h, i = _route_pose(self.route, s_route)
         lane = int(self.route.dense_lane[i])
         table = world.town.table
-        hit = next((t for t in table.locate(x, y, max_lateral=4.0) if t.lane == lane), None)
+        hit = next((t for t in table.locate(x, y, max_lateral=LANE_SEARCH) if t.lane == lane), None)
         if hit is not None:
             x, y, h = table.pose(lane, hit.s)
         info = world.town.lane_info[lane]
@@ -228,15 +284,16 @@ class ScenarioRunner:
         """S3's van, parked at the right curb just before the crossing point (static, at reset)."""
         x, y, h, right_curb, _left = self._crossing_geometry(float(sc.spec["at"]))
         # Its inner side 0.2 m beyond the curb: it hides the sidewalk without blocking the lane.
-        vx, vy = _offset(x, y, h, -(right_curb + 1.2), -3.5)
-        sc.actors = (self.world.add_obstacle(vx, vy, h, 5.0, 2.0, 2.4, "parked_van"),)
+        vx, vy = _offset(x, y, h, -(right_curb + OCCLUDER_CURB_OFFSET), -OCCLUDER_BEFORE)
+        sc.actors = (self.world.add_obstacle(vx, vy, h, *OCCLUDER, "parked_van"),)
 
     def _release_pedestrian(self, sc: Scenario) -> None:
         x, y, h, right_curb, left_curb = self._crossing_geometry(float(sc.spec["at"]))
         # From the sidewalk just past the van's front, out of the ego's sight until it steps out.
-        start = _offset(x, y, h, -(right_curb + 1.5))
-        end = _offset(x, y, h, left_curb + 1.2)
-        ped = self.world.pedestrians.spawn_scripted(start, end, float(sc.spec.get("speed", 3.8)))
+        start = _offset(x, y, h, -(right_curb + PEDESTRIAN_START))
+        end = _offset(x, y, h, left_curb + PEDESTRIAN_END)
+        speed = float(sc.spec.get("speed", self.config.pedestrian_speed))
+        ped = self.world.pedestrians.spawn_scripted(start, end, speed)
         self._fire(sc, *sc.actors, ped)
 
     # ------------------------------------------------------------------------- S4
@@ -244,12 +301,13 @@ class ScenarioRunner:
         world = self.world
         at, _reach = self._crossing_point(sc)
         x, y, h, right_curb, left_curb = self._crossing_geometry(at)
-        start = _offset(x, y, h, -(right_curb + 1.0))
-        end = _offset(x, y, h, left_curb + 1.5)
-        bike = world.pedestrians.spawn_scripted(start, end, float(sc.spec.get("speed", 4.0)))
+        start = _offset(x, y, h, -(right_curb + CYCLIST_START))
+        end = _offset(x, y, h, left_curb + CYCLIST_END)
+        speed = float(sc.spec.get("speed", self.config.cyclist_speed))
+        bike = world.pedestrians.spawn_scripted(start, end, speed)
         bike.kind = ActorKind.CYCLIST
-        bike.LENGTH, bike.WIDTH, bike.height = 1.8, 0.7, 1.7
-        bike.diagonal = math.hypot(1.8, 0.7)
+        bike.LENGTH, bike.WIDTH, bike.height = CYCLIST_DIMENSIONS
+        bike.diagonal = math.hypot(CYCLIST_DIMENSIONS.length, CYCLIST_DIMENSIONS.width)
         bike.heading = math.atan2(end[1] - start[1], end[0] - start[0])
         self._fire(sc, bike)
 
@@ -265,17 +323,17 @@ class ScenarioRunner:
             self._fire(sc)  # nothing can conflict here (kept fired so it is not retried)
             return
         zone, runner_conn = candidates[0]
-        speed = float(sc.spec.get("speed", 8.0))
+        speed = float(sc.spec.get("speed", self.config.runner_speed))
         info = town.lane_info
         ego = world.ego
         # Placed so that, both keeping their speeds, the centres meet in the middle of the
         # conflict zone (a collision course only for an ego that does not react).
-        v_ego = max(ego.speed, 4.0)
+        v_ego = max(ego.speed, self.config.runner_min_ego_speed)
         t_meet = (ego_dist + 0.5 * (zone.start + zone.end)) / v_ego
         lane = info[runner_conn].predecessors[0]
         length = town.table.length[lane]
         back = speed * t_meet - 0.5 * (zone.other_start + zone.other_end)  # before its stop line
-        s = float(np.clip(length - back, 5.0, length - 3.0))
+        s = float(np.clip(length - back, RUNNER_MIN_S, length - RUNNER_LINE_GAP))
         v = world.traffic.new_vehicle(
             lane, s, speed=speed, desired_speed=speed, next_connector=runner_conn
         )
@@ -287,7 +345,13 @@ class ScenarioRunner:
         """Remove background vehicles the runner would appear inside (solids never overlap)."""
         traffic = self.world.traffic
         area = footprint(runner)
-        area = Footprint(area.x, area.y, area.yaw, area.half_length + 1.0, area.half_width + 0.5)
+        area = Footprint(
+            area.x,
+            area.y,
+            area.yaw,
+            area.half_length + RUNNER_CLEAR_LENGTH,
+            area.half_width + RUNNER_CLEAR_WIDTH,
+        )
         for other in list(traffic.vehicles):
             if other is not runner and penetration(area, footprint(other)).depth > 0.0:
                 traffic.remove_vehicle(other)
@@ -295,11 +359,11 @@ class ScenarioRunner:
 
 def place_broken_down_car(world: World, x: float, y: float, heading: float) -> tuple:
     """S1's obstacles: a broken-down car centred at ``(x, y)`` and two cones behind it."""
-    car = world.add_obstacle(x, y, heading, 4.6, 1.9, 1.5, "broken_down_car")
+    car = world.add_obstacle(x, y, heading, *BROKEN_DOWN_CAR, "broken_down_car")
     cones = []
-    for back, lat in ((4.5, 0.8), (6.5, -0.8)):
+    for back, lat in CONE_PLACES:
         cx, cy = _offset(x, y, heading, lat, -back)
-        cones.append(world.add_obstacle(cx, cy, heading, 0.4, 0.4, 0.7, "cone"))
+        cones.append(world.add_obstacle(cx, cy, heading, *CONE, "cone"))
     return (car, *cones)
 
 
@@ -337,8 +401,10 @@ def _right_arm(arm: str) -> str:
     return CCW_NEXT[arm]
 
 
-def attach_scenarios(world: World, route: Route) -> ScenarioRunner:
+def attach_scenarios(
+    world: World, route: Route, config: ScenarioConfig | None = None
+) -> ScenarioRunner:
     """Build a route's scenarios in a world and register them for per-step updates."""
-    runner = ScenarioRunner(world, route)
+    runner = ScenarioRunner(world, route, config)
     world.scenarios = runner
     return runner

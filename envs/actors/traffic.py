@@ -69,9 +69,10 @@ LEADER_MATCH = 0.5  # the leader is the static obstacle when their gaps agree wi
 ZONE_TOLERANCE = 0.3  # a front this far into a conflict zone is in it (it clears the zone)
 MIN_BRAKING_DISTANCE = 0.5  # curve speeds are reached over at least this distance
 MIN_STOP_DISTANCE = 0.1  # the yellow-light deceleration is computed over at least this distance
-# The ego counts as in a lane within this of its edge, heading within this angle of it.
-EGO_LANE_MARGIN = 0.5
-EGO_LANE_HEADING = math.radians(50)
+# The ego takes part in a junction's rules from a lane it is within this of the edge of, heading
+# within this angle of it.
+EGO_APPROACH_MARGIN = 0.5
+EGO_APPROACH_HEADING = math.radians(50)
 MAX_PATH_LANES = 10  # lanes planned ahead at most
 IMPLAUSIBLE_ACCEL = 10  # [m/s2] a speed gain above this in one step is counted as an anomaly
 
@@ -865,10 +866,10 @@ class TrafficManager:
         if ego is not None:
             for hit in self.world.ego_lane_hits:
                 hi = info[hit.lane]
-                if abs(hit.lateral) > self.table.width[hit.lane] / 2 + EGO_LANE_MARGIN:
+                if abs(hit.lateral) > self.table.width[hit.lane] / 2 + EGO_APPROACH_MARGIN:
                     continue
                 dh = abs((ego.heading - hit.heading + math.pi) % (2 * math.pi) - math.pi)
-                if dh > EGO_LANE_HEADING:
+                if dh > EGO_APPROACH_HEADING:
                     continue
                 if hi.kind == "connector":
                     parts.setdefault(hi.junction, []).append(
