@@ -25,7 +25,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["ControllerConfig", "PIDController", "WaypointController"]
+__all__ = ["STEER_ERROR_SCALE", "ControllerConfig", "PIDController", "WaypointController"]
+
+STEER_ERROR_SCALE = 90.0  # [deg] TransFuser's steering error: the angle to the aim point / 90°
 
 
 class PIDController:
@@ -173,7 +175,7 @@ class WaypointController:
         c = self.config
         aim = 0.5 * (wp[0] + wp[1])
         # Clockwise angle from forward: positive when the aim point is to the right (y < 0).
-        angle = math.degrees(math.atan2(-aim[1], aim[0])) / 90.0
+        angle = math.degrees(math.atan2(-aim[1], aim[0])) / STEER_ERROR_SCALE
         steer = float(np.clip(self.turn_pid.step(angle), -1.0, 1.0))
 
         desired = float(np.linalg.norm(wp[1] - wp[0])) / c.waypoint_dt

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from pcsg_bench.agents.base import Agent
-from pcsg_bench.agents.controller import ControllerConfig, PIDController
+from pcsg_bench.agents.controller import STEER_ERROR_SCALE, ControllerConfig, PIDController
 from pcsg_bench.envs.actors.base import Actor, ActorKind, BackgroundVehicle, RoadUser
 from pcsg_bench.envs.road.routes import RouteOption
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
@@ -42,8 +42,19 @@ from pcsg_bench.expert.forecast import StateForecaster
 __all__ = ["HAZARDS", "Expert", "ExpertConfig"]
 
 HAZARDS = ("vehicle", "pedestrian", "red_light", "stop_sign")
+VEHICLE_HAZARD, PEDESTRIAN_HAZARD, RED_LIGHT_HAZARD, STOP_SIGN_HAZARD = range(len(HAZARDS))
 MERGED_LATERAL = 0.5  # [m] a move across lanes is over within this of the new lane's centre
 EXPERT_VERSION = "2"  # 2: state-only forecasts (pcsg_bench.expert.forecast)
+
+# The ego's progress is searched among the dense route points this far behind / ahead of the last.
+PROGRESS_BACK = 3
+PROGRESS_AHEAD = 30
+# Footprints in the route corridor [m]: actors count at least this wide; pedestrians this wide.
+MIN_ACTOR_WIDTH = 0.5
+PEDESTRIAN_HALF_WIDTH = 0.4
+SAME_WAY_COS = 0.5  # a road user heading within 60° of the ego goes its way
+LANE_SEARCH = 6.0  # [m] a parallel lane is looked up within this of the ego
+MIN_STOP_DISTANCE = 0.1  # [m] the yellow-light deceleration is computed over at least this
 
 
 @dataclass(frozen=True)
@@ -71,6 +82,44 @@ class ExpertConfig:
         yield_to_traffic: Yield to forecast conflicts (crossing traffic, pedestrians).
         violation_rate: Probability of ignoring a light or a stop sign at a junction.
         seed: Seed of the expert's own generator (violations).
+        pid_window: Integral window of the steering and speed PIDs [s] (TransFuser's 2 s).
+        curvature_window: Dense points the route curvature is averaged over.
+        curve_lookahead: Curve speeds are checked over the braking distance plus this [m].
+        curve_margin: A curve's speed is reached this far before it [m].
+        stop_reached: A stop point closer than this ahead (or passed) means standing still [m].
+        hazard_min_speed: A constraint flags its hazard when it allows less than the larger of
+            this and the speed, plus ``hazard_margin`` [m/s].
+        hazard_margin: Speed margin of the hazard flags [m/s].
+        follow_gain: Speed change per metre of gap error to a leader [1/s].
+        stop_target: A target speed below this means stopping [m/s].
+        hold_speed: Stopping below this speed holds the full brake [m/s].
+        brake_margin: The expert brakes when faster than its target by more than this [m/s].
+        brake_base: Brake applied at the target speed.
+        brake_gain: Brake added per m/s above the target speed [1/(m/s)].
+        clip_delta: Upper clip of the speed error fed to the speed PID [m/s].
+        max_throttle: Throttle cap.
+        junction_range: Lights and stop signs are handled from this far before their line [m].
+        line_passed: Lights and stop signs are handled until the front is this far past it [m].
+        stopped_speed: Below this speed the ego stands at a stop sign [m/s].
+        stop_sign_reach: A stop sign is served standing within ``stop_margin`` plus this of
+            its line [m].
+        lane_change_range: A lane change of the route waits for a gap from this far before it [m].
+        corridor_min: Shortest route corridor checked for road users [m].
+        corridor_time: Corridor added per m/s of speed [s].
+        corridor_base: Corridor on top of ``corridor_time`` × speed [m].
+        vehicle_search_margin: Vehicles are searched this much farther than the corridor [m].
+        junction_near: The junction forecast horizon applies from this far before a stop line [m].
+        junction_near_after: It applies until the front is this far past the line, and inside
+            the junction [m].
+        forecast_step: Time step of the forecasts [s].
+        leader_margin: Lateral margin added to the corridor for leaders [m].
+        yield_min_speed: Road users slower than this are not forecast (they are not coming) [m/s].
+        conflict_min_speed: Slowest ego speed assumed for its occupancy times [m/s].
+        pass_range: Static obstacles this far ahead in the route lane are passed [m].
+        pass_clearance: The ego returns once its rear is this far past them [m].
+        lane_gap: Smallest gap accepted in a parallel lane [m].
+        lane_gap_ahead_time: Gap added per m/s of closing speed on a vehicle ahead [s].
+        lane_gap_behind_time: Gap added per m/s of closing speed of a vehicle behind [s].
     """
 
     cruise_speed: float = 7.0
@@ -93,6 +142,45 @@ class ExpertConfig:
     yield_to_traffic: bool = True
     violation_rate: float = 0.0
     seed: int = 0
+    # Control loops.
+    pid_window: float = 2.0
+    curvature_window: int = 5
+    curve_lookahead: float = 10.0
+    curve_margin: float = 2.0
+    stop_reached: float = 0.5
+    hazard_min_speed: float = 0.5
+    hazard_margin: float = 0.5
+    follow_gain: float = 0.5
+    stop_target: float = 0.05
+    hold_speed: float = 0.3
+    brake_margin: float = 0.3
+    brake_base: float = 0.15
+    brake_gain: float = 0.25
+    clip_delta: float = 0.25
+    max_throttle: float = 0.75
+    # Junctions and lane changes.
+    junction_range: float = 60.0
+    line_passed: float = 0.5
+    stopped_speed: float = 0.05
+    stop_sign_reach: float = 3.0
+    lane_change_range: float = 25.0
+    # Road users.
+    corridor_min: float = 40.0
+    corridor_time: float = 4.0
+    corridor_base: float = 20.0
+    vehicle_search_margin: float = 10.0
+    junction_near: float = 30.0
+    junction_near_after: float = 5.0
+    forecast_step: float = 0.25
+    leader_margin: float = 0.15
+    yield_min_speed: float = 0.2
+    conflict_min_speed: float = 1.5
+    # Passing static obstacles.
+    pass_range: float = 30.0
+    pass_clearance: float = 6.0
+    lane_gap: float = 6.0
+    lane_gap_ahead_time: float = 1.5
+    lane_gap_behind_time: float = 2.5
 
     def __post_init__(self) -> None:
         for name in (
@@ -131,7 +219,7 @@ class Expert(Agent):
             base = ExpertConfig(**{**base.to_dict(), **overrides})
         self.config = base
         self.env = None
-        self.hazards = np.zeros(4, dtype=np.uint8)
+        self.hazards = np.zeros(len(HAZARDS), dtype=np.uint8)
         self.target_speed = 0.0
         self.reason = ""
 
@@ -144,7 +232,7 @@ class Expert(Agent):
         self.town = self.world.town
         route = self.route
         # TransFuser's gains with its 2 s integral window (n = 40 at CARLA's 20 Hz; 20 at our 10 Hz).
-        n = max(2, round(2.0 / self.world.dt))
+        n = max(2, round(self.config.pid_window / self.world.dt))
         gains = ControllerConfig()
         self._turn = PIDController(gains.turn_kp, gains.turn_ki, gains.turn_kd, n, python_mean=True)
         self._speed = PIDController(
@@ -171,7 +259,8 @@ class Expert(Agent):
         # Curvature speed limit along the dense route.
         h = np.unwrap(route.dense_heading)
         curv = np.abs(np.gradient(h, route.dense_s, edge_order=1))
-        curv = np.convolve(curv, np.ones(5) / 5.0, mode="same")
+        k = self.config.curvature_window
+        curv = np.convolve(curv, np.ones(k) / k, mode="same")
         vmax = np.sqrt(self.config.turn_lateral_acc / np.maximum(curv, 1e-4))
         self._vmax = np.minimum(vmax, self.config.cruise_speed)
         # Per dense point inside a junction, the route metres of that junction's stop line.
@@ -198,8 +287,8 @@ class Expert(Agent):
         """Dense index, route distance of the ego's centre and its lateral offset (left +)."""
         route, ego = self.route, self.world.ego
         x, y = float(ego.position[0]), float(ego.position[1])
-        lo = max(0, self._index - 3)
-        hi = min(len(route.dense), self._index + 30)
+        lo = max(0, self._index - PROGRESS_BACK)
+        hi = min(len(route.dense), self._index + PROGRESS_AHEAD)
         seg = route.dense[lo:hi]
         d2 = (seg[:, 0] - x) ** 2 + (seg[:, 1] - y) ** 2
         i = lo + int(np.argmin(d2))
@@ -219,14 +308,16 @@ class Expert(Agent):
         idx, s_ego, lateral = self._progress()
         speed = ego.speed
         front = s_ego + 0.5 * ego.LENGTH
-        hazards = np.zeros(4, dtype=np.uint8)
+        hazards = np.zeros(len(HAZARDS), dtype=np.uint8)
         reasons = []
         # Curve / junction speed over the braking distance ahead.
-        horizon = int(max(10.0, speed * speed / (2 * cfg.comfort_decel) + 10.0))
+        braking = speed * speed / (2 * cfg.comfort_decel)
+        horizon = int(max(cfg.curve_lookahead, braking + cfg.curve_lookahead))
         ahead = slice(idx, min(idx + horizon, len(route.dense)))
         dist_ahead = route.dense_s[ahead] - s_ego
         v_curve = np.sqrt(
-            self._vmax[ahead] ** 2 + 2 * cfg.comfort_decel * np.maximum(dist_ahead - 2.0, 0.0)
+            self._vmax[ahead] ** 2
+            + 2 * cfg.comfort_decel * np.maximum(dist_ahead - cfg.curve_margin, 0.0)
         )
         target = float(min(self._vmax[idx], v_curve.min()))
         # Stop points (route distance where the front must stop), with their hazard flag.
@@ -238,23 +329,23 @@ class Expert(Agent):
         for s_stop, flag, why in stops:
             d = s_stop - front
             v_allowed = math.sqrt(2.0 * cfg.comfort_decel * max(d, 0.0)) if d > 0 else 0.0
-            if d < 0.5:
+            if d < cfg.stop_reached:
                 v_allowed = 0.0
             if v_allowed < target:
                 target = v_allowed
                 reasons.append(why)
-            if v_allowed < max(speed, 0.5) + 0.5 and flag >= 0:
+            if v_allowed < max(speed, cfg.hazard_min_speed) + cfg.hazard_margin and flag >= 0:
                 hazards[flag] = 1
         if leader is not None:
             gap, v_lead, flag = leader
             desired = cfg.min_gap + max(speed, 0.0) * cfg.time_gap
-            v_follow = max(0.0, v_lead + (gap - desired) * 0.5)
+            v_follow = max(0.0, v_lead + (gap - desired) * cfg.follow_gain)
             if gap < cfg.min_gap:
                 v_follow = 0.0
             if v_follow < target:
                 target = v_follow
                 reasons.append("leader")
-            if v_follow < speed + 0.5:
+            if v_follow < speed + cfg.hazard_margin:
                 hazards[flag] = 1
         target = max(target, 0.0)
         self.target_speed = target
@@ -280,20 +371,21 @@ class Expert(Agent):
         angle = math.atan2(ty - ry, tx - rx) - ego.heading
         angle = (angle + math.pi) % (2 * math.pi) - math.pi
         # TransFuser: error = angle to the aim point / 90°, positive to the right.
-        steer = self._turn.step(-math.degrees(angle) / 90.0)
+        steer = self._turn.step(-math.degrees(angle) / STEER_ERROR_SCALE)
         return float(np.clip(steer, -1.0, 1.0))
 
     def _pedals(self, speed: float, target: float) -> tuple[float, float]:
-        if target < 0.05 and speed < 0.3:
+        cfg = self.config
+        if target < cfg.stop_target and speed < cfg.hold_speed:
             self._speed.step(0.0)
             return 0.0, 1.0
-        if speed > target + 0.3 or target < 0.05:
+        if speed > target + cfg.brake_margin or target < cfg.stop_target:
             self._speed.step(0.0)
             over = speed - target
-            brake = float(np.clip(0.15 + 0.25 * over, 0.0, 1.0))
+            brake = float(np.clip(cfg.brake_base + cfg.brake_gain * over, 0.0, 1.0))
             return 0.0, brake
-        delta = float(np.clip(target - speed, 0.0, 0.25))
-        throttle = float(np.clip(self._speed.step(delta), 0.0, 0.75))
+        delta = float(np.clip(target - speed, 0.0, cfg.clip_delta))
+        throttle = float(np.clip(self._speed.step(delta), 0.0, cfg.max_throttle))
         return throttle, 0.0
 
     # ------------------------------------------------------------- lights and signs
@@ -304,29 +396,29 @@ class Expert(Agent):
         for k, j, arm, _conn, start, _end, violate in self._junctions:
             s_line = float(route.dense_s[start])
             d = s_line - front
-            if d < -0.5 or d > 60.0:
+            if d < -cfg.line_passed or d > cfg.junction_range:
                 continue
             junction = self.town.junctions[j]
             if junction.control == "signal" and cfg.obey_lights and not violate:
                 state = world.signals.state(j, arm, t)
                 if state == RED:
-                    stops.append((s_line - cfg.stop_margin, 2, "red_light"))
+                    stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, "red_light"))
                 elif state == YELLOW:
                     key = (j, world.signals.cycle_index(j, t))
                     if key not in self._yellow:
-                        need = speed * speed / (2.0 * max(d - cfg.stop_margin, 0.1))
+                        need = speed * speed / (2.0 * max(d - cfg.stop_margin, MIN_STOP_DISTANCE))
                         self._yellow[key] = need <= cfg.yellow_decel
                     if self._yellow[key]:
-                        stops.append((s_line - cfg.stop_margin, 2, "yellow_light"))
+                        stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, "yellow_light"))
                 elif state != GREEN:
-                    stops.append((s_line - cfg.stop_margin, 2, "red_light"))
+                    stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, "red_light"))
             if (
                 junction.arms[arm].stop_controlled
                 and cfg.obey_stops
                 and not violate
                 and k not in self._stop_served
             ):
-                if speed < 0.05 and d < cfg.stop_margin + 3.0:
+                if speed < cfg.stopped_speed and d < cfg.stop_margin + cfg.stop_sign_reach:
                     if self._stopped_since is None:
                         self._stopped_since = t
                     if t - self._stopped_since >= cfg.stop_hold:
@@ -335,7 +427,7 @@ class Expert(Agent):
                         continue
                 else:
                     self._stopped_since = None
-                stops.append((s_line - cfg.stop_margin, 3, "stop_sign"))
+                stops.append((s_line - cfg.stop_margin, STOP_SIGN_HAZARD, "stop_sign"))
             break  # only the next junction matters
 
     def _route_lane_change(self, idx: int, front: float, stops: list) -> None:
@@ -343,12 +435,12 @@ class Expert(Agent):
         info = self.town.lane_info
         for s_change, option in self._changes:
             d = s_change - front
-            if d < -1.0 or d > 25.0:
+            if d < -1.0 or d > self.config.lane_change_range:
                 continue
             lane = int(self.route.dense_lane[idx])
             side = info[lane].left if option == RouteOption.CHANGELANELEFT else info[lane].right
             if side is not None and not self._lane_free(side):
-                stops.append((s_change, 0, "lane_change"))
+                stops.append((s_change, VEHICLE_HAZARD, "lane_change"))
             return
 
     # ------------------------------------------------------------------- road users
@@ -357,27 +449,59 @@ class Expert(Agent):
     ) -> tuple[float, float, int] | None:
         """The leader in the route corridor, and yielding stop points from forecasts."""
         cfg = self.config
-        world, route, ego = self.world, self.route, self.world.ego
-        n = len(route.dense)
-        reach = max(40.0, speed * 4.0 + 20.0)
-        hi = min(n, idx + int(reach) + 2)
+        ego = self.world.ego
+        reach = max(cfg.corridor_min, speed * cfg.corridor_time + cfg.corridor_base)
+        path, path_s = self._corridor(idx, reach)
+        horizon = cfg.forecast_junction if self._near_junction(idx, front) else cfg.forecast_road
+        times = np.arange(0.0, horizon + 1e-9, cfg.forecast_step)
+        half_ego = 0.5 * ego.WIDTH + cfg.corridor_margin
+        leader: tuple[float, float, int] | None = None
+        for a in self._road_users_near(reach):
+            flag = PEDESTRIAN_HAZARD if a.kind == ActorKind.PEDESTRIAN else VEHICLE_HAZARD
+            # Where is it now relative to the corridor?
+            pts = _footprint(a)
+            d2 = (pts[:, None, 0] - path[None, :, 0]) ** 2 + (
+                pts[:, None, 1] - path[None, :, 1]
+            ) ** 2
+            inside = d2 < (half_ego + cfg.leader_margin) ** 2
+            if inside.any():
+                leader = self._nearer_leader(leader, a, flag, inside, path_s, idx, front)
+                continue
+            if not cfg.yield_to_traffic or a.speed < cfg.yield_min_speed:
+                continue
+            stop = self._yield_stop(a, flag, half_ego, path, path_s, idx, front, s_ego, times)
+            if stop is not None:
+                stops.append(stop)
+        return leader
+
+    def _corridor(self, idx: int, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """The dense route points ``reach`` ahead (shifted to the passing lane) and their metres."""
+        route = self.route
+        hi = min(len(route.dense), idx + int(reach) + 2)
         path = route.dense[idx:hi]
         path_s = route.dense_s[idx:hi]
         if self._lane_offset:
             hh = route.dense_heading[idx:hi]
             path = path + self._lane_offset * np.stack([-np.sin(hh), np.cos(hh)], axis=1)
-        ex, ey = float(ego.position[0]), float(ego.position[1])
-        near_junction = any(
-            -5.0 < route.dense_s[start] - front < 30.0 or start <= idx <= end
+        return path, path_s
+
+    def _near_junction(self, idx: int, front: float) -> bool:
+        """Whether the ego is near a junction of its route's (the longer forecast applies)."""
+        cfg, route = self.config, self.route
+        return any(
+            -cfg.junction_near_after < route.dense_s[start] - front < cfg.junction_near
+            or start <= idx <= end
             for _k, _j, _a, _c, start, end, _v in self._junctions
         )
-        horizon = cfg.forecast_junction if near_junction else cfg.forecast_road
-        times = np.arange(0.0, horizon + 1e-9, 0.25)
-        half_ego = 0.5 * ego.WIDTH + cfg.corridor_margin
-        leader: tuple[float, float, int] | None = None
+
+    def _road_users_near(self, reach: float) -> list[RoadUser]:
+        """Vehicles, standing pedestrians and static obstacles within ``reach`` of the ego."""
+        world, ego = self.world, self.world.ego
+        ex, ey = float(ego.position[0]), float(ego.position[1])
+        vehicle_reach = reach + self.config.vehicle_search_margin
         actors: list[RoadUser] = []
         for v in world.traffic.vehicles:
-            if abs(v.position[0] - ex) < reach + 10 and abs(v.position[1] - ey) < reach + 10:
+            if abs(v.position[0] - ex) < vehicle_reach and abs(v.position[1] - ey) < vehicle_reach:
                 actors.append(v)
         for p in world.pedestrians.peds:
             if (
@@ -389,55 +513,80 @@ class Expert(Agent):
         for ob in world.obstacles:
             if abs(ob.position[0] - ex) < reach and abs(ob.position[1] - ey) < reach:
                 actors.append(ob)
-        for a in actors:
-            kind = a.kind
-            flag = 1 if kind == ActorKind.PEDESTRIAN else 0
-            half = 0.5 * max(a.WIDTH, 0.5) if kind != ActorKind.PEDESTRIAN else 0.4
-            # Where is it now relative to the corridor?
-            pts = _footprint(a)
-            d2 = (pts[:, None, 0] - path[None, :, 0]) ** 2 + (
-                pts[:, None, 1] - path[None, :, 1]
-            ) ** 2
-            inside = d2 < (half_ego + 0.15) ** 2
-            if inside.any():
-                cols = np.flatnonzero(inside.any(axis=0))
-                s_hit = float(path_s[cols[0]]) - 0.5  # its nearest part along the route
-                gap = s_hit - front
-                if gap > -0.5 * ego.LENGTH:
-                    # Speed along the route.
-                    h_route = route.dense_heading[idx + cols[0]]
-                    v_along = a.speed * math.cos(a.heading - h_route)
-                    if leader is None or gap < leader[0]:
-                        leader = (max(gap, 0.0), max(v_along, 0.0), flag)
-                continue
-            if not cfg.yield_to_traffic or a.speed < 0.2:
-                continue
-            # A road user behind us going our way will follow us: it is not ours to yield to.
-            rel_x = (a.position[0] - ex) * math.cos(ego.heading) + (a.position[1] - ey) * math.sin(
-                ego.heading
-            )
-            if rel_x < 0.0 and math.cos(a.heading - ego.heading) > 0.5:
-                continue
-            # Forecast from its state (every movement it could make): does it enter the corridor
-            # while the ego is there?
-            if isinstance(a, BackgroundVehicle):
-                branches = self._forecaster.vehicle(a, times)
-            else:
-                branches = [self._forecaster.constant_velocity(a, times)]
-            rad = (
-                half_ego
-                + half
-                + (0.5 * a.LENGTH if kind in (ActorKind.CAR, ActorKind.CYCLIST) else 0.0)
-            )
-            why = "yield_pedestrian" if flag else "yield_vehicle"
-            for forecast in branches:
-                stop_at = self._conflict_stop(
-                    forecast, path, path_s, idx, front, s_ego, rad, times, vehicle=not flag
-                )
-                if stop_at is not None:
-                    stops.append((stop_at, flag, why))
-                    break
+        return actors
+
+    def _nearer_leader(
+        self,
+        leader: tuple[float, float, int] | None,
+        a: RoadUser,
+        flag: int,
+        inside: np.ndarray,
+        path_s: np.ndarray,
+        idx: int,
+        front: float,
+    ) -> tuple[float, float, int] | None:
+        """``(gap, speed along the route, hazard)`` of ``a`` in the corridor if nearer than
+        ``leader``, else ``leader``."""
+        ego = self.world.ego
+        cols = np.flatnonzero(inside.any(axis=0))
+        s_hit = float(path_s[cols[0]]) - 0.5  # its nearest part along the route
+        gap = s_hit - front
+        if gap > -0.5 * ego.LENGTH:
+            # Speed along the route.
+            h_route = self.route.dense_heading[idx + cols[0]]
+            v_along = a.speed * math.cos(a.heading - h_route)
+            if leader is None or gap < leader[0]:
+                return (max(gap, 0.0), max(v_along, 0.0), flag)
         return leader
+
+    def _yield_stop(
+        self,
+        a: RoadUser,
+        flag: int,
+        half_ego: float,
+        path: np.ndarray,
+        path_s: np.ndarray,
+        idx: int,
+        front: float,
+        s_ego: float,
+        times: np.ndarray,
+    ) -> tuple[float, int, str] | None:
+        """The stop point ``(route metres, hazard, reason)`` for a road user outside the corridor
+        that is forecast to enter it while the ego is there, if any."""
+        ego = self.world.ego
+        ex, ey = float(ego.position[0]), float(ego.position[1])
+        # A road user behind us going our way will follow us: it is not ours to yield to.
+        rel_x = (a.position[0] - ex) * math.cos(ego.heading) + (a.position[1] - ey) * math.sin(
+            ego.heading
+        )
+        if rel_x < 0.0 and math.cos(a.heading - ego.heading) > SAME_WAY_COS:
+            return None
+        # Forecast from its state (every movement it could make): does it enter the corridor
+        # while the ego is there?
+        if isinstance(a, BackgroundVehicle):
+            branches = self._forecaster.vehicle(a, times)
+        else:
+            branches = [self._forecaster.constant_velocity(a, times)]
+        kind = a.kind
+        half = (
+            0.5 * max(a.WIDTH, MIN_ACTOR_WIDTH)
+            if kind != ActorKind.PEDESTRIAN
+            else PEDESTRIAN_HALF_WIDTH
+        )
+        rad = (
+            half_ego
+            + half
+            + (0.5 * a.LENGTH if kind in (ActorKind.CAR, ActorKind.CYCLIST) else 0.0)
+        )
+        pedestrian = flag == PEDESTRIAN_HAZARD
+        why = "yield_pedestrian" if pedestrian else "yield_vehicle"
+        for forecast in branches:
+            stop_at = self._conflict_stop(
+                forecast, path, path_s, idx, front, s_ego, rad, times, vehicle=not pedestrian
+            )
+            if stop_at is not None:
+                return (stop_at, flag, why)
+        return None
 
     def _conflict_stop(
         self,
@@ -457,7 +606,7 @@ class Expert(Agent):
         as a careful driver does, not in the junction box.
         """
         cfg, ego = self.config, self.world.ego
-        v_ego = max(ego.speed, 1.5)
+        v_ego = max(ego.speed, cfg.conflict_min_speed)
         line = self._entry_line[idx]
         if vehicle and line == line and front >= line:
             # Inside the junction, with respect to vehicles: plan to clear it at junction speed
@@ -498,6 +647,7 @@ class Expert(Agent):
         closes in there meanwhile, the ego steers back where it came from.
         """
         route, ego = self.route, self.world.ego
+        cfg = self.config
         info = self.town.lane_info
         lane = int(route.dense_lane[idx])
         if self._merge is not None:
@@ -514,7 +664,7 @@ class Expert(Agent):
             return
         if self._in_junction[idx] or info[lane].kind != "road":
             return
-        hit = self._static_ahead(idx, s_ego, 30.0)
+        hit = self._static_ahead(idx, s_ego, cfg.pass_range)
         if hit is None:
             return
         width = self.town.table.width[lane]
@@ -522,7 +672,7 @@ class Expert(Agent):
             if side is not None and self._lane_free(side):
                 self._merge = (0.0, side)
                 self._lane_offset = sign * width
-                self._pass_until = hit + 6.0
+                self._pass_until = hit + cfg.pass_clearance
                 return
 
     def _static_ahead(self, idx: int, s_ego: float, reach: float) -> float | None:
@@ -543,10 +693,13 @@ class Expert(Agent):
 
     def _lane_free(self, lane: int) -> bool:
         """Gap acceptance in a parallel lane (vehicles there, from the traffic buckets)."""
+        cfg = self.config
         ego = self.world.ego
         hits = [
             h
-            for h in self.town.table.locate(float(ego.position[0]), float(ego.position[1]), 6.0)
+            for h in self.town.table.locate(
+                float(ego.position[0]), float(ego.position[1]), LANE_SEARCH
+            )
             if h.lane == lane
         ]
         if not hits:
@@ -559,10 +712,10 @@ class Expert(Agent):
             ahead = e.rear - (s + half)
             behind = (s - half) - e.front
             if ahead >= 0:
-                if ahead < 6.0 + max(0.0, ego.speed - e.speed) * 1.5:
+                if ahead < cfg.lane_gap + max(0.0, ego.speed - e.speed) * cfg.lane_gap_ahead_time:
                     return False
             elif behind >= 0:
-                if behind < 6.0 + max(0.0, e.speed - ego.speed) * 2.5:
+                if behind < cfg.lane_gap + max(0.0, e.speed - ego.speed) * cfg.lane_gap_behind_time:
                     return False
             else:
                 return False
