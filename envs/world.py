@@ -457,10 +457,8 @@ class World:
             contacts.add(aid)
             hits.append(EgoContact(other, kind, TYPE_IDS.get(kind, "static.prop")))
             if isinstance(other, Pedestrian):
-                # Walkers, and the scripted cyclists of S4, are knocked down and removed after 5 s.
-                other.down_until = self.time + self.config.knockdown_time
-                other.collidable = False
-                other.crossing = False
+                # Walkers, and the scripted cyclists of S4, are knocked down (removed later).
+                self._knock_down(other)
                 if kind == ActorKind.PEDESTRIAN:
                     ego.speed *= self.config.pedestrian_hit_slowdown
                     continue
@@ -518,56 +516,62 @@ class World:
             ego.position[1] += push * deepest.ny
 
     def _background_collisions(self) -> None:
+        """Contacts among background vehicles and with pedestrians (traffic health)."""
+        contacts = self._vehicle_contacts()
+        self._pedestrians_hit_by_traffic()
+        self._bg_contacts = contacts
+
+    def _vehicle_contacts(self) -> set[tuple[int, int]]:
+        """Count new vehicle-vehicle contacts and hold the vehicles; returns every contact pair."""
         vs = self.traffic.vehicles
-        n = len(vs)
         contacts: set[tuple[int, int]] = set()
-        if n >= 2:
-            pos = np.array([v.position for v in vs])
-            reach = np.array([0.5 * v.diagonal for v in vs])
-            d = np.abs(pos[:, None, :] - pos[None, :, :]).max(axis=2)
-            close = np.argwhere(np.triu(d < reach[:, None] + reach[None, :], 1))
-            for i, k in close:
-                a, b = vs[int(i)], vs[int(k)]
-                if penetration(footprint(a), footprint(b)).depth <= 0.0:
-                    continue
-                key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
-                contacts.add(key)
-                if key not in self._bg_contacts:
-                    self.background_crashes += 1
-                    self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
-                    for v in (a, b):
-                        v.crashed_until = self.time + self.config.crash_hold
-                self._hold_if_pointing_at(a, b)
-                self._hold_if_pointing_at(b, a)
-        for v in vs:
+        if len(vs) < 2:
+            return contacts
+        pos = np.array([v.position for v in vs])
+        reach = np.array([0.5 * v.diagonal for v in vs])
+        d = np.abs(pos[:, None, :] - pos[None, :, :]).max(axis=2)
+        close = np.argwhere(np.triu(d < reach[:, None] + reach[None, :], 1))
+        for i, k in close:
+            a, b = vs[int(i)], vs[int(k)]
+            if penetration(footprint(a), footprint(b)).depth <= 0.0:
+                continue
+            key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
+            contacts.add(key)
+            if key not in self._bg_contacts:
+                self.background_crashes += 1
+                self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
+                for v in (a, b):
+                    v.crashed_until = self.time + self.config.crash_hold
+            self._hold_if_pointing_at(a, b)
+            self._hold_if_pointing_at(b, a)
+        return contacts
+
+    def _pedestrians_hit_by_traffic(self) -> None:
+        """Knock down the pedestrians a moving background vehicle touches (and log them)."""
+        for v in self.traffic.vehicles:
             if v.speed < self.config.pedestrian_hit_speed:
                 continue
             x, y = v.position
+            r = 0.5 * v.diagonal + TRAFFIC_PEDESTRIAN_REACH
             for p in self.pedestrians.peds:
-                if (
-                    p.down_until < 0
-                    and abs(p.position[0] - x) < 0.5 * v.diagonal + TRAFFIC_PEDESTRIAN_REACH
-                    and abs(p.position[1] - y) < 0.5 * v.diagonal + TRAFFIC_PEDESTRIAN_REACH
-                ):
+                if p.down_until < 0 and abs(p.position[0] - x) < r and abs(p.position[1] - y) < r:
                     if penetration(footprint(v), footprint(p)).depth > 0.0:
                         self.pedestrian_hits_by_traffic += 1
-                        self.crash_log.append(
-                            (
-                                self.time,
-                                self._snapshot(v),
-                                {
-                                    "pedestrian": p.actor_id,
-                                    "edge": p.edge,
-                                    "crossing": p.crossing,
-                                    "waiting": p.waiting,
-                                    "pos": [round(float(c), 2) for c in p.position],
-                                },
-                            )
-                        )
-                        p.down_until = self.time + self.config.knockdown_time
-                        p.collidable = False
-                        p.crossing = False
-        self._bg_contacts = contacts
+                        hit = {
+                            "pedestrian": p.actor_id,
+                            "edge": p.edge,
+                            "crossing": p.crossing,
+                            "waiting": p.waiting,
+                            "pos": [round(float(c), 2) for c in p.position],
+                        }
+                        self.crash_log.append((self.time, self._snapshot(v), hit))
+                        self._knock_down(p)
+
+    def _knock_down(self, p: Pedestrian) -> None:
+        """A pedestrian (or S4 cyclist) that is hit: down, no longer colliding, removed later."""
+        p.down_until = self.time + self.config.knockdown_time
+        p.collidable = False
+        p.crossing = False
 
     def _snapshot(self, v: BackgroundVehicle) -> dict:
         """State of a vehicle at a crash, for the traffic-health report."""

@@ -280,7 +280,6 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     from tqdm import tqdm
 
     from pcsg_bench.dataset import DatasetWriter
-    from pcsg_bench.dataset.storage import read_episode_record
     from pcsg_bench.expert.autopilot import EXPERT_VERSION
 
     out = Path(config.out)
@@ -298,31 +297,13 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
         drop_infractions=config.drop_infractions,
     )
     done = writer.completed_episodes()
-    frames_done = {}
-    for eid in done:
-        path = out / "episodes" / f"{eid}.npz"
-        if path.exists():
-            frames_done[eid] = int(read_episode_record(path)["meta"]["n_frames"])
-        else:
-            frames_done[eid] = 0  # dropped for infractions
+    frames_done = _frames_done(out, done)
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     pool = ctx.Pool(config.workers, initializer=_init_worker) if config.workers > 1 else None
     bar = tqdm(desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
     try:
         if config.episodes is not None:
-            plans = plan_episodes(config, config.episodes)
-            todo = [p for p in plans if p.episode_id not in done]
-            bar.total = len(plans)
-            bar.update(len(plans) - len(todo))
-            results = (
-                pool.imap_unordered(_worker, [(config, p) for p in todo])
-                if pool
-                else map(_worker, [(config, p) for p in todo])
-            )
-            for _index, eid, n in results:
-                frames_done[eid] = n
-                bar.update(1)
-                bar.set_postfix(frames=sum(frames_done.values()))
+            _collect_episodes(config, pool, done, frames_done, bar)
         else:
             _collect_frames(config, pool, done, frames_done, bar)
     finally:
@@ -333,6 +314,40 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     info = writer.finalize()
     writer.close()
     return info
+
+
+def _frames_done(out: Path, done: set[str]) -> dict[str, int]:
+    """Frames of every completed episode of a resumed collection (0 if it was dropped)."""
+    from pcsg_bench.dataset.storage import read_episode_record
+
+    frames_done = {}
+    for eid in done:
+        path = out / "episodes" / f"{eid}.npz"
+        if path.exists():
+            frames_done[eid] = int(read_episode_record(path)["meta"]["n_frames"])
+        else:
+            frames_done[eid] = 0  # dropped for infractions
+    return frames_done
+
+
+def _record(config: CollectConfig, pool, todo: list[EpisodePlan]):
+    """Record ``todo`` in the worker pool (or here): ``(index, episode id, frames)`` as they end."""
+    jobs = [(config, p) for p in todo]
+    return pool.imap_unordered(_worker, jobs) if pool else map(_worker, jobs)
+
+
+def _collect_episodes(
+    config: CollectConfig, pool, done: set[str], frames_done: dict[str, int], bar
+) -> None:
+    """Record the plan's first ``episodes`` episodes (those not ``done`` yet)."""
+    plans = plan_episodes(config, config.episodes)
+    todo = [p for p in plans if p.episode_id not in done]
+    bar.total = len(plans)
+    bar.update(len(plans) - len(todo))
+    for _index, eid, n in _record(config, pool, todo):
+        frames_done[eid] = n
+        bar.update(1)
+        bar.set_postfix(frames=sum(frames_done.values()))
 
 
 def _collect_frames(
@@ -351,12 +366,7 @@ def _collect_frames(
             if p.episode_id in done:
                 by_index[p.index] = frames_done[p.episode_id]
         todo = [p for p in plans if p.episode_id not in done]
-        results = (
-            pool.imap_unordered(_worker, [(config, p) for p in todo])
-            if pool
-            else map(_worker, [(config, p) for p in todo])
-        )
-        for index, eid, n in results:
+        for index, eid, n in _record(config, pool, todo):
             frames_done[eid] = n
             by_index[index] = n
             bar.update(1)

@@ -375,14 +375,7 @@ class TrafficManager:
             v0 = desired_speed or float(
                 max(c.car_speed_min, rng.normal(c.car_speed_mean, c.car_speed_std))
             )
-            if rng.random() < c.van_fraction:
-                dims = Dimensions(float(rng.uniform(*VAN_LENGTH_RANGE)), VAN_WIDTH, VAN_HEIGHT)
-            else:
-                dims = Dimensions(
-                    float(rng.uniform(*CAR_LENGTH_RANGE)),
-                    float(rng.uniform(*CAR_WIDTH_RANGE)),
-                    CAR_HEIGHT,
-                )
+            dims = self._draw_car_dimensions()
             lateral = 0.0
         v = BackgroundVehicle(
             actor_id=self.world.next_actor_id(),
@@ -407,6 +400,15 @@ class TrafficManager:
         self.vehicles.append(v)
         self.world.road.vehicles.append(v)
         return v
+
+    def _draw_car_dimensions(self) -> Dimensions:
+        """A car's dimensions, a van's or small truck's at ``van_fraction`` (the world's rng)."""
+        rng = self.world.rng
+        if rng.random() < self.config.van_fraction:
+            return Dimensions(float(rng.uniform(*VAN_LENGTH_RANGE)), VAN_WIDTH, VAN_HEIGHT)
+        return Dimensions(
+            float(rng.uniform(*CAR_LENGTH_RANGE)), float(rng.uniform(*CAR_WIDTH_RANGE)), CAR_HEIGHT
+        )
 
     def remove_vehicle(self, v: BackgroundVehicle) -> None:
         """Remove a background vehicle from the world."""
@@ -1046,35 +1048,15 @@ class TrafficManager:
                 continue  # same approach: car following handles it
             u_speed = max(u.speed, 0.0)
             if junction.control == "all_way_stop":
-                served_u = u.stop_served_at
-                served_v = v.stop_served_at
-                if served_u is not None and (
-                    served_v is None
-                    or served_u < served_v
-                    or (served_u == served_v and u.actor_id < v.actor_id)
-                ):
+                if self._served_before(u, v):
                     return True
                 continue
             if not self._priority(junction, arm, move_v, arm_u, info[cu].movement):
                 continue
             if self._will_stop(u, junction, arm_u, du, t):
                 continue
-            # Deadlock breaker: among vehicles standing at their lines, the longest waiting goes.
-            # (A total order on (standing since, id) so exactly one of them goes first.)
-            if (
-                u_speed < c.creep_speed
-                and du < c.waiting_distance
-                and v.speed < c.creep_speed
-                and dist < c.waiting_distance
-            ):
-                wait_u = u.stopped_since
-                wait_v = v.stopped_since
-                if (
-                    wait_v is not None
-                    and wait_u is not None
-                    and (wait_v, v.actor_id) < (wait_u, u.actor_id)
-                ):
-                    continue
+            if self._waited_longer(v, dist, u, du, u_speed):
+                continue
             eta_u = (
                 (du + z.other_start) / max(u_speed, c.eta_min_speed)
                 if u_speed > c.creep_speed
@@ -1084,6 +1066,40 @@ class TrafficManager:
             if eta_u < t_clear + c.gap_margin:
                 return True
         return False
+
+    @staticmethod
+    def _served_before(u: JunctionUser, v: BackgroundVehicle) -> bool:
+        """All-way stop order: ``u`` served its stop sign before ``v`` (ties broken by id)."""
+        served_u = u.stop_served_at
+        served_v = v.stop_served_at
+        return served_u is not None and (
+            served_v is None
+            or served_u < served_v
+            or (served_u == served_v and u.actor_id < v.actor_id)
+        )
+
+    def _waited_longer(
+        self, v: BackgroundVehicle, dist: float, u: JunctionUser, du: float, u_speed: float
+    ) -> bool:
+        """Deadlock breaker: among vehicles standing at their lines, the longest waiting goes.
+
+        A total order on (standing since, id), so exactly one of them goes first.
+        """
+        c = self.config
+        if not (
+            u_speed < c.creep_speed
+            and du < c.waiting_distance
+            and v.speed < c.creep_speed
+            and dist < c.waiting_distance
+        ):
+            return False
+        wait_u = u.stopped_since
+        wait_v = v.stopped_since
+        return (
+            wait_v is not None
+            and wait_u is not None
+            and (wait_v, v.actor_id) < (wait_u, u.actor_id)
+        )
 
     def _will_stop(self, u: JunctionUser, junction, arm_u: str, du: float, t: float) -> bool:
         """Whether an approaching road user is bound to stop at its line (red, unserved stop sign)."""
@@ -1158,6 +1174,7 @@ class TrafficManager:
         dt: float,
         static: float = INF,
     ) -> None:
+        """Decide on a lane change and start it (the lateral motion follows in later steps)."""
         if v.lane_change_cooldown > 0:
             v.lane_change_cooldown -= dt
             return
@@ -1167,10 +1184,21 @@ class TrafficManager:
         blocked = static < INF and gap >= static - LEADER_MATCH
         if v.kind == ActorKind.CYCLIST and not blocked:
             return  # cyclists keep their lane, except to get round a static obstacle
-        cfg = self.config
-        if li.starts_at is not None and v.s < cfg.lane_change_after_junction + v.half_length:
+        if (
+            li.starts_at is not None
+            and v.s < self.config.lane_change_after_junction + v.half_length
+        ):
             return  # no lane changes while leaving a junction (others are still merging in)
-        target = None
+        target = self._lane_change_target(v, li, gap, v_lead, static, blocked)
+        if target is None or not self._gap_ok(target, v):
+            return
+        self._start_lane_change(v, li, target)
+
+    def _lane_change_target(
+        self, v: BackgroundVehicle, li, gap: float, v_lead: float, static: float, blocked: bool
+    ) -> int | None:
+        """The neighbour lane a vehicle wants to move to, if any (before gap acceptance)."""
+        cfg = self.config
         remaining = self.table.length[v.lane_uid] - v.s
         chain = self.town.roads[li.road].lanes[li.direction][li.lane_pos]
         remaining_road = remaining + sum(
@@ -1183,26 +1211,30 @@ class TrafficManager:
             and self.info[c].lane_pos != li.lane_pos
             and remaining_road > cfg.mandatory_change_room + cfg.mandatory_change_time * v.speed
         ):
-            target = li.left if self.info[c].lane_pos < li.lane_pos else li.right
+            return li.left if self.info[c].lane_pos < li.lane_pos else li.right
         # A static obstacle is the leader: move to a free neighbour lane, even from a standstill
         # right behind it (it will never move; CARLA's S1 traffic goes around too).
-        elif blocked and remaining_road > cfg.static_change_room:
-            for side in (li.left, li.right):
-                if side is not None and self._lane_is_better(side, v, static):
-                    target = side
-                    break
+        if blocked and remaining_road > cfg.static_change_room:
+            return self._better_side(li, v, static)
         # Discretionary: pass a blocked lane (cyclist, stopped vehicle) far from a junction.
-        elif (
+        if (
             cfg.pass_gap_min + v.speed < gap < cfg.pass_gap_max
             and v_lead < cfg.pass_speed_ratio * v.target_speed
             and remaining_road > cfg.pass_room
         ):
-            for side in (li.left, li.right):
-                if side is not None and self._lane_is_better(side, v, gap):
-                    target = side
-                    break
-        if target is None or not self._gap_ok(target, v):
-            return
+            return self._better_side(li, v, gap)
+        return None
+
+    def _better_side(self, li, v: BackgroundVehicle, gap_here: float) -> int | None:
+        """The first neighbour lane (left, then right) better than a gap of ``gap_here``."""
+        for side in (li.left, li.right):
+            if side is not None and self._lane_is_better(side, v, gap_here):
+                return side
+        return None
+
+    def _start_lane_change(self, v: BackgroundVehicle, li, target: int) -> None:
+        """Move a vehicle's lane coordinates to ``target``, keeping its world position."""
+        c = v.next_connector
         lat_sign = 1.0 if target == li.right else -1.0  # the old lane lies to the target's left
         s_new = self._s_across(v.s, v.lane_uid, target)
         v.lane_change_undo = (v.lane_uid, target, lat_sign * self.table.width[target], c)
