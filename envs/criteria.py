@@ -50,6 +50,21 @@ if TYPE_CHECKING:
 
 __all__ = ["CriteriaConfig", "RouteCriteria", "RouteStatus"]
 
+# The ego's rear segment checked against red lights: from TAIL_NEAR × half-length behind its centre
+# to TAIL_FAR metres behind its rear bumper (LB1.0's RunningRedLightTest).
+TAIL_NEAR = 0.8
+TAIL_FAR = 1.0  # [m]
+APPROACH_MARGIN = 20.0  # [m] arms are looked up this much beyond ``red_light_distance``
+# Ids of lights and stop signs in events: a base, plus 10 × junction, plus the arm's position.
+LIGHT_ID_BASE = 100000
+STOP_ID_BASE = 200000
+ARM_ORDER = "ENWS"
+
+
+def _control_id(base: int, junction: int, arm: str) -> int:
+    """The event id of a junction arm's light or stop sign."""
+    return base + junction * 10 + ARM_ORDER.index(arm)
+
 
 @dataclass(frozen=True)
 class CriteriaConfig:
@@ -335,7 +350,8 @@ class RouteCriteria:
     def _approaches(self, x: float, y: float) -> list[Approach]:
         """The junction arms whose stop line lies within ``red_light_distance`` + 20 m."""
         out = []
-        for j, name, _arm in self.world.nearby_arms(x, y, self.config.red_light_distance + 20.0):
+        radius = self.config.red_light_distance + APPROACH_MARGIN
+        for j, name, _arm in self.world.nearby_arms(x, y, radius):
             key = (j, name)
             ap = self._approach_cache.get(key)
             if ap is None:
@@ -347,8 +363,8 @@ class RouteCriteria:
         hl = 0.5 * ego.LENGTH
         c, s = math.cos(ego.heading), math.sin(ego.heading)
         x, y = float(ego.position[0]), float(ego.position[1])
-        tail_close = (x - 0.8 * hl * c, y - 0.8 * hl * s)
-        tail_far = (x - (hl + 1.0) * c, y - (hl + 1.0) * s)
+        tail_close = (x - TAIL_NEAR * hl * c, y - TAIL_NEAR * hl * s)
+        tail_far = (x - (hl + TAIL_FAR) * c, y - (hl + TAIL_FAR) * s)
         prev = self._prev_tail or tail_far
         self._prev_tail = tail_far
         out = []
@@ -364,7 +380,7 @@ class RouteCriteria:
             if world.signals.state(j, name, world.time) != RED:
                 continue
             self._last_light = (j, name)
-            light_id = 100000 + j * 10 + "ENWS".index(name)
+            light_id = _control_id(LIGHT_ID_BASE, j, name)
             out.append(
                 self._event("red_light", (x, y), {"id": light_id, "type": "traffic.traffic_light"})
             )
@@ -412,7 +428,7 @@ class RouteCriteria:
             if not (ap.heading_in(ego.heading) and ap.crosses(prev, (x, y), ap.r_stop - inner)):
                 continue
             if self._served_zone != (ap.junction, ap.arm):
-                stop_id = 200000 + ap.junction * 10 + "ENWS".index(ap.arm)
+                stop_id = _control_id(STOP_ID_BASE, ap.junction, ap.arm)
                 other = {"id": stop_id, "type": "traffic.stop"}
                 out.append(self._event("stop_infraction", (x, y), other))
             self._served_zone = None

@@ -22,6 +22,10 @@ __all__ = ["PCSGUrbanEnv", "RewardConfig", "UrbanEnvConfig"]
 
 MAX_SPEED_OBS = 40.0  # [m/s] upper bound of the speed measurement
 TARGET_RANGE = 200.0  # [m] the target point is clipped to ±TARGET_RANGE
+# TransFuser's route planner: goals within GOAL_REACHED of the ego are popped, looking at most
+# GOAL_LOOKAHEAD route metres ahead.
+GOAL_REACHED = 4.0  # [m]
+GOAL_LOOKAHEAD = 50.0  # [m]
 
 
 @dataclass(frozen=True)
@@ -288,9 +292,9 @@ class PCSGUrbanEnv(gym.Env):
         best, travelled = self._goal, 0.0
         for k in range(self._goal + 1, len(sparse)):
             travelled += float(np.hypot(*(sparse[k] - sparse[k - 1])))
-            if travelled > 50.0:
+            if travelled > GOAL_LOOKAHEAD:
                 break
-            if math.hypot(sparse[k][0] - ex, sparse[k][1] - ey) <= 4.0:
+            if math.hypot(sparse[k][0] - ex, sparse[k][1] - ey) <= GOAL_REACHED:
                 best = k
         self._goal = min(best, max(len(sparse) - 2, 0))
         k = min(self._goal + 1, len(sparse) - 1)

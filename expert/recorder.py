@@ -34,6 +34,9 @@ __all__ = ["CollectConfig", "EpisodePlan", "collect", "plan_episodes", "record_e
 
 RECORD_EVERY = 5  # env steps per recorded frame (10 Hz / 5 = 2 Hz)
 N_WAYPOINTS = 4  # +0.5 ... +2.0 s
+ENV_HZ = 10.0  # PCSGUrban-v0's step rate
+SEED_STRIDE = 1_000_003  # episode k of a collection with seed n has reset seed n × stride + k
+NOISE_STREAM = 7  # the DART noise generator of an episode is seeded with (reset seed, this)
 
 
 @dataclass(frozen=True)
@@ -136,7 +139,7 @@ def plan_episodes(config: CollectConfig, count: int, start: int = 0) -> list[Epi
     out = []
     for k in range(start, start + count):
         route_id = ids[k % len(ids)]
-        seed = config.seed * 1_000_003 + k
+        seed = config.seed * SEED_STRIDE + k
         safe = re.sub(r"[^A-Za-z0-9_-]+", "-", route_id)
         out.append(EpisodePlan(k, f"e{k:06d}-{safe}-s{seed}", route_id, seed))
     return out
@@ -166,7 +169,7 @@ class _FrameRecorder:
         self.config = config
         self.expert = expert
         self.sensors = SensorSuite(config.sensors)
-        self.noise_rng = np.random.default_rng([seed, 7])
+        self.noise_rng = np.random.default_rng([seed, NOISE_STREAM])
         self.frames: list[dict] = []
         self.poses: list[np.ndarray] = []
         self._step = 0
@@ -291,7 +294,7 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
         out,
         env_id="PCSGUrban-v0",
         sensor_preset=config.sensors,
-        fps=10.0 / RECORD_EVERY,
+        fps=ENV_HZ / RECORD_EVERY,
         expert_version=EXPERT_VERSION,
         config=config.data_config(),
         drop_infractions=config.drop_infractions,
