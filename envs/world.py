@@ -21,11 +21,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from highway_env.road.road import Road
 
-from pcsg_bench.envs.actors.base import ActorKind, BackgroundVehicle, Pedestrian, StaticObstacle
+from pcsg_bench.envs.actors.base import (
+    Actor,
+    ActorKind,
+    BackgroundVehicle,
+    Pedestrian,
+    RoadUser,
+    StaticObstacle,
+)
 from pcsg_bench.envs.actors.contacts import footprint, penetration
 from pcsg_bench.envs.actors.ego import EgoSpec, EgoVehicle
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig, PedestrianManager
@@ -34,7 +42,24 @@ from pcsg_bench.envs.road.lanes import LaneHit
 from pcsg_bench.envs.road.signals import SignalController
 from pcsg_bench.envs.road.town import Arm, Town
 
-__all__ = ["LayoutSolid", "World", "WorldConfig"]
+__all__ = ["EgoContact", "LayoutSolid", "World", "WorldConfig"]
+
+# Actor ids of the town's layout solids: these bases plus their index (ego 0, actors from 2).
+BUILDING_ID_BASE = 1_000_000
+POLE_ID_BASE = 2_000_000
+PARKED_CAR_ID_BASE = 3_000_000
+PARKED_CAR_HEIGHT = 1.5  # [m]
+LAYOUT_CELL = 20.0  # [m] grid cell of the layout solids' index
+ARM_CELL = 50.0  # [m] grid cell of the junction arms' index (nearby_arms reaches <= 50 m)
+EGO_LANE_SEARCH = 4.5  # [m] lanes whose centre is this close to the ego are its lane hits
+OBSTACLE_LANE_SEARCH = 4.0  # [m] lanes this close to a static obstacle are checked for it
+# The ego drives in a lane it is within this of the edge of, heading within this angle of it.
+EGO_LANE_MARGIN = 0.5  # [m]
+EGO_LANE_HEADING = math.radians(60)
+STOP_SEARCH_LANES = 6  # lanes followed ahead of the ego looking for the next stop line
+# Bounding margins around a vehicle's half diagonal within which a pedestrian is tested [m].
+EGO_PEDESTRIAN_REACH = 0.5
+TRAFFIC_PEDESTRIAN_REACH = 0.3
 
 # LB1.0-style type ids of the other party in collision events.
 TYPE_IDS = {
@@ -55,20 +80,48 @@ class WorldConfig:
         traffic: Background vehicles.
         pedestrians: Pedestrians.
         ego: Ego vehicle dimensions and limits.
+        knockdown_time: A pedestrian (or S4 cyclist) that is hit is down this long, then
+            removed [s].
+        pedestrian_hit_slowdown: Fraction of its speed the ego keeps when it hits a pedestrian.
+        contact_hold: A vehicle the ego touches stays stopped this long [s].
+        crash_hold: Two background vehicles that collide stay stopped this long [s].
+        pedestrian_hit_speed: Background vehicles slower than this do not hit pedestrians [m/s].
     """
 
     dt: float = 0.1
     traffic: TrafficConfig = field(default_factory=TrafficConfig)
     pedestrians: PedestrianConfig = field(default_factory=PedestrianConfig)
     ego: EgoSpec = field(default_factory=EgoSpec)
+    knockdown_time: float = 5.0
+    pedestrian_hit_slowdown: float = 0.7
+    contact_hold: float = 3.0
+    crash_hold: float = 2.0
+    pedestrian_hit_speed: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.dt <= 0.5:
             raise ValueError("WorldConfig.dt must be in [0.01, 0.5] s")
 
 
+class EgoContact(NamedTuple):
+    """A contact of the ego in the step just simulated (the criteria make events of them).
+
+    Attributes:
+        actor: What the ego touches.
+        kind: Its :class:`ActorKind` name.
+        type_id: LB1.0-style type id of the other party (``vehicle.car``, ``static.prop``...).
+    """
+
+    actor: Actor
+    kind: str
+    type_id: str
+
+
 class LayoutSolid:
-    """A static solid of the town (building, pole, parked car) for collisions and sensors."""
+    """A static solid of the town (building, pole, parked car) for collisions and sensors.
+
+    An :class:`~pcsg_bench.envs.actors.base.Actor` without a speed (not a road user).
+    """
 
     __slots__ = (
         "LENGTH",
@@ -177,7 +230,7 @@ class World:
         self.signals = SignalController(town, self.rng)
         self.ego: EgoVehicle | None = None
         self.ego_lane_hits: list[LaneHit] = []
-        self.ego_collisions: list[tuple[object, str, str]] = []
+        self.ego_collisions: list[EgoContact] = []
         self._ego_contacts: set[int] = set()
         self.traffic = TrafficManager(self, self.config.traffic)
         self.pedestrians = PedestrianManager(self, self.config.pedestrians)
@@ -203,34 +256,45 @@ class World:
         for k, (cx, cy, hl, hw, yaw, h) in enumerate(town.buildings):
             solids.append(
                 LayoutSolid(
-                    1_000_000 + k, cx, cy, 2 * hl, 2 * hw, yaw, h, ActorKind.LAYOUT, "building"
-                )
-            )
-        for k, (px, py, r, h) in enumerate(town.poles):
-            solids.append(
-                LayoutSolid(2_000_000 + k, px, py, 2 * r, 2 * r, 0.0, h, ActorKind.LAYOUT, "pole")
-            )
-        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
-            solids.append(
-                LayoutSolid(
-                    3_000_000 + k,
+                    BUILDING_ID_BASE + k,
                     cx,
                     cy,
                     2 * hl,
                     2 * hw,
                     yaw,
-                    1.5,
+                    h,
+                    ActorKind.LAYOUT,
+                    "building",
+                )
+            )
+        for k, (px, py, r, h) in enumerate(town.poles):
+            solids.append(
+                LayoutSolid(
+                    POLE_ID_BASE + k, px, py, 2 * r, 2 * r, 0.0, h, ActorKind.LAYOUT, "pole"
+                )
+            )
+        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
+            solids.append(
+                LayoutSolid(
+                    PARKED_CAR_ID_BASE + k,
+                    cx,
+                    cy,
+                    2 * hl,
+                    2 * hw,
+                    yaw,
+                    PARKED_CAR_HEIGHT,
                     ActorKind.OBSTACLE,
                     "parked_car",
                 )
             )
         self.layout = solids
-        self._layout_cell = 20.0
+        self._layout_cell = LAYOUT_CELL
+        cell = LAYOUT_CELL
         grid: dict[tuple[int, int], list[LayoutSolid]] = {}
         for s in solids:
             r = 0.5 * s.diagonal
-            x0, x1 = math.floor((s.position[0] - r) / 20.0), math.floor((s.position[0] + r) / 20.0)
-            y0, y1 = math.floor((s.position[1] - r) / 20.0), math.floor((s.position[1] + r) / 20.0)
+            x0, x1 = math.floor((s.position[0] - r) / cell), math.floor((s.position[0] + r) / cell)
+            y0, y1 = math.floor((s.position[1] - r) / cell), math.floor((s.position[1] + r) / cell)
             for i in range(x0, x1 + 1):
                 for j in range(y0, y1 + 1):
                     grid.setdefault((i, j), []).append(s)
@@ -238,21 +302,22 @@ class World:
 
     def layout_near(self, x: float, y: float) -> list[LayoutSolid]:
         """Static solids whose footprint may touch the 20 m cell around a point."""
-        return self._layout_grid.get((math.floor(x / 20.0), math.floor(y / 20.0)), [])
+        key = (math.floor(x / LAYOUT_CELL), math.floor(y / LAYOUT_CELL))
+        return self._layout_grid.get(key, [])
 
     def _build_arm_index(self) -> dict[tuple[int, int], list[tuple[int, str, Arm]]]:
         grid: dict[tuple[int, int], list[tuple[int, str, Arm]]] = {}
         for j in self.town.junctions:
             for name, arm in j.arms.items():
                 mid = arm.stop_line.mean(axis=0)
-                key = (math.floor(mid[0] / 50.0), math.floor(mid[1] / 50.0))
+                key = (math.floor(mid[0] / ARM_CELL), math.floor(mid[1] / ARM_CELL))
                 grid.setdefault(key, []).append((j.id, name, arm))
         return grid
 
     def nearby_arms(self, x: float, y: float, radius: float) -> list[tuple[int, str, Arm]]:
         """Junction arms whose stop line lies within about ``radius`` (<= 50 m) of a point."""
         out = []
-        cx, cy = math.floor(x / 50.0), math.floor(y / 50.0)
+        cx, cy = math.floor(x / ARM_CELL), math.floor(y / ARM_CELL)
         for i in (cx - 1, cx, cx + 1):
             for j in (cy - 1, cy, cy + 1):
                 for item in self._arm_index.get((i, j), ()):
@@ -279,7 +344,7 @@ class World:
         ego.lane = self.town.lanes[lane]
         self.ego = ego
         self.road.vehicles.insert(0, ego)
-        self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
+        self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=EGO_LANE_SEARCH)
         return ego
 
     def add_obstacle(
@@ -300,7 +365,7 @@ class World:
         margin = 0.5 * width
         lanes = [
             (h.lane, h.s)
-            for h in self.town.table.locate(x, y, max_lateral=4.0)
+            for h in self.town.table.locate(x, y, max_lateral=OBSTACLE_LANE_SEARCH)
             if abs(h.lateral) <= self.town.table.width[h.lane] / 2 + margin
         ]
         self.traffic.add_static(ob, lanes)
@@ -331,8 +396,9 @@ class World:
         if ego is not None:
             self.ego_collisions = self._ego_collisions(prev)
             x, y = float(ego.position[0]), float(ego.position[1])
-            self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=4.5)
-            if ego.speed < 0.1:
+            self.ego_lane_hits = self.town.table.locate(x, y, max_lateral=EGO_LANE_SEARCH)
+            # Standing as the background traffic counts it (the ego is in its waiting order).
+            if ego.speed < self.config.traffic.stopped_speed:
                 ego.stopped_since = self.time if ego.stopped_since is None else ego.stopped_since
             else:
                 ego.stopped_since = None
@@ -341,11 +407,11 @@ class World:
         self.pedestrians.populate(initial=False)
 
     # -------------------------------------------------------------------- collisions
-    def _ego_candidates(self) -> list[object]:
+    def _ego_candidates(self) -> list[Actor]:
         ego = self.ego
         x, y = float(ego.position[0]), float(ego.position[1])
         reach = 0.5 * ego.diagonal
-        out: list[object] = []
+        out: list[Actor] = []
         for v in self.traffic.vehicles:
             r = reach + 0.5 * v.diagonal
             if abs(v.position[0] - x) < r and abs(v.position[1] - y) < r:
@@ -353,8 +419,8 @@ class World:
         for p in self.pedestrians.peds:
             if (
                 p.down_until < 0
-                and abs(p.position[0] - x) < reach + 0.5
-                and abs(p.position[1] - y) < reach + 0.5
+                and abs(p.position[0] - x) < reach + EGO_PEDESTRIAN_REACH
+                and abs(p.position[1] - y) < reach + EGO_PEDESTRIAN_REACH
             ):
                 out.append(p)
         for ob in self.obstacles:
@@ -367,7 +433,7 @@ class World:
                 out.append(s)
         return out
 
-    def _ego_collisions(self, prev: _EgoPose) -> list[tuple[object, str, str]]:
+    def _ego_collisions(self, prev: _EgoPose) -> list[EgoContact]:
         """Contacts of the step just integrated; no step ends with the ego inside a solid.
 
         Pedestrians are knocked down (the ego loses 30 % of its speed and drives on, as before).
@@ -386,17 +452,15 @@ class World:
         for other in self._ego_candidates():
             if penetration(me, footprint(other)).depth <= 0.0:
                 continue
-            kind = getattr(other, "kind", ActorKind.LAYOUT)
+            kind = other.kind
             aid = int(other.actor_id)
             contacts.add(aid)
-            hits.append((other, kind, TYPE_IDS.get(kind, "static.prop")))
+            hits.append(EgoContact(other, kind, TYPE_IDS.get(kind, "static.prop")))
             if isinstance(other, Pedestrian):
-                # Walkers, and the scripted cyclists of S4, are knocked down and removed after 5 s.
-                other.down_until = self.time + 5.0
-                other.collidable = False
-                other.crossing = False
+                # Walkers, and the scripted cyclists of S4, are knocked down (removed later).
+                self._knock_down(other)
                 if kind == ActorKind.PEDESTRIAN:
-                    ego.speed *= 0.7
+                    ego.speed *= self.config.pedestrian_hit_slowdown
                     continue
             solid = True
             if isinstance(other, BackgroundVehicle):
@@ -417,14 +481,14 @@ class World:
         """Stop a vehicle the ego touched; one pointing at the ego stays stopped while in contact."""
         ego = self.ego
         if new:
-            v.crashed_until = self.time + 3.0
+            v.crashed_until = self.time + self.config.contact_hold
             v.speed = 0.0
             # A scenario's rule breaker that hit the ego is a normal driver again: it sees the
             # ego from now on instead of pushing on along its script.
             v.ignores_rules = False
         self._hold_if_pointing_at(v, ego)
 
-    def _hold_if_pointing_at(self, v: BackgroundVehicle, other) -> None:
+    def _hold_if_pointing_at(self, v: BackgroundVehicle, other: Actor) -> None:
         """A vehicle pointing into what it touches stays put this step: the one ahead drives out
         of the contact, nobody drives through."""
         dx, dy = other.position[0] - v.position[0], other.position[1] - v.position[1]
@@ -432,7 +496,7 @@ class World:
             v.crashed_until = max(v.crashed_until, self.time + self.dt)
             v.speed = 0.0
 
-    def _solids_near_ego(self) -> list[object]:
+    def _solids_near_ego(self) -> list[Actor]:
         return [o for o in self._ego_candidates() if not isinstance(o, Pedestrian)]
 
     def _separate_ego(self, iterations: int = 4) -> None:
@@ -452,56 +516,62 @@ class World:
             ego.position[1] += push * deepest.ny
 
     def _background_collisions(self) -> None:
+        """Contacts among background vehicles and with pedestrians (traffic health)."""
+        contacts = self._vehicle_contacts()
+        self._pedestrians_hit_by_traffic()
+        self._bg_contacts = contacts
+
+    def _vehicle_contacts(self) -> set[tuple[int, int]]:
+        """Count new vehicle-vehicle contacts and hold the vehicles; returns every contact pair."""
         vs = self.traffic.vehicles
-        n = len(vs)
         contacts: set[tuple[int, int]] = set()
-        if n >= 2:
-            pos = np.array([v.position for v in vs])
-            reach = np.array([0.5 * v.diagonal for v in vs])
-            d = np.abs(pos[:, None, :] - pos[None, :, :]).max(axis=2)
-            close = np.argwhere(np.triu(d < reach[:, None] + reach[None, :], 1))
-            for i, k in close:
-                a, b = vs[int(i)], vs[int(k)]
-                if penetration(footprint(a), footprint(b)).depth <= 0.0:
-                    continue
-                key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
-                contacts.add(key)
-                if key not in self._bg_contacts:
-                    self.background_crashes += 1
-                    self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
-                    for v in (a, b):
-                        v.crashed_until = self.time + 2.0
-                self._hold_if_pointing_at(a, b)
-                self._hold_if_pointing_at(b, a)
-        for v in vs:
-            if v.speed < 0.5:
+        if len(vs) < 2:
+            return contacts
+        pos = np.array([v.position for v in vs])
+        reach = np.array([0.5 * v.diagonal for v in vs])
+        d = np.abs(pos[:, None, :] - pos[None, :, :]).max(axis=2)
+        close = np.argwhere(np.triu(d < reach[:, None] + reach[None, :], 1))
+        for i, k in close:
+            a, b = vs[int(i)], vs[int(k)]
+            if penetration(footprint(a), footprint(b)).depth <= 0.0:
+                continue
+            key = (min(a.actor_id, b.actor_id), max(a.actor_id, b.actor_id))
+            contacts.add(key)
+            if key not in self._bg_contacts:
+                self.background_crashes += 1
+                self.crash_log.append((self.time, self._snapshot(a), self._snapshot(b)))
+                for v in (a, b):
+                    v.crashed_until = self.time + self.config.crash_hold
+            self._hold_if_pointing_at(a, b)
+            self._hold_if_pointing_at(b, a)
+        return contacts
+
+    def _pedestrians_hit_by_traffic(self) -> None:
+        """Knock down the pedestrians a moving background vehicle touches (and log them)."""
+        for v in self.traffic.vehicles:
+            if v.speed < self.config.pedestrian_hit_speed:
                 continue
             x, y = v.position
+            r = 0.5 * v.diagonal + TRAFFIC_PEDESTRIAN_REACH
             for p in self.pedestrians.peds:
-                if (
-                    p.down_until < 0
-                    and abs(p.position[0] - x) < 0.5 * v.diagonal + 0.3
-                    and abs(p.position[1] - y) < 0.5 * v.diagonal + 0.3
-                ):
+                if p.down_until < 0 and abs(p.position[0] - x) < r and abs(p.position[1] - y) < r:
                     if penetration(footprint(v), footprint(p)).depth > 0.0:
                         self.pedestrian_hits_by_traffic += 1
-                        self.crash_log.append(
-                            (
-                                self.time,
-                                self._snapshot(v),
-                                {
-                                    "pedestrian": p.actor_id,
-                                    "edge": p.edge,
-                                    "crossing": p.crossing,
-                                    "waiting": p.waiting,
-                                    "pos": [round(float(c), 2) for c in p.position],
-                                },
-                            )
-                        )
-                        p.down_until = self.time + 5.0
-                        p.collidable = False
-                        p.crossing = False
-        self._bg_contacts = contacts
+                        hit = {
+                            "pedestrian": p.actor_id,
+                            "edge": p.edge,
+                            "crossing": p.crossing,
+                            "waiting": p.waiting,
+                            "pos": [round(float(c), 2) for c in p.position],
+                        }
+                        self.crash_log.append((self.time, self._snapshot(v), hit))
+                        self._knock_down(p)
+
+    def _knock_down(self, p: Pedestrian) -> None:
+        """A pedestrian (or S4 cyclist) that is hit: down, no longer colliding, removed later."""
+        p.down_until = self.time + self.config.knockdown_time
+        p.collidable = False
+        p.crossing = False
 
     def _snapshot(self, v: BackgroundVehicle) -> dict:
         """State of a vehicle at a crash, for the traffic-health report."""
@@ -522,7 +592,7 @@ class World:
         }
 
     # ------------------------------------------------------------------------- views
-    def actors(self) -> list[object]:
+    def actors(self) -> list[RoadUser]:
         """Every dynamic and static actor except the ego and the town's layout."""
         return [*self.traffic.vehicles, *[p for p in self.pedestrians.peds], *self.obstacles]
 
@@ -531,10 +601,10 @@ class World:
         ego = self.ego
         best = None
         for hit in self.ego_lane_hits:
-            if abs(hit.lateral) > self.town.table.width[hit.lane] / 2 + 0.5:
+            if abs(hit.lateral) > self.town.table.width[hit.lane] / 2 + EGO_LANE_MARGIN:
                 continue
             d = abs((ego.heading - hit.heading + math.pi) % (2 * math.pi) - math.pi)
-            if d < math.radians(60) and (best is None or abs(hit.lateral) < abs(best.lateral)):
+            if d < EGO_LANE_HEADING and (best is None or abs(hit.lateral) < abs(best.lateral)):
                 best = hit
         return best
 
@@ -551,7 +621,7 @@ class World:
         info = self.town.lane_info
         lane, s = hit.lane, hit.s
         dist = self.town.table.length[lane] - s - 0.5 * self.ego.LENGTH
-        for _ in range(6):
+        for _ in range(STOP_SEARCH_LANES):
             li = info[lane]
             if li.ends_at is not None:
                 return (li.ends_at[0], li.ends_at[1], dist) if dist <= max_distance else None

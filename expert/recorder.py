@@ -34,6 +34,9 @@ __all__ = ["CollectConfig", "EpisodePlan", "collect", "plan_episodes", "record_e
 
 RECORD_EVERY = 5  # env steps per recorded frame (10 Hz / 5 = 2 Hz)
 N_WAYPOINTS = 4  # +0.5 ... +2.0 s
+ENV_HZ = 10.0  # PCSGUrban-v0's step rate
+SEED_STRIDE = 1_000_003  # episode k of a collection with seed n has reset seed n × stride + k
+NOISE_STREAM = 7  # the DART noise generator of an episode is seeded with (reset seed, this)
 
 
 @dataclass(frozen=True)
@@ -136,7 +139,7 @@ def plan_episodes(config: CollectConfig, count: int, start: int = 0) -> list[Epi
     out = []
     for k in range(start, start + count):
         route_id = ids[k % len(ids)]
-        seed = config.seed * 1_000_003 + k
+        seed = config.seed * SEED_STRIDE + k
         safe = re.sub(r"[^A-Za-z0-9_-]+", "-", route_id)
         out.append(EpisodePlan(k, f"e{k:06d}-{safe}-s{seed}", route_id, seed))
     return out
@@ -145,6 +148,67 @@ def plan_episodes(config: CollectConfig, count: int, start: int = 0) -> list[Epi
 def _ego_pose(world) -> np.ndarray:
     rx, ry = world.ego.rear_axle
     return np.array([rx, ry, world.ego.heading], dtype=np.float64)
+
+
+class _FrameRecorder:
+    """The action hook of one recorded episode (:func:`pcsg_bench.rollout.run_episode`).
+
+    Before every step it records the frame the expert saw (every ``RECORD_EVERY``-th step) with
+    the expert's clean control and hazard flags, then returns the control to execute: the clean
+    one plus DART noise when ``config.noise`` > 0.
+
+    Args:
+        config: The collection (noise, sensor preset).
+        expert: The expert driving the episode (its hazard flags are recorded).
+        seed: The episode's reset seed (seeds the noise).
+    """
+
+    def __init__(self, config: CollectConfig, expert, seed: int) -> None:
+        from pcsg_bench.envs.sensors.suite import SensorSuite
+
+        self.config = config
+        self.expert = expert
+        self.sensors = SensorSuite(config.sensors)
+        self.noise_rng = np.random.default_rng([seed, NOISE_STREAM])
+        self.frames: list[dict] = []
+        self.poses: list[np.ndarray] = []
+        self._step = 0
+
+    def on_action(self, env, obs: dict, clean: np.ndarray) -> np.ndarray:
+        """Record the frame if it is due; return the executed (noisy, clipped) control."""
+        if self._step % RECORD_EVERY == 0:
+            self._record(env.unwrapped, obs, clean)
+        self._step += 1
+        executed = clean.astype(np.float64)
+        if self.config.noise > 0:
+            executed[0] += self.noise_rng.normal(0.0, self.config.noise)
+            executed[1] += self.noise_rng.normal(0.0, self.config.noise)
+        return np.clip(executed, [-1, 0, 0], [1, 1, 1])
+
+    def _record(self, base, obs: dict, clean: np.ndarray) -> None:
+        frame = dict(obs)
+        frame.update(self.sensors.observe(base.world))
+        frame.update(self.sensors.labels(base.world, base.criteria))
+        frame["control"] = clean.astype(np.float32)
+        frame["hazards"] = self.expert.hazards.copy()
+        pose = _ego_pose(base.world)
+        frame["pose"] = pose.astype(np.float32)
+        self.frames.append(frame)
+        self.poses.append(pose)
+
+    def kept_frames(self) -> list[dict]:
+        """The frames with a complete future, each with its ``waypoints``."""
+        from pcsg_bench.envs.road.frame import world_to_ego
+
+        kept = []
+        for i in range(max(len(self.frames) - N_WAYPOINTS, 0)):
+            pose = self.poses[i]
+            future = np.array([p[:2] for p in self.poses[i + 1 : i + 1 + N_WAYPOINTS]])
+            self.frames[i]["waypoints"] = world_to_ego(
+                future, (pose[0], pose[1]), float(pose[2])
+            ).astype(np.float32)
+            kept.append(self.frames[i])
+        return kept
 
 
 def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, np.ndarray], dict]:
@@ -157,9 +221,8 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
 
     import pcsg_bench  # noqa: F401  (registers the env)
     from pcsg_bench.dataset import dataset_features, stack_frames
-    from pcsg_bench.envs.road.frame import world_to_ego
-    from pcsg_bench.envs.sensors.suite import SensorSuite
     from pcsg_bench.expert.autopilot import Expert
+    from pcsg_bench.rollout import run_episode
 
     env = gym.make(
         "PCSGUrban-v0",
@@ -168,50 +231,16 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
         vehicle_density=config.vehicle_density,
         pedestrian_density=config.pedestrian_density,
     )
-    base = env.unwrapped
-    sensors = SensorSuite(config.sensors)
-    obs, _ = env.reset(seed=plan.seed)
     expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
-    expert.bind(base)
-    expert.reset(base.route.public_info())
-    noise_rng = np.random.default_rng([plan.seed, 7])
-    steps: list[dict] = []
-    poses: list[np.ndarray] = []
-    k = 0
-    while True:
-        clean = expert.act(obs)
-        if k % RECORD_EVERY == 0:
-            frame = dict(obs)
-            frame.update(sensors.observe(base.world))
-            frame.update(sensors.labels(base.world, base.criteria))
-            frame["control"] = clean.astype(np.float32)
-            frame["hazards"] = expert.hazards.copy()
-            pose = _ego_pose(base.world)
-            frame["pose"] = pose.astype(np.float32)
-            steps.append(frame)
-            poses.append(pose)
-        executed = clean.astype(np.float64)
-        if config.noise > 0:
-            executed[0] += noise_rng.normal(0.0, config.noise)
-            executed[1] += noise_rng.normal(0.0, config.noise)
-        obs, _, terminated, truncated, _ = env.step(np.clip(executed, [-1, 0, 0], [1, 1, 1]))
-        k += 1
-        if terminated or truncated:
-            break
-    summary = base.criteria.summary()
-    env.close()
-    n = len(steps) - N_WAYPOINTS
-    kept = []
-    for i in range(max(n, 0)):
-        pose = poses[i]
-        future = np.array([p[:2] for p in poses[i + 1 : i + 1 + N_WAYPOINTS]])
-        steps[i]["waypoints"] = world_to_ego(future, (pose[0], pose[1]), float(pose[2])).astype(
-            np.float32
-        )
-        kept.append(steps[i])
-    frames = stack_frames(kept, dataset_features(config.sensors))
+    recorder = _FrameRecorder(config, expert, plan.seed)
+    try:
+        result = run_episode(env, expert, plan.seed, on_action=recorder.on_action, reraise=True)
+    finally:
+        env.close()
+    frames = stack_frames(recorder.kept_frames(), dataset_features(config.sensors))
+    summary = result.summary
     meta = {
-        "town": base.route.town,
+        "town": env.unwrapped.route.town,
         "route": plan.route_id,
         "seed": plan.seed,
         "index": plan.index,
@@ -222,7 +251,7 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
             k: int(v) for k, v in summary["infractions"].items() if k != "outside_route_lanes"
         },
         "outside_route_lanes_pct": summary["outside_route_lanes_pct"],
-        "steps": k,
+        "steps": result.steps,
     }
     return frames, meta
 
@@ -254,7 +283,6 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     from tqdm import tqdm
 
     from pcsg_bench.dataset import DatasetWriter
-    from pcsg_bench.dataset.storage import read_episode_record
     from pcsg_bench.expert.autopilot import EXPERT_VERSION
 
     out = Path(config.out)
@@ -266,37 +294,19 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
         out,
         env_id="PCSGUrban-v0",
         sensor_preset=config.sensors,
-        fps=10.0 / RECORD_EVERY,
+        fps=ENV_HZ / RECORD_EVERY,
         expert_version=EXPERT_VERSION,
         config=config.data_config(),
         drop_infractions=config.drop_infractions,
     )
     done = writer.completed_episodes()
-    frames_done = {}
-    for eid in done:
-        path = out / "episodes" / f"{eid}.npz"
-        if path.exists():
-            frames_done[eid] = int(read_episode_record(path)["meta"]["n_frames"])
-        else:
-            frames_done[eid] = 0  # dropped for infractions
+    frames_done = _frames_done(out, done)
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     pool = ctx.Pool(config.workers, initializer=_init_worker) if config.workers > 1 else None
     bar = tqdm(desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
     try:
         if config.episodes is not None:
-            plans = plan_episodes(config, config.episodes)
-            todo = [p for p in plans if p.episode_id not in done]
-            bar.total = len(plans)
-            bar.update(len(plans) - len(todo))
-            results = (
-                pool.imap_unordered(_worker, [(config, p) for p in todo])
-                if pool
-                else map(_worker, [(config, p) for p in todo])
-            )
-            for _index, eid, n in results:
-                frames_done[eid] = n
-                bar.update(1)
-                bar.set_postfix(frames=sum(frames_done.values()))
+            _collect_episodes(config, pool, done, frames_done, bar)
         else:
             _collect_frames(config, pool, done, frames_done, bar)
     finally:
@@ -307,6 +317,40 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     info = writer.finalize()
     writer.close()
     return info
+
+
+def _frames_done(out: Path, done: set[str]) -> dict[str, int]:
+    """Frames of every completed episode of a resumed collection (0 if it was dropped)."""
+    from pcsg_bench.dataset.storage import read_episode_record
+
+    frames_done = {}
+    for eid in done:
+        path = out / "episodes" / f"{eid}.npz"
+        if path.exists():
+            frames_done[eid] = int(read_episode_record(path)["meta"]["n_frames"])
+        else:
+            frames_done[eid] = 0  # dropped for infractions
+    return frames_done
+
+
+def _record(config: CollectConfig, pool, todo: list[EpisodePlan]):
+    """Record ``todo`` in the worker pool (or here): ``(index, episode id, frames)`` as they end."""
+    jobs = [(config, p) for p in todo]
+    return pool.imap_unordered(_worker, jobs) if pool else map(_worker, jobs)
+
+
+def _collect_episodes(
+    config: CollectConfig, pool, done: set[str], frames_done: dict[str, int], bar
+) -> None:
+    """Record the plan's first ``episodes`` episodes (those not ``done`` yet)."""
+    plans = plan_episodes(config, config.episodes)
+    todo = [p for p in plans if p.episode_id not in done]
+    bar.total = len(plans)
+    bar.update(len(plans) - len(todo))
+    for _index, eid, n in _record(config, pool, todo):
+        frames_done[eid] = n
+        bar.update(1)
+        bar.set_postfix(frames=sum(frames_done.values()))
 
 
 def _collect_frames(
@@ -325,12 +369,7 @@ def _collect_frames(
             if p.episode_id in done:
                 by_index[p.index] = frames_done[p.episode_id]
         todo = [p for p in plans if p.episode_id not in done]
-        results = (
-            pool.imap_unordered(_worker, [(config, p) for p in todo])
-            if pool
-            else map(_worker, [(config, p) for p in todo])
-        )
-        for index, eid, n in results:
+        for index, eid, n in _record(config, pool, todo):
             frames_done[eid] = n
             by_index[index] = n
             bar.update(1)
