@@ -18,7 +18,7 @@ import numpy as np
 
 from pcsg_bench.envs.road.frame import world_to_pixel
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
-from pcsg_bench.envs.road.town import ARM_DIRECTIONS, Town
+from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Town
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.road.routes import Route

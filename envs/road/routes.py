@@ -21,7 +21,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from pcsg_bench.envs.road.town import Town
+from pcsg_bench.envs.road.town_model import Town
 
 __all__ = [
     "LANE_CHANGE_LENGTH",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcsg_bench.envs.road.town import Town
+from pcsg_bench.envs.road.town_model import Town
 
 __all__ = ["GREEN", "PED_CLEARANCE_SPEED", "RED", "YELLOW", "SignalController"]
 

@@ -35,7 +35,7 @@ import numpy as np
 
 from pcsg_bench.envs.actors.base import ActorKind
 from pcsg_bench.envs.render import carriageway_polygons, marking_geometry, rect
-from pcsg_bench.envs.road.town import ARM_DIRECTIONS, Town
+from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Town
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
