@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import cv2
 import numpy as np
@@ -52,13 +53,16 @@ from pcsg_bench.envs.sensors.scene import (
     HEAD_WIDTH,
     LAMP_RADIUS,
     LAMP_SPACING,
+    MIN_ARM_LENGTH,
     NUM_BANDS,
     SEG_OTHER,
     STOP_PLATE_RADIUS,
     SceneFrame,
+    SignalFixture,
     SolidKind,
     Solids,
     StaticScene,
+    StopSignFixture,
     Surface,
     cast_footprints,
 )
@@ -69,6 +73,11 @@ _SHIFT = 4  # sub-pixel bits for cv2 drawing
 _SCALE = 1 << _SHIFT
 _SUN_AZIMUTH = math.radians(-50.0)  # the sun's direction in the world frame (south-east)
 _ROOF_SHADE = 1.08
+# Side shading: ambient + sun * max(0, cos(side normal - sun azimuth)); window glass likewise.
+_SHADE_AMBIENT = 0.62
+_SHADE_SUN = 0.38
+_GLASS_AMBIENT = 0.55
+_GLASS_SUN = 0.45
 _LAMP_ON = {RED: (255, 38, 30), YELLOW: (255, 200, 0), GREEN: (40, 235, 90)}
 _LAMP_OFF = (58, 56, 50)
 _HOUSING = (30, 32, 30)
@@ -77,6 +86,20 @@ _SIGN_RED = (200, 18, 22)
 _SIGN_WHITE = (238, 238, 238)
 _SIGN_BACK = (150, 150, 154)
 _BAR = ((-1, 1), (1, 1), (1, -1), (-1, -1))
+# Fixture geometry [m] (the head, lamp and plate sizes are in the scene module).
+_ARM_ABOVE_HEAD = 0.12  # mast arm's axis above the head's top
+_ARM_OVERHANG = 0.1  # mast arm beyond the head's centre and the pole's axis
+_LAMP_PROUD = 0.01  # lamp discs in front of the housing
+_SIGNAL_CULL_MARGIN = 1.5  # bounding sphere of a signal beyond half its mast arm
+_STOP_CULL_MARGIN = 0.2  # bounding sphere of a stop plate beyond its circumradius
+_SIGN_RED_RATIO = 0.86  # red octagon inside the white rim, relative to the plate
+_SIGN_RED_OFFSET = 0.005  # red octagon in front of the white plate
+_SIGN_BACK_OFFSET = -0.005  # grey back behind it
+_BAR_OFFSET = 0.01  # white bar in front of the plate
+_BAR_HALF_LENGTH = 0.5  # white bar half sizes, relative to the plate's circumradius
+_BAR_HALF_HEIGHT = 0.12
+_OCTAGON_ANGLES = math.pi / 8 + np.arange(8) * math.pi / 4
+_LAMP_SUB_RANK = 100  # lamps are drawn after their fixture's polygons
 
 
 @dataclass(frozen=True)
@@ -127,7 +150,141 @@ _FLOOR = 3.2
 _WINDOW_BOTTOM = 0.9
 _WINDOW_TOP = 2.3
 _WINDOW_COLUMN = 3.2
+_WINDOW_PHASE_START = 0.25  # a window spans this part of its column (the middle half)
+_WINDOW_PHASE_END = 0.75
+_WINDOW_BELOW_BAND_TOP = 0.3  # window tops stay this far below the facade band's top
 _WINDOW_GLASS = np.array((66, 82, 104), np.float64)
+
+
+@dataclass(frozen=True)
+class _Mount:
+    """The camera's position in the ego frame for one frame [m].
+
+    Attributes:
+        x: Ahead of the rear axle.
+        z: Above the ground.
+    """
+
+    x: float
+    z: float
+
+
+@dataclass(frozen=True)
+class _ColumnLayers:
+    """The nearest solids hit in every image column, near to far (arrays (W, K)).
+
+    Attributes:
+        solid: Index of each layer's solid in the culled solids.
+        depth: Forward depth where the column's ray enters the solid (inf: no hit) [m].
+        face: Side of the footprint the ray enters (see :class:`RayHits`).
+        focal: ``f / depth`` (0 where no hit) [px/m].
+        top: Image row of the solid's top (its roof's far edge when lower than the camera).
+        face_top: Image row of the top of the entered side.
+        visible_end: Row below which the solid is hidden (ground contact or a nearer solid).
+        top_min: Running minimum of ``top`` over this and the nearer layers.
+    """
+
+    solid: np.ndarray
+    depth: np.ndarray
+    face: np.ndarray
+    focal: np.ndarray
+    top: np.ndarray
+    face_top: np.ndarray
+    visible_end: np.ndarray
+    top_min: np.ndarray
+
+
+@dataclass(frozen=True)
+class _RowRuns:
+    """Integer image-row runs ``[start, end)`` per column and layer (arrays (W, K))."""
+
+    start: np.ndarray
+    end: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Occlusion:
+    """What the solids hide from the fixtures drawn after them (arrays (W, K), K may be 0).
+
+    Attributes:
+        depth: Entry depth of each column's layers, ascending [m].
+        top_min: Running minimum of the layers' top rows: a fixture farther than layer k shows
+            only above ``top_min[:, k]``.
+    """
+
+    depth: np.ndarray
+    top_min: np.ndarray
+
+
+@dataclass(frozen=True)
+class _PaintedSolids:
+    """The solids' part of a frame.
+
+    Attributes:
+        runs: (H, W) int32 palette index of the solid covering each pixel (0: none).
+        rgb: Packed RGBA of each solid palette entry (uint32).
+        classes: Segmentation class of each solid palette entry.
+        occlusion: Depths and top rows for masking the fixtures.
+    """
+
+    runs: np.ndarray
+    rgb: np.ndarray
+    classes: np.ndarray
+    occlusion: _Occlusion
+
+
+@dataclass(frozen=True)
+class _FixtureView:
+    """World → camera frame (forward, left, up; camera at the origin) for one frame."""
+
+    cos: float
+    sin: float
+    origin: tuple[float, float]
+    mount: _Mount
+
+    @classmethod
+    def of(cls, frame: SceneFrame, mount: _Mount) -> _FixtureView:
+        return cls(math.cos(frame.yaw), math.sin(frame.yaw), frame.origin, mount)
+
+    def points(self, p: np.ndarray) -> np.ndarray:
+        """World points (..., 3) in the camera frame."""
+        c, s = self.cos, self.sin
+        ox, oy = self.origin
+        dx, dy = p[..., 0] - ox, p[..., 1] - oy
+        return np.stack(
+            [dx * c + dy * s - self.mount.x, -dx * s + dy * c, p[..., 2] - self.mount.z], axis=-1
+        )
+
+    def vectors(self, v: np.ndarray) -> np.ndarray:
+        """World directions (n, 2) or (n, 3) rotated into the camera frame (z unchanged)."""
+        c, s = self.cos, self.sin
+        cols = [v[:, 0] * c + v[:, 1] * s, -v[:, 0] * s + v[:, 1] * c]
+        return np.stack(cols + [v[:, k] for k in range(2, v.shape[1])], axis=1)
+
+
+@dataclass(frozen=True)
+class _FixtureCull:
+    """The fixtures in view of one frame.
+
+    Attributes:
+        keep: (fixtures,) bool: in view.
+        rank: (fixtures,) drawing rank of the kept ones, far to near.
+        depth: (kept,) forward depth of each rank [m].
+    """
+
+    keep: np.ndarray
+    rank: np.ndarray
+    depth: np.ndarray
+
+
+class _DrawItem(NamedTuple):
+    """One polygon or lamp disc of a fixture, in the camera frame."""
+
+    fixture: int  # the fixture's drawing rank (far to near)
+    sub: int  # order within the fixture
+    kind: str  # "poly" or "disc"
+    geom: np.ndarray  # polygon vertices (8, 3) or disc centre (3,) [m]
+    color: tuple[int, int, int]
 
 
 @dataclass
@@ -241,6 +398,7 @@ class Camera:
         """
         W, H, r0 = self.width, self.height, self.r0
         xc, _, zc = self.mount(frame.rear_axle_offset)
+        mount = _Mount(xc, zc)
         ground = static.ground
 
         # 1. Sky and ground plane.
@@ -257,18 +415,17 @@ class Camera:
         # 2. Solids, exact per-column occlusion: their labels are >= SOLID_BASE, so one maximum
         # merges them over the ground and sky codes.
         solids = self._cull(local, xc)
-        runs, solid_rgb, solid_class, zs, tops = self._solids(solids, frame, xc, zc)
-        np.maximum(runs[r0:], codes, out=index[r0:])
-        index[:r0] = np.maximum(runs[:r0], self._sky)
+        painted = self._solids(solids, frame, mount)
+        np.maximum(painted.runs[r0:], codes, out=index[r0:])
+        index[:r0] = np.maximum(painted.runs[:r0], self._sky)
         static_rgb, static_class = self._static_palette(ground)
-        palette = np.concatenate([static_rgb, solid_rgb])
-        classes = np.concatenate([static_class, solid_class])
+        palette = np.concatenate([static_rgb, painted.rgb])
+        classes = np.concatenate([static_class, painted.classes])
         rgba = np.take(palette, index)
         rgb = cv2.cvtColor(rgba.view(np.uint8).reshape(H, W, 4), cv2.COLOR_RGBA2RGB)
 
         # 3. Fixtures, far to near, masked by nearer solids.
-        fixtures = np.zeros((H, W), bool)
-        self._fixtures(rgb, fixtures, frame, static, xc, zc, zs, tops)
+        fixtures = self._fixtures(rgb, frame, static, mount, painted.occlusion)
         return CameraFrame(rgb, index, classes, fixtures)
 
     def _ground_homography(self, frame: SceneFrame, xc: float) -> np.ndarray:
@@ -296,35 +453,40 @@ class Camera:
         )
         return local.take(np.flatnonzero(keep))
 
-    def _solids(self, solids: Solids, frame: SceneFrame, xc: float, zc: float):
+    # ------------------------------------------------------------------------ solids
+    def _solids(self, solids: Solids, frame: SceneFrame, mount: _Mount) -> _PaintedSolids:
         """Per-column runs of every visible solid side and roof, painted into a label image."""
-        cfg = self.config
         W, H = self.width, self.height
-        f, cy = self.f, self.cy
-        n = len(solids)
-        if n == 0:
-            empty = np.zeros((W, 0))
-            return (
+        layers = self._layers(solids, mount) if len(solids) else None
+        if layers is None:
+            return _PaintedSolids(
                 np.zeros((H, W), np.int32),
                 np.zeros(0, "<u4"),
                 np.zeros(0, np.uint8),
-                empty,
-                empty,
+                _Occlusion(np.zeros((W, 0)), np.zeros((W, 0))),
             )
+        diff, facade = self._paint_runs(solids, layers, mount)
+        self._windows(diff, solids, layers, facade, mount)
+        # Runs of one column are disjoint: the running sum is the label inside a run, else 0.
+        runs = np.cumsum(diff.reshape(H + 1, W)[:H], axis=0, dtype=np.int32)
+        solid_rgb, solid_class = self._palette(solids, frame)
+        return _PaintedSolids(
+            runs, solid_rgb, solid_class, _Occlusion(layers.depth, layers.top_min)
+        )
+
+    def _layers(self, solids: Solids, mount: _Mount) -> _ColumnLayers | None:
+        """The nearest solids of every column and their image rows (None: no column hits any)."""
+        cfg = self.config
+        W, f, cy = self.width, self.f, self.cy
+        xc, zc = mount.x, mount.z
+        n = len(solids)
         hits = cast_footprints((xc, 0.0), self._dirs, solids, cfg.max_range)
         t_in = np.maximum(hits.t_in, cfg.near)
         t_in[hits.t_out <= cfg.near] = np.inf
         # Only as many layers as the busiest column needs (usually a handful).
         K = int(min(np.isfinite(t_in).sum(axis=1).max(), cfg.max_layers))
         if K == 0:
-            empty = np.zeros((W, 0))
-            return (
-                np.zeros((H, W), np.int32),
-                np.zeros(0, "<u4"),
-                np.zeros(0, np.uint8),
-                empty,
-                empty,
-            )
+            return None
         if n > K:
             part = np.argpartition(t_in, K - 1, axis=1)[:, :K]
             zk = np.take_along_axis(t_in, part, axis=1)
@@ -351,17 +513,31 @@ class Camera:
         prev_min[:, 0] = np.inf
         prev_min[:, 1:] = run_min[:, :-1]
         vis_end = np.minimum(bottom, prev_min)
+        return _ColumnLayers(idx, zs, face, fz, top, face_top, vis_end, run_min)
+
+    def _paint_runs(
+        self, solids: Solids, layers: _ColumnLayers, mount: _Mount
+    ) -> tuple[np.ndarray, _RowRuns]:
+        """The signed run starts and ends of every roof and side band, and the facade band's rows.
+
+        Returns:
+            ``diff`` ((H + 1)·W int32: +label at a run's first row, -label after its last) and
+            the rows of every layer's facade band (band 2).
+        """
+        W, H = self.width, self.height
+        cy, zc = self.cy, mount.z
+        fz, idx = layers.focal, layers.solid
         # Integer rows: row r is covered when its centre r + 0.5 lies in [start, end). Rounding
         # is monotone, so the sub-run bounds can be combined after rounding.
         bz = solids.band_z[idx]  # (W, K, 3)
         bounds = np.stack(
             [
-                top,
-                face_top,
+                layers.top,
+                layers.face_top,
                 cy - (bz[..., 2] - zc) * fz,
                 cy - (bz[..., 1] - zc) * fz,
                 cy - (bz[..., 0] - zc) * fz,
-                vis_end,
+                layers.visible_end,
             ]
         )
         np.subtract(bounds, 0.5, out=bounds)
@@ -384,32 +560,37 @@ class Camera:
         )
         np.maximum(ends, starts, out=ends)
         base = SOLID_BASE + idx * _LABELS_PER_SOLID
-        fb = base + face * NUM_BANDS
+        fb = base + layers.face * NUM_BANDS
         labs = np.stack([base + _ROOF, fb + 3, fb + 2, fb + 1, fb]).astype(np.int32).ravel()
         cols = np.arange(W)[:, None]
         diff = np.zeros((H + 1) * W, np.int32)
         np.add.at(diff, (starts * W + cols).ravel(), labs)
         np.subtract.at(diff, (ends * W + cols).ravel(), labs)
-        self._windows(diff, solids, idx, zs, face, fz, starts[2], ends[2], xc, zc)
-        # Runs of one column are disjoint: the running sum is the label inside a run, else 0.
-        runs = np.cumsum(diff.reshape(H + 1, W)[:H], axis=0, dtype=np.int32)
-        solid_rgb, solid_class = self._palette(solids, frame)
-        return runs, solid_rgb, solid_class, zs, run_min
+        return diff, _RowRuns(starts[2], ends[2])
 
-    def _windows(self, diff, solids, idx, zs, face, fz, facade_start, facade_end, xc, zc) -> None:
+    def _windows(
+        self,
+        diff: np.ndarray,
+        solids: Solids,
+        layers: _ColumnLayers,
+        facade: _RowRuns,
+        mount: _Mount,
+    ) -> None:
         """Cut the window grid into the visible facade band of every building hit.
 
         Inside the facade band's run the running sum equals the facade label; adding
         ``glass - facade`` over a window's rows (clipped to that run) turns them into glass.
         """
         W, cy = self.width, self.cy
-        sel = (solids.kind[idx] == SolidKind.BUILDING) & (facade_start < facade_end)
+        xc, zc = mount.x, mount.z
+        idx = layers.solid
+        sel = (solids.kind[idx] == SolidKind.BUILDING) & (facade.start < facade.end)
         col, k = np.nonzero(sel)
         if len(col) == 0:
             return
         sid = idx[col, k]
-        t = zs[col, k]
-        fc = face[col, k]
+        t = layers.depth[col, k]
+        fc = layers.face[col, k]
         # Hit point in the building's frame -> position along the hit side from its corner.
         c, s = np.cos(solids.yaw[sid]), np.sin(solids.yaw[sid])
         ox, oy = xc - solids.x[sid], -solids.y[sid]
@@ -418,7 +599,7 @@ class Camera:
         hy = -ox * s + oy * c + t * (dy * c - dx * s)
         along = np.where(fc < 2, hy + solids.half_width[sid], hx + solids.half_length[sid])
         phase = np.mod(along, _WINDOW_COLUMN) / _WINDOW_COLUMN
-        in_column = (phase > 0.25) & (phase < 0.75)
+        in_column = (phase > _WINDOW_PHASE_START) & (phase < _WINDOW_PHASE_END)
         col, k, sid, fc, t = (
             col[in_column],
             k[in_column],
@@ -435,12 +616,14 @@ class Camera:
             return
         n = np.arange(floors)[None, :]
         z_bot = lo_z[:, None] + n * _FLOOR + _WINDOW_BOTTOM
-        z_top = np.minimum(z_bot + (_WINDOW_TOP - _WINDOW_BOTTOM), hi_z[:, None] - 0.3)
-        f_z = fz[col, k][:, None]
+        z_top = np.minimum(
+            z_bot + (_WINDOW_TOP - _WINDOW_BOTTOM), hi_z[:, None] - _WINDOW_BELOW_BAND_TOP
+        )
+        f_z = layers.focal[col, k][:, None]
         r_start = np.ceil(cy - (z_top - zc) * f_z - 0.5)
         r_end = np.ceil(cy - (z_bot - zc) * f_z - 0.5)
-        r_start = np.maximum(r_start, facade_start[col, k][:, None]).astype(np.intp)
-        r_end = np.minimum(r_end, facade_end[col, k][:, None]).astype(np.intp)
+        r_start = np.maximum(r_start, facade.start[col, k][:, None]).astype(np.intp)
+        r_end = np.minimum(r_end, facade.end[col, k][:, None]).astype(np.intp)
         ok = r_start < r_end
         base = SOLID_BASE + sid * _LABELS_PER_SOLID
         delta = ((base + _GLASS + fc) - (base + fc * NUM_BANDS + 2)).astype(np.int32)
@@ -455,41 +638,75 @@ class Camera:
         n = len(solids)
         yaw = solids.yaw + frame.yaw  # world yaw of each footprint
         normals = yaw[:, None] + np.array([0.0, math.pi, 0.5 * math.pi, -0.5 * math.pi])
-        shade = 0.62 + 0.38 * np.maximum(0.0, np.cos(normals - _SUN_AZIMUTH))  # (n, 4)
+        shade = _SHADE_AMBIENT + _SHADE_SUN * np.maximum(0.0, np.cos(normals - _SUN_AZIMUTH))
         sides = solids.band_rgb[:, None, :, :] * shade[:, :, None, None]  # (n, 4, B, 3)
         pal = np.empty((n, _LABELS_PER_SOLID, 3))
         pal[:, :_ROOF] = sides.reshape(n, 4 * NUM_BANDS, 3)
         pal[:, _ROOF] = solids.band_rgb[:, -1, :] * _ROOF_SHADE
-        pal[:, _GLASS:] = _WINDOW_GLASS[None, None, :] * (0.55 + 0.45 * shade[:, :, None])
+        pal[:, _GLASS:] = _WINDOW_GLASS[None, None, :] * (
+            _GLASS_AMBIENT + _GLASS_SUN * shade[:, :, None]
+        )
         solid_rgb = _pack(np.clip(pal.reshape(-1, 3), 0, 255).astype(np.uint8))
         solid_class = np.repeat(solids.seg, _LABELS_PER_SOLID)
         return solid_rgb, solid_class
 
     # ---------------------------------------------------------------------- fixtures
-    def _fixtures(self, rgb, mask, frame, static, xc, zc, zs, tops) -> None:
-        """Draw signal heads (with the lit lamp), mast arms and stop-sign plates.
+    def _fixtures(
+        self,
+        rgb: np.ndarray,
+        frame: SceneFrame,
+        static: StaticScene,
+        mount: _Mount,
+        occlusion: _Occlusion,
+    ) -> np.ndarray:
+        """Draw signal heads (with the lit lamp), mast arms and stop-sign plates into ``rgb``.
 
         Every fixture is drawn far to near into one label image; then each labelled pixel is
         kept only where no solid nearer than its fixture covers it (per-column running minimum
         of the solids' tops), which is exact for fixtures of one depth each.
+
+        Returns:
+            (H, W) bool: the pixels drawn by fixtures.
         """
+        mask = np.zeros((self.height, self.width), bool)
         mesh = self._meshes.get(id(static))
         if mesh is None or mesh.static is not static:
             mesh = _FixtureMesh(static)
             self._meshes = {id(static): mesh}
         if mesh.num_fixtures == 0:
-            return
+            return mask
+        view = _FixtureView.of(frame, mount)
+        cull = self._cull_fixtures(mesh, view)
+        if cull is None:
+            return mask
+        draw = self._fixture_polygons(mesh, view, cull) + self._lit_lamps(
+            mesh, view, cull, frame, static
+        )
+        if not draw:
+            return mask
+        draw.sort(key=lambda d: (d.fixture, d.sub))
+        labelled = self._rasterise(draw)
+        if labelled is None:
+            return mask
+        rows, cols, lab, colors, owner = labelled
+        fix = owner[lab]
+        # Rows left free by the solids nearer than each pixel's fixture.
+        zs, tops = occlusion.depth, occlusion.top_min
+        if zs.shape[1]:
+            j = (zs[cols] < cull.depth[fix][:, None]).sum(axis=1)
+            lim = np.where(j > 0, tops[cols, np.maximum(j - 1, 0)], np.inf)
+            vis = rows < np.ceil(np.minimum(lim, self.height + 1.0) - 0.5)
+        else:
+            vis = np.ones(len(rows), bool)
+        rows, cols = rows[vis], cols[vis]
+        rgb[rows, cols] = colors[lab[vis]]
+        mask[rows, cols] = True
+        return mask
+
+    def _cull_fixtures(self, mesh: _FixtureMesh, view: _FixtureView) -> _FixtureCull | None:
+        """The fixtures in view and their far-to-near drawing rank (None: none in view)."""
         cfg = self.config
-        W, H, f, cx, cy = self.width, self.height, self.f, self.cx, self.cy
-        c, s = math.cos(frame.yaw), math.sin(frame.yaw)
-        ox, oy = frame.origin
-
-        def to_cam(p: np.ndarray) -> np.ndarray:
-            """World (..., 3) -> camera frame (forward, left, up) with the camera at the origin."""
-            dx, dy = p[..., 0] - ox, p[..., 1] - oy
-            return np.stack([dx * c + dy * s - xc, -dx * s + dy * c, p[..., 2] - zc], axis=-1)
-
-        centre = to_cam(mesh.centre)
+        centre = view.points(mesh.centre)
         r = mesh.radius
         keep = (
             (centre[:, 0] + r > cfg.near)
@@ -498,51 +715,68 @@ class Camera:
         )
         kept = np.flatnonzero(keep)
         if len(kept) == 0:
-            return
-        depth = to_cam(mesh.depth_point[kept])[:, 0]
+            return None
+        depth = view.points(mesh.depth_point[kept])[:, 0]
         rank = np.empty(mesh.num_fixtures, np.intp)
         order = kept[np.argsort(-depth, kind="stable")]  # far to near
         rank[order] = np.arange(len(order))
         fix_depth = np.empty(len(order))
         fix_depth[rank[kept]] = depth
+        return _FixtureCull(keep, rank, fix_depth)
 
-        # Polygons of the kept fixtures, front-facing only, in drawing order.
-        sel = np.flatnonzero(keep[mesh.poly_owner])
-        verts = to_cam(mesh.poly_verts[sel])  # (P, 8, 3)
-        normal = mesh.poly_normal[sel]
-        nrm = np.stack(
-            [
-                normal[:, 0] * c + normal[:, 1] * s,
-                -normal[:, 0] * s + normal[:, 1] * c,
-                normal[:, 2],
-            ],
-            axis=1,
-        )
+    @staticmethod
+    def _fixture_polygons(
+        mesh: _FixtureMesh, view: _FixtureView, cull: _FixtureCull
+    ) -> list[_DrawItem]:
+        """The front-facing polygons of the kept fixtures (camera frame)."""
+        sel = np.flatnonzero(cull.keep[mesh.poly_owner])
+        verts = view.points(mesh.poly_verts[sel])  # (P, 8, 3)
+        nrm = view.vectors(mesh.poly_normal[sel])
         front = np.einsum("pj,pj->p", -verts.mean(axis=1), nrm) > 0
         sel, verts = sel[front], verts[front]
-        draw = [
-            (rank[mesh.poly_owner[i]], mesh.poly_rank[i], "poly", v, mesh.poly_color[i])
+        return [
+            _DrawItem(
+                cull.rank[mesh.poly_owner[i]], mesh.poly_rank[i], "poly", v, mesh.poly_color[i]
+            )
             for i, v in zip(sel, verts, strict=True)
         ]
-        # Lamps of the kept signals whose front faces the camera.
-        lsel = np.flatnonzero(keep[mesh.lamp_owner])
-        if len(lsel):
-            lc = to_cam(mesh.lamp_centre[lsel])
-            ln = mesh.lamp_normal[lsel]
-            lnc = np.stack([ln[:, 0] * c + ln[:, 1] * s, -ln[:, 0] * s + ln[:, 1] * c], axis=1)
-            facing = (-lc[:, 0] * lnc[:, 0] - lc[:, 1] * lnc[:, 1] > 0) & (lc[:, 0] > cfg.near)
-            states: dict[int, int] = {}
-            for i, p in zip(lsel[facing], lc[facing], strict=True):
-                sig = mesh.lamp_signal[i]
-                if sig not in states:
-                    fx = static.signals[sig]
-                    states[sig] = frame.world.signals.state(fx.junction, fx.arm, frame.time)
-                lamp = mesh.lamp_state[i]
-                color = _LAMP_ON[lamp] if states[sig] == lamp else _LAMP_OFF
-                draw.append((rank[mesh.lamp_owner[i]], 100, "disc", p, color))
-        if not draw:
-            return
-        draw.sort(key=lambda d: (d[0], d[1]))
+
+    def _lit_lamps(
+        self,
+        mesh: _FixtureMesh,
+        view: _FixtureView,
+        cull: _FixtureCull,
+        frame: SceneFrame,
+        static: StaticScene,
+    ) -> list[_DrawItem]:
+        """The lamps of the kept signals facing the camera, lit in the signal's current state."""
+        lsel = np.flatnonzero(cull.keep[mesh.lamp_owner])
+        if not len(lsel):
+            return []
+        lc = view.points(mesh.lamp_centre[lsel])
+        lnc = view.vectors(mesh.lamp_normal[lsel])
+        facing = (-lc[:, 0] * lnc[:, 0] - lc[:, 1] * lnc[:, 1] > 0) & (lc[:, 0] > self.config.near)
+        states: dict[int, int] = {}
+        out = []
+        for i, p in zip(lsel[facing], lc[facing], strict=True):
+            sig = mesh.lamp_signal[i]
+            if sig not in states:
+                fx = static.signals[sig]
+                states[sig] = frame.world.signals.state(fx.junction, fx.arm, frame.time)
+            lamp = mesh.lamp_state[i]
+            color = _LAMP_ON[lamp] if states[sig] == lamp else _LAMP_OFF
+            out.append(_DrawItem(cull.rank[mesh.lamp_owner[i]], _LAMP_SUB_RANK, "disc", p, color))
+        return out
+
+    def _rasterise(self, draw: list[_DrawItem]):
+        """Fill the sorted draw list into a label image (a code per drawn item).
+
+        Returns:
+            ``(rows, cols, labels, colors, owner)`` of the labelled pixels (``colors`` and
+            ``owner``, the fixture rank, indexed by label), or None when nothing is drawn.
+        """
+        cfg = self.config
+        W, H, f, cx, cy = self.width, self.height, self.f, self.cx, self.cy
         labels = np.zeros((H, W), np.uint16)
         colors = np.zeros((len(draw) + 1, 3), np.uint8)
         owner = np.zeros(len(draw) + 1, np.intp)
@@ -567,6 +801,7 @@ class Camera:
             code += 1
             colors[code] = color
             owner[code] = fix
+            # Far off-screen vertices are clipped so the fixed-point coordinates fit int32.
             fixed = np.round((np.clip(uv, -4 * W, 5 * W) - 0.5) * _SCALE).astype(np.int32)
             if kind == "poly":
                 cv2.fillConvexPoly(labels, fixed, code, cv2.LINE_8, _SHIFT)
@@ -584,152 +819,158 @@ class Camera:
             u1, v1 = max(u1, int(hi[0]) + 1), max(v1, int(hi[1]) + 1)
         u0, v0, u1, v1 = max(u0, 0), max(v0, 0), min(u1, W), min(v1, H)
         if code == 0 or u0 >= u1 or v0 >= v1:
-            return
+            return None
         rows, cols = np.nonzero(labels[v0:v1, u0:u1])
         if len(rows) == 0:
-            return
+            return None
         rows += v0
         cols += u0
-        lab = labels[rows, cols]
-        fix = owner[lab]
-        # Rows left free by the solids nearer than each pixel's fixture.
-        if zs.shape[1]:
-            j = (zs[cols] < fix_depth[fix][:, None]).sum(axis=1)
-            lim = np.where(j > 0, tops[cols, np.maximum(j - 1, 0)], np.inf)
-            vis = rows < np.ceil(np.minimum(lim, H + 1.0) - 0.5)
-        else:
-            vis = np.ones(len(rows), bool)
-        rows, cols = rows[vis], cols[vis]
-        rgb[rows, cols] = colors[lab[vis]]
-        mask[rows, cols] = True
+        return rows, cols, labels[rows, cols], colors, owner
 
 
 class _FixtureMesh:
-    """The polygons of a town's fixtures in the world frame, built once per static scene."""
+    """The polygons of a town's fixtures in the world frame, built once per static scene.
+
+    Attributes:
+        static: The static scene it was built from.
+        num_fixtures: Fixtures (signals, then stop signs); a fixture's polygons share its depth.
+        centre: (fixtures, 3) centre of each fixture's bounding sphere [m].
+        radius: (fixtures,) its radius [m].
+        depth_point: (fixtures, 3) the point whose depth orders the fixtures [m].
+        poly_verts: (P, 8, 3) polygon vertices (shorter polygons repeat their last vertex) [m].
+        poly_normal: (P, 3) outward unit normals.
+        poly_color: RGB of each polygon.
+        poly_owner: (P,) fixture of each polygon.
+        poly_rank: (P,) drawing order within its fixture.
+        lamp_centre: (L, 3) lamp centres [m].
+        lamp_normal: (L, 2) the direction each lamp faces.
+        lamp_owner: (L,) fixture of each lamp.
+        lamp_state: Signal state (RED, YELLOW, GREEN) each lamp shows when lit.
+        lamp_signal: Index in ``static.signals`` of each lamp's signal.
+    """
 
     def __init__(self, static: StaticScene) -> None:
         self.static = static
-        centre, radius, depth_point = [], [], []
-        verts, normals, colors, owners, ranks = [], [], [], [], []
-        lamp_c, lamp_n, lamp_owner, lamp_state, lamp_signal = [], [], [], [], []
-
-        def add_poly(owner: int, rank: int, poly: np.ndarray, normal, color) -> None:
-            pad = np.concatenate([poly, np.repeat(poly[-1:], 8 - len(poly), axis=0)])
-            verts.append(pad)
-            normals.append(np.asarray(normal, np.float64))
-            colors.append(color)
-            owners.append(owner)
-            ranks.append(rank)
-
-        def add_box(owner: int, rank: int, center, ax, ay, half, color) -> None:
-            a, b, hz = half
-            ex = np.array([ax[0], ax[1], 0.0]) * a
-            ey = np.array([ay[0], ay[1], 0.0]) * b
-            ez = np.array([0.0, 0.0, hz])
-            for n_vec, u_vec, v_vec in (
-                (ex, ey, ez),
-                (-ex, ey, ez),
-                (ey, ex, ez),
-                (-ey, ex, ez),
-                (ez, ex, ey),
-                (-ez, ex, ey),
-            ):
-                fc = center + n_vec
-                quad = np.array(
-                    [fc + u_vec + v_vec, fc - u_vec + v_vec, fc - u_vec - v_vec, fc + u_vec - v_vec]
-                )
-                unit = n_vec / np.linalg.norm(n_vec)
-                shade = (
-                    0.7
-                    + 0.3 * max(0.0, unit[2])
-                    + 0.15
-                    * math.cos(math.atan2(unit[1], unit[0]) - _SUN_AZIMUTH)
-                    * (1 - abs(unit[2]))
-                )
-                add_poly(owner, rank, quad, unit, tuple(min(255, int(ch * shade)) for ch in color))
-
+        self._centre, self._radius, self._depth_point = [], [], []
+        self._verts, self._normals, self._colors, self._owners, self._ranks = [], [], [], [], []
+        self._lamp_c, self._lamp_n, self._lamp_owner, self._lamp_state, self._lamp_signal = (
+            [],
+            [],
+            [],
+            [],
+            [],
+        )
         fid = 0
         for k, sig in enumerate(static.signals):
-            head = np.asarray(sig.head, np.float64)
-            pole = np.asarray(sig.pole, np.float64)
-            facing = np.asarray(sig.facing, np.float64)
-            side = np.array([-facing[1], facing[0]])
-            d = head[:2] - pole
-            length = float(np.hypot(*d))
-            centre.append(np.array([*(0.5 * (head[:2] + pole)), head[2]]))
-            radius.append(0.5 * length + 1.5)
-            depth_point.append(head)
-            if length > 0.05:
-                ax = d / length
-                mid = np.array([*(pole + 0.5 * d), head[2] + 0.5 * HEAD_HEIGHT + 0.12])
-                add_box(
-                    fid,
-                    0,
-                    mid,
-                    ax,
-                    np.array([-ax[1], ax[0]]),
-                    (0.5 * length + 0.1, 0.5 * ARM_THICKNESS, 0.5 * ARM_THICKNESS),
-                    _ARM,
-                )
-            add_box(
-                fid,
-                1,
-                head,
-                facing,
-                side,
-                (0.5 * HEAD_DEPTH, 0.5 * HEAD_WIDTH, 0.5 * HEAD_HEIGHT),
-                _HOUSING,
-            )
-            front = head + np.array([facing[0], facing[1], 0.0]) * (0.5 * HEAD_DEPTH + 0.01)
-            for state, dz in ((RED, LAMP_SPACING), (YELLOW, 0.0), (GREEN, -LAMP_SPACING)):
-                lamp_c.append(front + np.array([0.0, 0.0, dz]))
-                lamp_n.append(facing)
-                lamp_owner.append(fid)
-                lamp_state.append(state)
-                lamp_signal.append(k)
+            self._add_signal(fid, k, sig)
             fid += 1
-        ang = math.pi / 8 + np.arange(8) * math.pi / 4
         for sign in static.stop_signs:
-            center = np.asarray(sign.center, np.float64)
-            facing = np.array([sign.facing[0], sign.facing[1], 0.0])
-            side = np.array([-facing[1], facing[0], 0.0])
-            up = np.array([0.0, 0.0, 1.0])
-
-            def octagon(r: float, offset: float, center=center, facing=facing, side=side, up=up):
-                return (
-                    center[None, :]
-                    + facing[None, :] * offset
-                    + side[None, :] * (r * np.cos(ang))[:, None]
-                    + up[None, :] * (r * np.sin(ang))[:, None]
-                )
-
-            centre.append(center)
-            radius.append(STOP_PLATE_RADIUS + 0.2)
-            depth_point.append(center)
-            bx, bz = 0.5 * STOP_PLATE_RADIUS, 0.12 * STOP_PLATE_RADIUS
-            bar = np.array(
-                [center + facing * 0.01 + side * sx * bx + up * sz * bz for sx, sz in _BAR]
-            )
-            add_poly(fid, 0, octagon(STOP_PLATE_RADIUS, 0.0), facing, _SIGN_WHITE)
-            add_poly(fid, 1, octagon(0.86 * STOP_PLATE_RADIUS, 0.005), facing, _SIGN_RED)
-            # A white bar hints at the lettering.
-            add_poly(fid, 2, bar, facing, _SIGN_WHITE)
-            add_poly(fid, 0, octagon(STOP_PLATE_RADIUS, -0.005)[::-1], -facing, _SIGN_BACK)
+            self._add_stop_sign(fid, sign)
             fid += 1
         self.num_fixtures = fid
-        self.centre = np.asarray(centre, np.float64).reshape(-1, 3)
-        self.radius = np.asarray(radius, np.float64)
-        self.depth_point = np.asarray(depth_point, np.float64).reshape(-1, 3)
-        self.poly_verts = np.asarray(verts, np.float64).reshape(-1, 8, 3)
-        self.poly_normal = np.asarray(normals, np.float64).reshape(-1, 3)
-        self.poly_color = colors
-        self.poly_owner = np.asarray(owners, np.intp)
-        self.poly_rank = np.asarray(ranks, np.intp)
-        self.lamp_centre = np.asarray(lamp_c, np.float64).reshape(-1, 3)
-        self.lamp_normal = np.asarray(lamp_n, np.float64).reshape(-1, 2)
-        self.lamp_owner = np.asarray(lamp_owner, np.intp)
-        self.lamp_state = lamp_state
-        self.lamp_signal = lamp_signal
+        self.centre = np.asarray(self._centre, np.float64).reshape(-1, 3)
+        self.radius = np.asarray(self._radius, np.float64)
+        self.depth_point = np.asarray(self._depth_point, np.float64).reshape(-1, 3)
+        self.poly_verts = np.asarray(self._verts, np.float64).reshape(-1, 8, 3)
+        self.poly_normal = np.asarray(self._normals, np.float64).reshape(-1, 3)
+        self.poly_color = self._colors
+        self.poly_owner = np.asarray(self._owners, np.intp)
+        self.poly_rank = np.asarray(self._ranks, np.intp)
+        self.lamp_centre = np.asarray(self._lamp_c, np.float64).reshape(-1, 3)
+        self.lamp_normal = np.asarray(self._lamp_n, np.float64).reshape(-1, 2)
+        self.lamp_owner = np.asarray(self._lamp_owner, np.intp)
+        self.lamp_state = self._lamp_state
+        self.lamp_signal = self._lamp_signal
+
+    def _add_poly(self, owner: int, rank: int, poly: np.ndarray, normal, color) -> None:
+        pad = np.concatenate([poly, np.repeat(poly[-1:], 8 - len(poly), axis=0)])
+        self._verts.append(pad)
+        self._normals.append(np.asarray(normal, np.float64))
+        self._colors.append(color)
+        self._owners.append(owner)
+        self._ranks.append(rank)
+
+    def _add_box(self, owner: int, rank: int, center, ax, ay, half, color) -> None:
+        """The six faces of a box (half sizes ``half`` along ``ax``, ``ay`` and up), sun-shaded."""
+        a, b, hz = half
+        ex = np.array([ax[0], ax[1], 0.0]) * a
+        ey = np.array([ay[0], ay[1], 0.0]) * b
+        ez = np.array([0.0, 0.0, hz])
+        for n_vec, u_vec, v_vec in (
+            (ex, ey, ez),
+            (-ex, ey, ez),
+            (ey, ex, ez),
+            (-ey, ex, ez),
+            (ez, ex, ey),
+            (-ez, ex, ey),
+        ):
+            fc = center + n_vec
+            quad = np.array(
+                [fc + u_vec + v_vec, fc - u_vec + v_vec, fc - u_vec - v_vec, fc + u_vec - v_vec]
+            )
+            unit = n_vec / np.linalg.norm(n_vec)
+            shade = (
+                0.7
+                + 0.3 * max(0.0, unit[2])
+                + 0.15 * math.cos(math.atan2(unit[1], unit[0]) - _SUN_AZIMUTH) * (1 - abs(unit[2]))
+            )
+            self._add_poly(
+                owner, rank, quad, unit, tuple(min(255, int(ch * shade)) for ch in color)
+            )
+
+    def _add_signal(self, fid: int, k: int, sig: SignalFixture) -> None:
+        """A signal head (housing and three lamps) and its mast arm back to the pole."""
+        head = np.asarray(sig.head, np.float64)
+        pole = np.asarray(sig.pole, np.float64)
+        facing = np.asarray(sig.facing, np.float64)
+        side = np.array([-facing[1], facing[0]])
+        d = head[:2] - pole
+        length = float(np.hypot(*d))
+        self._centre.append(np.array([*(0.5 * (head[:2] + pole)), head[2]]))
+        self._radius.append(0.5 * length + _SIGNAL_CULL_MARGIN)
+        self._depth_point.append(head)
+        if length > MIN_ARM_LENGTH:
+            ax = d / length
+            mid = np.array([*(pole + 0.5 * d), head[2] + 0.5 * HEAD_HEIGHT + _ARM_ABOVE_HEAD])
+            half = (0.5 * length + _ARM_OVERHANG, 0.5 * ARM_THICKNESS, 0.5 * ARM_THICKNESS)
+            self._add_box(fid, 0, mid, ax, np.array([-ax[1], ax[0]]), half, _ARM)
+        half = (0.5 * HEAD_DEPTH, 0.5 * HEAD_WIDTH, 0.5 * HEAD_HEIGHT)
+        self._add_box(fid, 1, head, facing, side, half, _HOUSING)
+        front = head + np.array([facing[0], facing[1], 0.0]) * (0.5 * HEAD_DEPTH + _LAMP_PROUD)
+        for state, dz in ((RED, LAMP_SPACING), (YELLOW, 0.0), (GREEN, -LAMP_SPACING)):
+            self._lamp_c.append(front + np.array([0.0, 0.0, dz]))
+            self._lamp_n.append(facing)
+            self._lamp_owner.append(fid)
+            self._lamp_state.append(state)
+            self._lamp_signal.append(k)
+
+    def _add_stop_sign(self, fid: int, sign: StopSignFixture) -> None:
+        """A stop-sign plate: white rim, red octagon, a white bar for the lettering, grey back."""
+        center = np.asarray(sign.center, np.float64)
+        facing = np.array([sign.facing[0], sign.facing[1], 0.0])
+        side = np.array([-facing[1], facing[0], 0.0])
+        up = np.array([0.0, 0.0, 1.0])
+
+        def octagon(r: float, offset: float) -> np.ndarray:
+            return (
+                center[None, :]
+                + facing[None, :] * offset
+                + side[None, :] * (r * np.cos(_OCTAGON_ANGLES))[:, None]
+                + up[None, :] * (r * np.sin(_OCTAGON_ANGLES))[:, None]
+            )
+
+        self._centre.append(center)
+        self._radius.append(STOP_PLATE_RADIUS + _STOP_CULL_MARGIN)
+        self._depth_point.append(center)
+        bx, bz = _BAR_HALF_LENGTH * STOP_PLATE_RADIUS, _BAR_HALF_HEIGHT * STOP_PLATE_RADIUS
+        bar = np.array(
+            [center + facing * _BAR_OFFSET + side * sx * bx + up * sz * bz for sx, sz in _BAR]
+        )
+        R = STOP_PLATE_RADIUS
+        self._add_poly(fid, 0, octagon(R, 0.0), facing, _SIGN_WHITE)
+        self._add_poly(fid, 1, octagon(_SIGN_RED_RATIO * R, _SIGN_RED_OFFSET), facing, _SIGN_RED)
+        self._add_poly(fid, 2, bar, facing, _SIGN_WHITE)
+        self._add_poly(fid, 0, octagon(R, _SIGN_BACK_OFFSET)[::-1], -facing, _SIGN_BACK)
 
 
 def _pack(rgb: np.ndarray) -> np.ndarray:

@@ -31,6 +31,7 @@ from pcsg_bench.envs.sensors.scene import (
     ARM_THICKNESS,
     HEAD_DEPTH,
     HEAD_WIDTH,
+    MIN_ARM_LENGTH,
     SEG_OTHER,
     STOP_PLATE_RADIUS,
     SceneFrame,
@@ -167,7 +168,7 @@ def _fixture_footprints(frame: SceneFrame, static: StaticScene, ext: float) -> l
         out.append(_rect(head, facing, 0.5 * HEAD_DEPTH, 0.5 * HEAD_WIDTH))
         d = head - pole
         length = float(np.hypot(*d))
-        if length > 0.05:
+        if length > MIN_ARM_LENGTH:
             out.append(_rect(pole + 0.5 * d, d / length, 0.5 * length, 0.5 * ARM_THICKNESS))
     for k in np.flatnonzero(
         (static.stop_xy[:, 0] - ox) ** 2 + (static.stop_xy[:, 1] - oy) ** 2 < reach

@@ -41,6 +41,7 @@ if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
 
 __all__ = [
+    "MIN_ARM_LENGTH",
     "SEG_OBJECT",
     "SEG_OTHER",
     "SEG_ROAD",
@@ -505,6 +506,7 @@ HEAD_HEIGHT = 1.3
 LAMP_RADIUS = 0.16
 LAMP_SPACING = 0.4
 ARM_THICKNESS = 0.14
+MIN_ARM_LENGTH = 0.05  # shorter mast arms (a head right above its pole) are not drawn
 STOP_PLATE_RADIUS = 0.45  # circumradius of the octagon
 STOP_PLATE_Z = 2.05  # plate centre above the ground
 STOP_PLATE_OFFSET = 0.1  # plate in front of its post's axis (the post has a 0.06 m radius)

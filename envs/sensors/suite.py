@@ -11,6 +11,7 @@ gather the step's scene once (:func:`~pcsg_bench.envs.sensors.scene.gather_frame
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import cv2
@@ -64,6 +65,25 @@ def colorize_bev(bev: np.ndarray) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
+@dataclass(frozen=True)
+class _LastObservation:
+    """The last :meth:`SensorSuite.observe` pass, reused while the world is unchanged.
+
+    Attributes:
+        fingerprint: :meth:`SceneFrame.fingerprint` of the observed frame.
+        frame: The observed frame.
+        local: Every solid in the ego frame at that frame.
+        camera: The camera pass (image and segmentation buffers).
+        bev: The ``lidar_bev`` observation.
+    """
+
+    fingerprint: tuple
+    frame: SceneFrame
+    local: Solids
+    camera: CameraFrame
+    bev: np.ndarray
+
+
 class SensorSuite:
     """Camera + LiDAR of one sensor preset.
 
@@ -91,7 +111,7 @@ class SensorSuite:
         self.camera = Camera(p.rgb_width, p.rgb_height, p.fov_deg, camera)
         self.lidar = Lidar(lidar, p.bev_size, p.bev_px_per_m)
         self.ground_px_per_m = float(ground_px_per_m)
-        self._last: tuple | None = None  # (fingerprint, frame, local, camera frame, bev)
+        self._last: _LastObservation | None = None
 
     # ------------------------------------------------------------------ observations
     def observation_spaces(self) -> dict[str, spaces.Space]:
@@ -117,7 +137,7 @@ class SensorSuite:
         frame, static, local = self._scene(world)
         cam = self.camera.render(frame, static, local)
         bev = self.lidar.bev(frame, local)
-        self._last = (frame.fingerprint(), frame, local, cam, bev)
+        self._last = _LastObservation(frame.fingerprint(), frame, local, cam, bev)
         return {"rgb": cam.rgb, "lidar_bev": bev}
 
     def point_cloud(self, world: World) -> np.ndarray:
@@ -155,8 +175,8 @@ class SensorSuite:
         """The camera pass of the current frame, reused from :meth:`observe` when unchanged."""
         frame, static, local = self._scene(world)
         last = self._last
-        if last is not None and last[0] == frame.fingerprint():
-            return last[1], static, last[2], last[3]
+        if last is not None and last.fingerprint == frame.fingerprint():
+            return last.frame, static, last.local, last.camera
         cam = self.camera.render(frame, static, local)
         return frame, static, local, cam
 
@@ -168,8 +188,8 @@ class SensorSuite:
         """
         frame, _static, _local = self._scene(world)
         last = self._last
-        if last is not None and last[0] == frame.fingerprint():
-            rgb, bev = last[3].rgb, last[4]
+        if last is not None and last.fingerprint == frame.fingerprint():
+            rgb, bev = last.camera.rgb, last.bev
         else:
             obs = self.observe(world)
             rgb, bev = obs["rgb"], obs["lidar_bev"]
