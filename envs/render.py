@@ -48,6 +48,8 @@ COLORS = {
     "vehicle": (220, 120, 40),
     "cyclist": (220, 200, 40),
     "pedestrian": (60, 60, 240),
+    "pedestrian_down": (90, 90, 90),
+    "stop_sign": (0, 0, 180),
     "obstacle": (160, 160, 200),
     "parked": (140, 100, 60),
     RED: (40, 40, 230),
@@ -57,6 +59,23 @@ COLORS = {
 
 _SHIFT = 3  # sub-pixel bits for cv2 drawing
 _SCALE = 1 << _SHIFT
+
+# Marking geometry [m].
+DASH_LENGTH = 3.0  # dashed lines between lanes: dash, then gap
+DASH_GAP = 6.0
+ZEBRA_MARGIN = 0.3  # crosswalk stripes start this far inside the carriageway's edges
+ZEBRA_PITCH = 1.0  # stripe to stripe
+ZEBRA_STRIPE = 0.5  # stripe width
+# Map drawing [m].
+LANE_BAND_OVERLAP = 0.02  # lane bands are this much wider each side, so no seam shows
+ARM_RECT_OVERLAP = 0.05  # junction arm rectangles reach this far past the stop lines
+CENTER_LINE_WIDTH = 0.15
+LANE_MARKING_WIDTH = 0.12
+STOP_LINE_WIDTH = 0.4
+# Top-down view [m].
+STOP_LINE_VIEW_RADIUS = 50.0  # stop lines drawn around the ego
+STOP_LINE_VIEW_WIDTH = 0.5
+PEDESTRIAN_DOT_RADIUS = 0.4
 
 
 def _pts(points: np.ndarray, origin: tuple[float, float], ppm: float, height: int) -> np.ndarray:
@@ -85,12 +104,12 @@ def carriageway_polygons(town: Town) -> list[np.ndarray]:
     polys = []
     table = town.table
     for uid in range(len(town.lanes)):
-        polys.append(band(table.polyline(uid), 0.5 * table.width[uid] + 0.02))
+        polys.append(band(table.polyline(uid), 0.5 * table.width[uid] + LANE_BAND_OVERLAP))
     for j in town.junctions:
         cx, cy = j.center
         for name, arm in j.arms.items():
             u = ARM_DIRECTIONS[name]
-            along = j.r_stop + 0.05
+            along = j.r_stop + ARM_RECT_OVERLAP
             mid = (cx + u[0] * along / 2, cy + u[1] * along / 2)
             yaw = math.atan2(u[1], u[0])
             polys.append(rect(mid[0], mid[1], along / 2, arm.curb, yaw))
@@ -137,8 +156,9 @@ class MapRasterizer:
         self._fill(img, town.parking_strips, COLORS["parking"])
         self._fill(img, carriageway_polygons(town), COLORS["road"])
         self._draw_markings(img)
-        self._fill(img, [rect(*b[:5]) for b in town.buildings], COLORS["building"])
-        for px, py, r, _h in town.poles:
+        self._fill(img, [rect(*b) for b in town.buildings.footprints], COLORS["building"])
+        poles = town.poles
+        for px, py, r in zip(poles.x, poles.y, poles.radius, strict=True):
             c = self.to_px(np.array([[px, py]]))[0]
             cv2.circle(
                 img,
@@ -149,7 +169,7 @@ class MapRasterizer:
                 lineType=cv2.LINE_AA,
                 shift=_SHIFT,
             )
-        self._fill(img, [rect(*c) for c in town.parked_cars], COLORS["parked"])
+        self._fill(img, [rect(*c) for c in town.parked_cars.footprints], COLORS["parked"])
         return img
 
     def _line(self, img, points: np.ndarray, color, width_m: float) -> None:
@@ -161,11 +181,11 @@ class MapRasterizer:
     def _draw_markings(self, img: np.ndarray) -> None:
         m = marking_geometry(self.town)
         for line in m.center_lines:
-            self._line(img, line, COLORS["center"], 0.15)
+            self._line(img, line, COLORS["center"], CENTER_LINE_WIDTH)
         for dash in m.lane_dashes:
-            self._line(img, dash, COLORS["marking"], 0.12)
+            self._line(img, dash, COLORS["marking"], LANE_MARKING_WIDTH)
         for line in m.stop_lines:
-            self._line(img, line, COLORS["marking"], 0.4)
+            self._line(img, line, COLORS["marking"], STOP_LINE_WIDTH)
         self._fill(img, m.zebra, COLORS["marking"])
 
 
@@ -186,7 +206,9 @@ class MarkingGeometry:
     zebra: tuple[np.ndarray, ...]
 
 
-def _dashes(points: np.ndarray, dash: float = 3.0, gap: float = 6.0) -> list[np.ndarray]:
+def _dashes(
+    points: np.ndarray, dash: float = DASH_LENGTH, gap: float = DASH_GAP
+) -> list[np.ndarray]:
     """Cut a polyline into ``dash``-long pieces separated by ``gap`` [m]."""
     seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
     cum = np.concatenate([[0.0], np.cumsum(seg)])
@@ -222,9 +244,11 @@ def marking_geometry(town: Town) -> MarkingGeometry:
         length = float(np.linalg.norm(across))
         u = across / max(length, 1e-9)
         depth = poly[1] - poly[0]
-        for k in np.arange(0.3, length - 0.3, 1.0):
+        for k in np.arange(ZEBRA_MARGIN, length - ZEBRA_MARGIN, ZEBRA_PITCH):
             p = a + u * k
-            zebra.append(np.array([p, p + u * 0.5, p + u * 0.5 + depth, p + depth]))
+            zebra.append(
+                np.array([p, p + u * ZEBRA_STRIPE, p + u * ZEBRA_STRIPE + depth, p + depth])
+            )
     stops = [arm.stop_line for j in town.junctions for arm in j.arms.values()]
     return MarkingGeometry(
         center_lines=tuple(road.centerline for road in town.roads),
@@ -267,31 +291,51 @@ def render_topdown(
     M[0, 2] += w / 2 - cx
     M[1, 2] += h / 2 - cy
     img = cv2.warpAffine(m.image, M, (w, h), flags=cv2.INTER_LINEAR, borderValue=COLORS["ground"])
-
-    # World → view pixels (fixed point): map pixel transform then the affine above.
-    def view_px(points: np.ndarray) -> np.ndarray:
-        p = m.world_to_pixel(points)
-        q = p @ M[:, :2].T + M[:, 2]
-        return np.round(q * _SCALE).astype(np.int32)
-
+    view = _View(m, M)
     if route is not None:
         near = np.hypot(route.dense[:, 0] - ex, route.dense[:, 1] - ey) < max(h, w) / px_per_m
         if near.any():
             cv2.polylines(
-                img, [view_px(route.dense[near])], False, COLORS["route"], 2, cv2.LINE_AA, _SHIFT
+                img, [view.px(route.dense[near])], False, COLORS["route"], 2, cv2.LINE_AA, _SHIFT
             )
+    _draw_stop_lines(img, view, world, px_per_m)
+    _draw_actors(img, view, world, px_per_m)
+    return img
+
+
+@dataclass(frozen=True)
+class _View:
+    """World → view pixels (fixed point) of a top-down view: the map's pixel transform, then the
+    view's affine crop ``M`` (2, 3)."""
+
+    map: MapRasterizer
+    M: np.ndarray
+
+    def px(self, points: np.ndarray) -> np.ndarray:
+        p = self.map.world_to_pixel(points)
+        q = p @ self.M[:, :2].T + self.M[:, 2]
+        return np.round(q * _SCALE).astype(np.int32)
+
+
+def _draw_stop_lines(img: np.ndarray, view: _View, world: World, px_per_m: float) -> None:
+    """Stop lines near the ego in their signal's colour (stop signs dark red)."""
+    ego = world.ego
+    ex, ey = float(ego.position[0]), float(ego.position[1])
     t = world.time
-    for j, name, arm in world.nearby_arms(ex, ey, 50.0):
+    for j, name, arm in world.nearby_arms(ex, ey, STOP_LINE_VIEW_RADIUS):
         line = arm.stop_line
         if arm.signal_head is not None:
             color = COLORS[world.signals.state(j, name, t)]
         elif arm.stop_controlled:
-            color = (0, 0, 180)
+            color = COLORS["stop_sign"]
         else:
             continue
-        cv2.polylines(
-            img, [view_px(line)], False, color, max(2, int(0.5 * px_per_m)), cv2.LINE_AA, _SHIFT
-        )
+        thick = max(2, int(STOP_LINE_VIEW_WIDTH * px_per_m))
+        cv2.polylines(img, [view.px(line)], False, color, thick, cv2.LINE_AA, _SHIFT)
+
+
+def _draw_actors(img: np.ndarray, view: _View, world: World, px_per_m: float) -> None:
+    """Vehicles, cyclists and obstacles as rectangles, pedestrians as dots, the ego on top."""
     polys, colors = [], []
     for v in world.traffic.vehicles:
         polys.append(rect(v.position[0], v.position[1], v.half_length, 0.5 * v.WIDTH, v.heading))
@@ -302,27 +346,28 @@ def render_topdown(
         )
         colors.append(COLORS["obstacle"])
     for poly, color in zip(polys, colors, strict=True):
-        cv2.fillPoly(img, [view_px(poly)], color, cv2.LINE_AA, _SHIFT)
+        cv2.fillPoly(img, [view.px(poly)], color, cv2.LINE_AA, _SHIFT)
     for p in world.pedestrians.peds:
-        c = view_px(np.array([p.position]))[0]
-        color = (90, 90, 90) if p.down_until > 0 else COLORS["pedestrian"]
+        c = view.px(np.array([p.position]))[0]
+        color = COLORS["pedestrian_down"] if p.down_until > 0 else COLORS["pedestrian"]
         cv2.circle(
             img,
             (int(c[0]), int(c[1])),
-            int(0.4 * px_per_m * _SCALE),
+            int(PEDESTRIAN_DOT_RADIUS * px_per_m * _SCALE),
             color,
             -1,
             cv2.LINE_AA,
             _SHIFT,
         )
+    ego = world.ego
+    ex, ey = float(ego.position[0]), float(ego.position[1])
     cv2.fillPoly(
         img,
-        [view_px(rect(ex, ey, 0.5 * ego.LENGTH, 0.5 * ego.WIDTH, ego.heading))],
+        [view.px(rect(ex, ey, 0.5 * ego.LENGTH, 0.5 * ego.WIDTH, ego.heading))],
         COLORS["ego"],
         cv2.LINE_AA,
         _SHIFT,
     )
-    return img
 
 
 def render_debug(world: World, route: Route | None = None, sensors=None) -> np.ndarray:

@@ -56,6 +56,11 @@ NO_LIGHT = 3
 
 _SHIFT = 3
 _SCALE = 1 << _SHIFT
+# Fixtures are looked up within FIXTURE_REACH_FACTOR · window size + FIXTURE_REACH_MARGIN of the
+# ego (a generous bound on the window's farthest corner plus a mast arm) [m].
+FIXTURE_REACH_FACTOR = 1.5
+FIXTURE_REACH_MARGIN = 15.0
+STOP_PLATE_HALF_DEPTH = 0.05  # [m] a stop-sign plate seen from above
 
 
 def traffic_light_label(world: World, max_distance: float = LABEL_DISTANCE) -> int:
@@ -151,7 +156,7 @@ def _fixture_footprints(frame: SceneFrame, static: StaticScene, ext: float) -> l
     """Ego-frame footprints of signal heads, mast arms and stop-sign plates near the window."""
     out = []
     ox, oy = frame.origin
-    reach = (ext * 1.5 + 15.0) ** 2
+    reach = (ext * FIXTURE_REACH_FACTOR + FIXTURE_REACH_MARGIN) ** 2
     yaw = frame.yaw
     c, s = math.cos(yaw), math.sin(yaw)
 
@@ -175,5 +180,5 @@ def _fixture_footprints(frame: SceneFrame, static: StaticScene, ext: float) -> l
     ):
         sign = static.stop_signs[k]
         center = world_to_ego(np.array(sign.center[:2]), frame.origin, yaw)
-        out.append(_rect(center, rot(sign.facing), 0.05, STOP_PLATE_RADIUS))
+        out.append(_rect(center, rot(sign.facing), STOP_PLATE_HALF_DEPTH, STOP_PLATE_RADIUS))
     return out

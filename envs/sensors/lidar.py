@@ -43,6 +43,9 @@ from pcsg_bench.envs.sensors.scene import SceneFrame, Solids, cast_footprints
 
 __all__ = ["Lidar", "LidarConfig"]
 
+# [m] grid step of the points sampled over the BEV window to find the azimuths that can end in it.
+_WINDOW_SAMPLE_STEP = 0.05
+
 
 @dataclass(frozen=True)
 class LidarConfig:
@@ -93,6 +96,48 @@ class LidarConfig:
             raise ValueError("LidarConfig.max_per_cell and max_layers must be >= 1")
 
 
+@dataclass(frozen=True)
+class _ChannelRuns:
+    """Runs of consecutive channels hitting one solid, per azimuth (see :meth:`Lidar._runs`).
+
+    Attributes:
+        azimuth: (R,) azimuth index of each run.
+        layer: (R,) sorted layer (nearest solid first) of each run.
+        start: (R,) first channel of each run.
+        end: (R,) one past its last channel.
+        t_in: (A, K) horizontal distance where each azimuth's ray enters each layer [m].
+        height: (A, K) height of each layer's solid [m].
+    """
+
+    azimuth: np.ndarray
+    layer: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    t_in: np.ndarray
+    height: np.ndarray
+
+
+@dataclass(frozen=True)
+class _BevGeometry:
+    """What the BEV window fixes for one mount and ego size (cached per key).
+
+    Attributes:
+        azimuths: Azimuths whose rays can end inside the window [rad].
+        ground_bins: (A, C) BEV bin of each ray's ground return (the dump bin when outside).
+        ground_counts: Point count of every bin from the ground returns alone.
+        ground_hist: Those counts clipped and normalised (the image without solids).
+        exit_range: (A,) distance from the LiDAR to the window's edge along each azimuth [m].
+        ground_channels: (A,) channels whose ground return lies before the window's edge.
+    """
+
+    azimuths: np.ndarray
+    ground_bins: np.ndarray
+    ground_counts: np.ndarray
+    ground_hist: np.ndarray
+    exit_range: np.ndarray
+    ground_channels: np.ndarray
+
+
 class Lidar:
     """Ray-cast LiDAR with the TransFuser BEV pseudo-image (see the module docstring).
 
@@ -119,15 +164,15 @@ class Lidar:
         k = np.arange(n_az)
         az = k * (2.0 * math.pi / n_az)
         self.azimuths = np.where(az > math.pi, az - 2.0 * math.pi, az)
-        self._bev_cache: dict[tuple[float, float, float], dict] = {}
+        self._bev_cache: dict[tuple[float, float, float, float], _BevGeometry] = {}
 
     def mount(self, rear_axle_offset: float) -> tuple[float, float, float]:
         """LiDAR position in the ego frame (x, y, z) [m] for a rear-axle offset."""
         return (rear_axle_offset + self.config.forward_offset, 0.0, self.config.height)
 
     # ------------------------------------------------------------------ ray casting
-    def _runs(self, solids: Solids, xl: float, az: np.ndarray):
-        """Visible channel runs per azimuth: (a, k, start, end) and the sorted hit arrays."""
+    def _runs(self, solids: Solids, xl: float, az: np.ndarray) -> _ChannelRuns:
+        """Visible channel runs per azimuth and the sorted hit arrays."""
         cfg = self.config
         hl = cfg.height
         n = len(solids)
@@ -158,7 +203,7 @@ class Lidar:
         start = np.maximum(c_lo, prev)
         ok = start < c_hi
         a_idx, k_idx = np.nonzero(ok)
-        return a_idx, k_idx, start[ok], c_hi[ok], tin, h
+        return _ChannelRuns(a_idx, k_idx, start[ok], c_hi[ok], tin, h)
 
     def _solid_points(self, a, c, k, tin, h):
         """Range and height of the solid returns of rays (a, c) hitting sorted slot k."""
@@ -201,9 +246,9 @@ class Lidar:
         d = np.broadcast_to(self._ground_range()[None, :], (A, C)).copy()
         z = np.zeros((A, C))
         if len(solids):
-            a_idx, k_idx, start, end, tin, h = self._runs(solids, xl, az)
-            a, c, k = self._expand(a_idx, k_idx, start, end)
-            ds, zs = self._solid_points(a, c, k, tin, h)
+            runs = self._runs(solids, xl, az)
+            a, c, k = self._expand(runs.azimuth, runs.layer, runs.start, runs.end)
+            ds, zs = self._solid_points(a, c, k, runs.t_in, runs.height)
             d[a, c] = ds
             z[a, c] = zs
         a, c = np.nonzero(d <= self.config.range)
@@ -235,7 +280,7 @@ class Lidar:
         xl, _, _ = self.mount(frame.rear_axle_offset)
         ego = frame.world.ego
         geo = self._bev_geometry(xl, 0.5 * ego.LENGTH, 0.5 * ego.WIDTH, frame.rear_axle_offset)
-        az = geo["azimuths"]
+        az = geo.azimuths
         ext, half = self.extent, 0.5 * self.extent
         R = local.radius
         keep = (local.x + R > 0.0) & (local.x - R < ext) & (np.abs(local.y) - R < half)
@@ -247,16 +292,18 @@ class Lidar:
             counts = np.bincount(self._bins(xl, az[a], d, z), minlength=n_cells + 1)[:n_cells]
             hist = np.minimum(counts, cfg.max_per_cell).astype(np.float32)
             return (hist / float(cfg.max_per_cell)).reshape(2, n, n)
-        hist = geo["ground_hist"].copy()
+        hist = geo.ground_hist.copy()
         if len(solids):
-            counts = geo["ground_counts"].copy()
+            counts = geo.ground_counts.copy()
             idx, weights = self._blocked_changes(geo, solids, xl, az)
             if len(idx):
                 np.add.at(counts, idx, weights)
                 hist[idx] = np.minimum(counts[idx], cfg.max_per_cell) / float(cfg.max_per_cell)
         return hist[:n_cells].reshape(2, n, n)
 
-    def _blocked_changes(self, geo: dict, solids: Solids, xl: float, az: np.ndarray):
+    def _blocked_changes(
+        self, geo: _BevGeometry, solids: Solids, xl: float, az: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Histogram bins and count changes caused by the solids (blocked rays, new returns).
 
         A run of channels hitting a solid's side lands in one cell (same horizontal range), so
@@ -267,14 +314,16 @@ class Lidar:
         hl = cfg.height
         n = self.bev_size
         n_cells = 2 * n * n
-        a_idx, k_idx, start, end, tin, h = self._runs(solids, xl, az)
+        runs = self._runs(solids, xl, az)
+        a_idx, k_idx, start, end = runs.azimuth, runs.layer, runs.start, runs.end
+        tin, h = runs.t_in, runs.height
         # Blocked rays lose the ground return they had inside the window.
-        lost_end = np.minimum(end, geo["ground_channels"][a_idx])
+        lost_end = np.minimum(end, geo.ground_channels[a_idx])
         la, lc, _ = self._expand(a_idx, k_idx, start, lost_end)
-        lost = geo["ground_bins"][la, lc]
+        lost = geo.ground_bins[la, lc]
         # Returns on solids entering inside the window.
         t = tin[a_idx, k_idx]
-        keep = t < geo["exit_range"][a_idx]
+        keep = t < geo.exit_range[a_idx]
         a_r, k_r, s_r, e_r, t_r = a_idx[keep], k_idx[keep], start[keep], end[keep], t[keep]
         h_r = h[a_r, k_r]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -313,7 +362,9 @@ class Lidar:
         )
         return np.where(inside, flat, 2 * n * n)
 
-    def _bev_geometry(self, xl: float, half_length: float, half_width: float, rear: float) -> dict:
+    def _bev_geometry(
+        self, xl: float, half_length: float, half_width: float, rear: float
+    ) -> _BevGeometry:
         """Azimuths that can end in the window and the fixed ground histogram (cached)."""
         key = (xl, half_length, half_width, rear)
         geo = self._bev_cache.get(key)
@@ -321,7 +372,7 @@ class Lidar:
             return geo
         # A ray can end in the window only outside the ego's own footprint: the widest such
         # azimuth bounds the cast (points beside the ego's rear half need rear azimuths).
-        step = 0.05
+        step = _WINDOW_SAMPLE_STEP
         gx, gy = np.meshgrid(
             np.arange(0.0, self.extent, step),
             np.arange(-0.5 * self.extent, 0.5 * self.extent, step),
@@ -347,13 +398,6 @@ class Lidar:
             ty = np.where(sa != 0, 0.5 * self.extent / np.abs(sa), np.inf)
         exit_range = np.minimum(tx, ty)
         ground_channels = np.searchsorted(self._ground_range(), exit_range, side="left")
-        geo = {
-            "azimuths": az,
-            "ground_bins": bins,
-            "ground_counts": counts,
-            "ground_hist": hist,
-            "exit_range": exit_range,
-            "ground_channels": ground_channels,
-        }
+        geo = _BevGeometry(az, bins, counts, hist, exit_range, ground_channels)
         self._bev_cache[key] = geo
         return geo

@@ -28,14 +28,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import cv2
 import numpy as np
 
 from pcsg_bench.envs.actors.base import ActorKind
 from pcsg_bench.envs.render import carriageway_polygons, marking_geometry, rect
-from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Town
+from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Buildings, Poles, Town
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
@@ -50,6 +50,7 @@ __all__ = [
     "SceneFrame",
     "SignalFixture",
     "SolidKind",
+    "SolidRow",
     "Solids",
     "StaticScene",
     "StopSignFixture",
@@ -115,6 +116,10 @@ _SURFACE_STYLE = {
 
 _SHIFT = 3  # sub-pixel bits for cv2 drawing
 _SCALE = 1 << _SHIFT
+# Marking widths on the ground map [m].
+_CENTER_LINE_WIDTH = 0.2
+_LANE_MARKING_WIDTH = 0.15
+_STOP_LINE_WIDTH = 0.4
 
 # Facade colours (RGB) of buildings, car paints and clothes, chosen per solid from its id.
 _FACADES = np.array(
@@ -166,6 +171,38 @@ _SKIN = (222, 182, 150)
 _TROUSERS = (48, 50, 72)
 _BIKE = (44, 44, 48)
 _POLE = (72, 72, 78)
+
+# Solid sizes of the static layout and the actors [m].
+PARKED_CAR_HEIGHT = 1.5
+TALL_VEHICLE_HEIGHT = 2.0  # vans and trucks (at least this tall) get a taller body band
+BUILDING_PLINTH = 0.4  # top of a building's plinth band
+BUILDING_GROUND_FLOOR = 3.5  # top of the ground-floor band
+CORNICE = 0.6  # the cornice band below a building's roof
+CYCLIST_BANDS = (0.75, 1.45)  # tops of the bike and shirt bands (the head reaches the height)
+PEDESTRIAN_BANDS = (0.08, 0.85, 1.5)  # tops of the shoes, trousers and shirt bands
+DOWN_HALF_WIDTH = 0.25  # a knocked-down pedestrian lying on the ground
+DOWN_HEIGHT = 0.35
+CAR_LIKE_WORDS = ("car", "van", "truck", "vehicle")  # obstacle labels drawn as a car
+# Identities of static solids: a base per kind plus the prop's index.
+BUILDING_IDENT = 1_000_000
+POLE_IDENT = 2_000_000
+PARKED_IDENT = 3_000_000
+
+
+class SolidRow(NamedTuple):
+    """One solid, as gathered before :meth:`Solids.from_rows` stacks them (see :class:`Solids`)."""
+
+    x: float
+    y: float
+    yaw: float
+    half_length: float
+    half_width: float
+    height: float
+    kind: int
+    seg: int
+    band_z: tuple[float, float, float]
+    band_rgb: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    ident: int
 
 
 @dataclass
@@ -222,8 +259,8 @@ class Solids:
         )
 
     @staticmethod
-    def from_rows(rows: list[tuple]) -> Solids:
-        """Build from rows ``(x, y, yaw, hl, hw, h, kind, seg, band_z (3,), band_rgb (4, 3), ident)``."""
+    def from_rows(rows: list[SolidRow]) -> Solids:
+        """Stack rows (an empty list gives no solids)."""
         if not rows:
             return Solids.empty()
         cols = list(zip(*rows, strict=True))
@@ -449,15 +486,16 @@ class GroundMap:
         self._fill(img, carriageway_polygons(town), Surface.ROAD)
         m = marking_geometry(town)
         for line in m.center_lines:
-            self._line(img, line, Surface.CENTER_LINE, 0.2)
+            self._line(img, line, Surface.CENTER_LINE, _CENTER_LINE_WIDTH)
         for dash in m.lane_dashes:
-            self._line(img, dash, Surface.LANE_MARKING, 0.15)
+            self._line(img, dash, Surface.LANE_MARKING, _LANE_MARKING_WIDTH)
         self._fill(img, m.zebra, Surface.CROSSWALK)
         for line in m.stop_lines:
-            self._line(img, line, Surface.STOP_LINE, 0.4)
-        self._fill(img, [rect(*b[:5]) for b in town.buildings], Surface.BUILDING)
-        self._fill(img, [rect(*c) for c in town.parked_cars], Surface.PARKED_CAR)
-        for px, py, r, _h in town.poles:
+            self._line(img, line, Surface.STOP_LINE, _STOP_LINE_WIDTH)
+        self._fill(img, [rect(*b) for b in town.buildings.footprints], Surface.BUILDING)
+        self._fill(img, [rect(*c) for c in town.parked_cars.footprints], Surface.PARKED_CAR)
+        poles = town.poles
+        for px, py, r in zip(poles.x, poles.y, poles.radius, strict=True):
             self._fill(img, [rect(px, py, r, r, 0.0)], Surface.POLE)
         return img
 
@@ -526,44 +564,13 @@ class StaticScene:
     def __init__(self, town: Town, ground_px_per_m: float = 8.0) -> None:
         self.town = town
         self.ground = GroundMap(town, ground_px_per_m)
-        rows = []
-        for k, (cx, cy, hl, hw, yaw, h) in enumerate(town.buildings):
-            facade = _FACADES[k % len(_FACADES)]
-            rows.append(
-                (
-                    cx,
-                    cy,
-                    yaw,
-                    hl,
-                    hw,
-                    h,
-                    SolidKind.BUILDING,
-                    SEG_OTHER,
-                    (0.4, 3.5, h - 0.6),
-                    (facade * 0.5, facade * 0.72, facade, np.minimum(facade * 1.15, 255)),
-                    1_000_000 + k,
-                )
-            )
-        pole = np.asarray(_POLE, np.float64)
-        for k, (px, py, r, h) in enumerate(town.poles):
-            rows.append(
-                (
-                    px,
-                    py,
-                    0.0,
-                    r,
-                    r,
-                    h,
-                    SolidKind.POLE,
-                    SEG_OTHER,
-                    (0.0, 0.0, 0.0),
-                    (pole,) * 4,
-                    2_000_000 + k,
-                )
-            )
-        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
-            rows.append(_car_row(cx, cy, yaw, hl, hw, 1.5, SolidKind.PARKED_CAR, 3_000_000 + k))
-        self.solids = Solids.from_rows(rows)
+        parked = [
+            _car_row(cx, cy, yaw, hl, hw, PARKED_CAR_HEIGHT, SolidKind.PARKED_CAR, PARKED_IDENT + k)
+            for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars.rows)
+        ]
+        self.solids = Solids.concat(
+            [_building_solids(town.buildings), _pole_solids(town.poles), Solids.from_rows(parked)]
+        )
         self.signals: list[SignalFixture] = []
         self.stop_signs: list[StopSignFixture] = []
         for j in town.junctions:
@@ -581,6 +588,47 @@ class StaticScene:
         self.stop_xy = np.array([s.center[:2] for s in self.stop_signs], np.float64).reshape(-1, 2)
 
 
+def _building_solids(b: Buildings) -> Solids:
+    """Buildings: plinth, ground floor, facade (with windows, see the camera), cornice."""
+    n = len(b)
+    facade = _FACADES[np.arange(n) % len(_FACADES)]
+    bands = [np.full(n, BUILDING_PLINTH), np.full(n, BUILDING_GROUND_FLOOR), b.height - CORNICE]
+    return Solids(
+        np.array(b.cx, np.float64),
+        np.array(b.cy, np.float64),
+        np.array(b.yaw, np.float64),
+        np.array(b.half_length, np.float64),
+        np.array(b.half_width, np.float64),
+        np.array(b.height, np.float64),
+        np.full(n, SolidKind.BUILDING, np.int8),
+        np.full(n, SEG_OTHER, np.uint8),
+        np.stack(bands, axis=1).reshape(-1, NUM_BANDS - 1),
+        np.stack(
+            [facade * 0.5, facade * 0.72, facade, np.minimum(facade * 1.15, 255)], axis=1
+        ).reshape(-1, NUM_BANDS, 3),
+        BUILDING_IDENT + np.arange(n, dtype=np.int64),
+    )
+
+
+def _pole_solids(p: Poles) -> Solids:
+    """Poles: square prisms as wide as the pole, one colour."""
+    n = len(p)
+    r = np.array(p.radius, np.float64)
+    return Solids(
+        np.array(p.x, np.float64),
+        np.array(p.y, np.float64),
+        np.zeros(n),
+        r,
+        r.copy(),
+        np.array(p.height, np.float64),
+        np.full(n, SolidKind.POLE, np.int8),
+        np.full(n, SEG_OTHER, np.uint8),
+        np.zeros((n, NUM_BANDS - 1)),
+        np.broadcast_to(np.asarray(_POLE, np.float64), (n, NUM_BANDS, 3)).copy(),
+        POLE_IDENT + np.arange(n, dtype=np.int64),
+    )
+
+
 @lru_cache(maxsize=4)
 def get_static_scene(town: Town, ground_px_per_m: float = 8.0) -> StaticScene:
     """The (per-process cached) static scene of a town.
@@ -592,109 +640,104 @@ def get_static_scene(town: Town, ground_px_per_m: float = 8.0) -> StaticScene:
 
 
 # --------------------------------------------------------------------------- dynamics
-def _car_row(x, y, yaw, hl, hw, h, kind, ident) -> tuple:
+def _car_row(x, y, yaw, hl, hw, h, kind, ident) -> SolidRow:
     paint = _PAINTS[int(ident) % len(_PAINTS)]
     # Cars: tyres, body, windows, roof edge; vans and trucks have a taller body.
-    bands = (0.32, 0.55 * h, 0.9 * h) if h < 2.0 else (0.4, 0.46 * h, 0.73 * h)
+    if h < TALL_VEHICLE_HEIGHT:
+        bands = (0.32, 0.55 * h, 0.9 * h)
+    else:
+        bands = (0.4, 0.46 * h, 0.73 * h)
     glass = np.asarray(_GLASS, float)
-    return (
-        x,
-        y,
-        yaw,
-        hl,
-        hw,
-        h,
-        kind,
-        SEG_OBJECT,
-        bands,
-        (np.asarray(_TYRES, float), paint, glass, paint),
-        ident,
+    tyres = np.asarray(_TYRES, float)
+    return SolidRow(
+        x, y, yaw, hl, hw, h, kind, SEG_OBJECT, bands, (tyres, paint, glass, paint), ident
     )
 
 
-def _actor_rows(world: World) -> list[tuple]:
-    rows = []
-    skin = np.asarray(_SKIN, float)
-    for v in world.traffic.vehicles:
-        x, y = float(v.position[0]), float(v.position[1])
-        hl, hw = 0.5 * v.LENGTH, 0.5 * v.WIDTH
-        if v.kind == ActorKind.CYCLIST:
-            shirt = _CLOTHES[v.actor_id % len(_CLOTHES)]
-            rows.append(
-                (
-                    x,
-                    y,
-                    v.heading,
-                    hl,
-                    hw,
-                    v.height,
-                    SolidKind.CYCLIST,
-                    SEG_OBJECT,
-                    (0.75, 1.45, v.height),
-                    (np.asarray(_BIKE, float), shirt, skin, skin),
-                    v.actor_id,
-                )
-            )
-        else:
-            rows.append(_car_row(x, y, v.heading, hl, hw, v.height, SolidKind.CAR, v.actor_id))
-    for p in world.pedestrians.peds:
-        x, y = float(p.position[0]), float(p.position[1])
-        shirt = _CLOTHES[p.actor_id % len(_CLOTHES)]
-        if p.down_until > 0:
-            # Knocked down: lying on the ground along its heading.
-            rows.append(
-                (
-                    x,
-                    y,
-                    p.heading,
-                    0.5 * p.HEIGHT,
-                    0.25,
-                    0.35,
-                    SolidKind.PEDESTRIAN_DOWN,
-                    SEG_OBJECT,
-                    (0.0, 0.0, 0.0),
-                    (shirt,) * 4,
-                    p.actor_id,
-                )
-            )
-        else:
-            rows.append(
-                (
-                    x,
-                    y,
-                    p.heading,
-                    0.5 * p.LENGTH,
-                    0.5 * p.WIDTH,
-                    p.height,
-                    SolidKind.PEDESTRIAN,
-                    SEG_OBJECT,
-                    (0.08, 0.85, 1.5),
-                    (np.asarray(_SHOES, float), np.asarray(_TROUSERS, float), shirt, skin),
-                    p.actor_id,
-                )
-            )
-    for ob in world.obstacles:
-        x, y = float(ob.position[0]), float(ob.position[1])
-        hl, hw, h = 0.5 * ob.LENGTH, 0.5 * ob.WIDTH, ob.height
-        label = getattr(ob, "label", "")
-        if any(word in label for word in ("car", "van", "truck", "vehicle")):
-            row = _car_row(x, y, ob.heading, hl, hw, h, SolidKind.OBSTACLE, ob.actor_id)
-        else:
-            row = (
-                x,
-                y,
-                ob.heading,
-                hl,
-                hw,
-                h,
-                SolidKind.OBSTACLE,
-                SEG_OBJECT,
-                (h / 4, h / 2, 3 * h / 4),
-                _obstacle_colors(label),
-                ob.actor_id,
-            )
-        rows.append(row)
+def _actor_rows(world: World) -> list[SolidRow]:
+    """Solid rows of every vehicle, cyclist, pedestrian and obstacle (world frame)."""
+    rows = [_vehicle_row(v) for v in world.traffic.vehicles]
+    rows += [_pedestrian_row(p) for p in world.pedestrians.peds]
+    rows += [_obstacle_row(ob) for ob in world.obstacles]
     return rows
+
+
+def _vehicle_row(v) -> SolidRow:
+    """A car, van or truck (its paint from its id), or a cyclist (bike, shirt, skin)."""
+    x, y = float(v.position[0]), float(v.position[1])
+    hl, hw = 0.5 * v.LENGTH, 0.5 * v.WIDTH
+    if v.kind != ActorKind.CYCLIST:
+        return _car_row(x, y, v.heading, hl, hw, v.height, SolidKind.CAR, v.actor_id)
+    shirt = _CLOTHES[v.actor_id % len(_CLOTHES)]
+    skin = np.asarray(_SKIN, float)
+    bands = (*CYCLIST_BANDS, v.height)
+    colors = (np.asarray(_BIKE, float), shirt, skin, skin)
+    return SolidRow(
+        x, y, v.heading, hl, hw, v.height, SolidKind.CYCLIST, SEG_OBJECT, bands, colors, v.actor_id
+    )
+
+
+def _pedestrian_row(p) -> SolidRow:
+    """A standing pedestrian (shoes, trousers, shirt, head), or one lying knocked down."""
+    x, y = float(p.position[0]), float(p.position[1])
+    shirt = _CLOTHES[p.actor_id % len(_CLOTHES)]
+    if p.down_until > 0:
+        # Knocked down: lying on the ground along its heading.
+        return SolidRow(
+            x,
+            y,
+            p.heading,
+            0.5 * p.HEIGHT,
+            DOWN_HALF_WIDTH,
+            DOWN_HEIGHT,
+            SolidKind.PEDESTRIAN_DOWN,
+            SEG_OBJECT,
+            (0.0, 0.0, 0.0),
+            (shirt,) * 4,
+            p.actor_id,
+        )
+    colors = (
+        np.asarray(_SHOES, float),
+        np.asarray(_TROUSERS, float),
+        shirt,
+        np.asarray(_SKIN, float),
+    )
+    return SolidRow(
+        x,
+        y,
+        p.heading,
+        0.5 * p.LENGTH,
+        0.5 * p.WIDTH,
+        p.height,
+        SolidKind.PEDESTRIAN,
+        SEG_OBJECT,
+        PEDESTRIAN_BANDS,
+        colors,
+        p.actor_id,
+    )
+
+
+def _obstacle_row(ob) -> SolidRow:
+    """A static obstacle: a car-like one (by its label) painted as a car, else striped bands."""
+    x, y = float(ob.position[0]), float(ob.position[1])
+    hl, hw, h = 0.5 * ob.LENGTH, 0.5 * ob.WIDTH, ob.height
+    label = getattr(ob, "label", "")
+    if any(word in label for word in CAR_LIKE_WORDS):
+        return _car_row(x, y, ob.heading, hl, hw, h, SolidKind.OBSTACLE, ob.actor_id)
+    bands = (h / 4, h / 2, 3 * h / 4)
+    return SolidRow(
+        x,
+        y,
+        ob.heading,
+        hl,
+        hw,
+        h,
+        SolidKind.OBSTACLE,
+        SEG_OBJECT,
+        bands,
+        _obstacle_colors(label),
+        ob.actor_id,
+    )
 
 
 def _obstacle_colors(label: str) -> tuple[np.ndarray, ...]:
