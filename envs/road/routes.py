@@ -35,6 +35,30 @@ __all__ = [
 
 LANE_CHANGE_LENGTH = 20.0  # [m] distance over which a route changes lane
 SPARSE_DISTANCE = 50.0  # [m] maximum spacing of sparse goals (LB1.0)
+# Lane changes before a turn [m]: on the longest piece of the approach, starting at least
+# LANE_CHANGE_MIN_START into it and ending LANE_CHANGE_BEFORE_STOP before its end (or halfway);
+# a piece needs LANE_CHANGE_LENGTH + LANE_CHANGE_MIN_SLACK of room.
+LANE_CHANGE_MIN_START = 5.0
+LANE_CHANGE_BEFORE_STOP = 25.0
+LANE_CHANGE_MIN_SLACK = 10.0
+LANE_CHANGE_END_MARGIN = 1.0  # the blend into the target lane ends this far before its end
+ROUTE_END_BEFORE_ROAD_END = 15.0  # [m] a route ends at least this far before its last lane's end
+MIN_FINAL_SPAN = 1.0  # [m] shortest stretch a route drives on its last lane
+# Dense path [m].
+FINE_STEP = 0.25  # lane sampling step before resampling
+DENSE_SPACING = 1.0  # spacing of the dense route points
+DENSE_END_TOLERANCE = 0.05  # the end is added as a point when farther than this from the last
+# Random routes.
+RANDOM_ROUTE_ATTEMPTS = 200  # starts drawn before giving up
+RANDOM_ROUTE_MAX_JUNCTIONS = 60  # junction draws per start
+RANDOM_START_MIN_ROAD = 40.0  # [m] shorter start roads are redrawn
+RANDOM_START_MIN_S = 5.0  # [m] the start is drawn in [min_s, max(min_s_hi, road - margin)]
+RANDOM_START_MIN_S_HI = 6.0
+RANDOM_START_END_MARGIN = 30.0
+RANDOM_END_S = 30.0  # [m] end_s of a random route that reaches min_length on its start road
+RANDOM_MIN_END_S = 10.0  # [m] shortest end_s when trimming a route to max_length
+RANDOM_LANE_CHANGE_ROAD = 80  # [m] a turn from another lane needs this much road before it
+RANDOM_LENGTH_SLACK = (0.9, 1.1)  # accepted length: [min_length, max_length] times these
 
 
 class RouteOption(IntEnum):
@@ -323,39 +347,14 @@ def _lane_sequence(
                 f"route {spec.route_id!r}: no {movement} turn at junction {k + 1} of the route in {town.name}"
             )
         conn = cands[0]
-        chain = _chain_after(town, lane)
         need = info[conn].lane_pos
         if info[lane].lane_pos != need:
-            # Change lane on the longest piece left, at least 25 m before the stop line.
-            target_chain = town.roads[info[lane].road].lanes[info[lane].direction][need]
-            idx = max(
-                range(len(chain)),
-                key=lambda i: town.table.length[chain[i]] - (start_s if i == 0 else 0.0),
-            )
-            for i in range(idx):
-                lanes.append(chain[i])
-                spans.append((start_s if i == 0 else 0.0, town.table.length[chain[i]]))
-            here = chain[idx]
-            s0 = start_s if idx == 0 else 0.0
-            room = town.table.length[here] - s0
-            if room < LANE_CHANGE_LENGTH + 10.0:
+            if not _change_lane_before(town, lane, start_s, need, lanes, spans):
                 raise ValueError(
                     f"route {spec.route_id!r}: no room to change lane before junction {k + 1}"
                 )
-            s_change = s0 + max(
-                5.0, min(room - LANE_CHANGE_LENGTH - 25.0, room / 2.0 - LANE_CHANGE_LENGTH / 2)
-            )
-            lanes.append(here)
-            spans.append((s0, s_change))
-            other = target_chain[info[here].piece]
-            lanes.append(other)
-            spans.append((s_change, town.table.length[other]))
-            rest = target_chain[target_chain.index(other) + 1 :]
-            for uid in rest:
-                lanes.append(uid)
-                spans.append((0.0, town.table.length[uid]))
         else:
-            for i, uid in enumerate(chain):
+            for i, uid in enumerate(_chain_after(town, lane)):
                 lanes.append(uid)
                 spans.append((start_s if i == 0 else 0.0, town.table.length[uid]))
         j, arm = info[conn].junction, info[conn].from_arm
@@ -364,22 +363,78 @@ def _lane_sequence(
         spans.append((0.0, town.table.length[conn]))
         lane = info[conn].successors[0]
         start_s = 0.0
-    # Final stretch: ``end_s`` metres into the last road (capped before its end).
-    remaining = spec.end_s
+    _final_stretch(town, lane, start_s, spec.end_s, lanes, spans)
+    return lanes, spans, junctions
+
+
+def _change_lane_before(
+    town: Town,
+    lane: int,
+    start_s: float,
+    need: int,
+    lanes: list[int],
+    spans: list[tuple[float, float]],
+) -> bool:
+    """Append the road from ``lane`` (at ``start_s``) to the next junction, changing to lane
+    position ``need`` on the longest piece left, at least ``LANE_CHANGE_BEFORE_STOP`` before its
+    end.
+
+    Returns:
+        False when that piece is too short to change lane on.
+    """
+    info = town.lane_info
+    length = town.table.length
+    chain = _chain_after(town, lane)
+    target_chain = town.roads[info[lane].road].lanes[info[lane].direction][need]
+    idx = max(range(len(chain)), key=lambda i: length[chain[i]] - (start_s if i == 0 else 0.0))
+    for i in range(idx):
+        lanes.append(chain[i])
+        spans.append((start_s if i == 0 else 0.0, length[chain[i]]))
+    here = chain[idx]
+    s0 = start_s if idx == 0 else 0.0
+    room = length[here] - s0
+    if room < LANE_CHANGE_LENGTH + LANE_CHANGE_MIN_SLACK:
+        return False
+    s_change = s0 + max(
+        LANE_CHANGE_MIN_START,
+        min(
+            room - LANE_CHANGE_LENGTH - LANE_CHANGE_BEFORE_STOP, room / 2.0 - LANE_CHANGE_LENGTH / 2
+        ),
+    )
+    lanes.append(here)
+    spans.append((s0, s_change))
+    other = target_chain[info[here].piece]
+    lanes.append(other)
+    spans.append((s_change, length[other]))
+    for uid in target_chain[target_chain.index(other) + 1 :]:
+        lanes.append(uid)
+        spans.append((0.0, length[uid]))
+    return True
+
+
+def _final_stretch(
+    town: Town,
+    lane: int,
+    start_s: float,
+    end_s: float,
+    lanes: list[int],
+    spans: list[tuple[float, float]],
+) -> None:
+    """Append ``end_s`` metres of the road from ``lane`` on (capped before the road's end)."""
+    remaining = end_s
     chain = _chain_after(town, lane)
     for i, uid in enumerate(chain):
         s0 = start_s if i == 0 else 0.0
         length = town.table.length[uid]
         last = i == len(chain) - 1
-        cap = length - 15.0 if last else length
+        cap = length - ROUTE_END_BEFORE_ROAD_END if last else length
         if s0 + remaining <= cap or last:
             lanes.append(uid)
-            spans.append((s0, max(s0 + 1.0, min(s0 + remaining, cap))))
+            spans.append((s0, max(s0 + MIN_FINAL_SPAN, min(s0 + remaining, cap))))
             break
         lanes.append(uid)
         spans.append((s0, length))
         remaining -= length - s0
-    return lanes, spans, junctions
 
 
 def downsample_route(
@@ -414,7 +469,7 @@ def _densify(
         is_change = nxt is not None and nxt in (info[uid].left, info[uid].right)
         if is_change:
             # Points of this lane up to the change, then a blend into the parallel lane.
-            s = np.arange(s0, s1, 0.25)
+            s = np.arange(s0, s1, FINE_STEP)
             px, py, _ = table.poses(np.full(len(s), uid), s)
             xs.append(px), ys.append(py)
             (
@@ -422,8 +477,8 @@ def _densify(
                 lane_ids.append(np.full(len(s), uid)),
             )
             n1 = s1 / table.length[uid] * table.length[nxt]
-            L = min(LANE_CHANGE_LENGTH, table.length[nxt] - n1 - 1.0)
-            t = np.arange(0.0, L, 0.25)
+            L = min(LANE_CHANGE_LENGTH, table.length[nxt] - n1 - LANE_CHANGE_END_MARGIN)
+            t = np.arange(0.0, L, FINE_STEP)
             w = t / L
             w = w * w * (3 - 2 * w)  # smoothstep
             ax, ay, _ = table.poses(np.full(len(t), uid), s1 + t)
@@ -436,7 +491,7 @@ def _densify(
             spans[k + 1] = (n1 + L, spans[k + 1][1])
             k += 1
             continue
-        s = np.arange(s0, s1, 0.25)
+        s = np.arange(s0, s1, FINE_STEP)
         if k == len(lanes) - 1:
             s = np.append(s, s1)
         px, py, _ = table.poses(np.full(len(s), uid), s)
@@ -456,8 +511,8 @@ def _densify(
     pts, opt, lid = pts[keep], opt[keep], lid[keep]
     cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
     # Resample at 1 m along the fine polyline.
-    s_out = np.arange(0.0, cum[-1], 1.0)
-    s_out = np.append(s_out, cum[-1]) if cum[-1] - s_out[-1] > 0.05 else s_out
+    s_out = np.arange(0.0, cum[-1], DENSE_SPACING)
+    s_out = np.append(s_out, cum[-1]) if cum[-1] - s_out[-1] > DENSE_END_TOLERANCE else s_out
     dx = np.interp(s_out, cum, pts[:, 0])
     dy = np.interp(s_out, cum, pts[:, 1])
     idx = np.clip(np.searchsorted(cum, s_out, side="right") - 1, 0, len(cum) - 1)
@@ -498,6 +553,59 @@ def build_route(town: Town, spec: RouteSpec) -> Route:
     )
 
 
+def _random_turns(
+    town: Town, spec: RouteSpec, rng: np.random.Generator, lane: int, length: float
+) -> tuple[str, float, float]:
+    """Draw a movement at each junction from the end of ``lane`` until ``min_length`` is reached.
+
+    Args:
+        town: The town.
+        spec: The seeded spec (``min_length``, ``max_length``).
+        rng: The route generator.
+        lane: The start road's last lane.
+        length: Route length up to the end of ``lane`` [m].
+
+    Returns:
+        The turn letters, ``end_s`` (trimmed towards ``max_length``) and the route's length [m].
+    """
+    info = town.lane_info
+    turns = ""
+    end_s = RANDOM_END_S
+    for _junction in range(RANDOM_ROUTE_MAX_JUNCTIONS):
+        if length >= spec.min_length:
+            break
+        end = info[lane].ends_at
+        moves = sorted(
+            {
+                info[c].movement
+                for c in town.junctions[end[0]].connectors
+                if info[c].from_arm == end[1]
+            }
+        )
+        move = moves[int(rng.integers(len(moves)))]
+        letter = {"left": "L", "right": "R", "straight": "S"}[move]
+        conns = _connector(town, lane, move)
+        # A turn from another lane needs room to change lanes on the road before it.
+        if (
+            info[conns[0]].lane_pos != info[lane].lane_pos
+            and sum(town.table.length[u] for u in _chain_after(town, lane))
+            < RANDOM_LANE_CHANGE_ROAD
+        ):
+            continue
+        turns += letter
+        exit_lane = info[conns[0]].successors[0]
+        nxt_chain = _chain_after(town, exit_lane)
+        length += town.table.length[conns[0]] + sum(town.table.length[u] for u in nxt_chain)
+        lane = nxt_chain[-1]
+        if length >= spec.min_length:
+            over = length - spec.max_length
+            exit_len = sum(town.table.length[u] for u in nxt_chain)
+            end_max = exit_len - ROUTE_END_BEFORE_ROAD_END
+            end_s = float(np.clip(end_max - max(over, 0.0), RANDOM_MIN_END_S, end_max))
+            length -= exit_len - end_s
+    return turns, end_s, length
+
+
 def random_route_spec(town: Town, spec: RouteSpec) -> RouteSpec:
     """Turn a seeded spec into an explicit one: a random start and random turns.
 
@@ -505,52 +613,24 @@ def random_route_spec(town: Town, spec: RouteSpec) -> RouteSpec:
     offers), until the route length falls in ``[min_length, max_length]``.
     """
     rng = np.random.default_rng(spec.seed)
-    info = town.lane_info
-    for _attempt in range(200):
+    for _attempt in range(RANDOM_ROUTE_ATTEMPTS):
         road = int(rng.integers(len(town.roads)))
         r = town.roads[road]
         direction = int(rng.integers(2))
         pos = int(rng.integers(r.n_lanes))
         chain = r.lanes[direction][pos]
         road_len = sum(town.table.length[u] for u in chain)
-        if road_len < 40.0:
+        if road_len < RANDOM_START_MIN_ROAD:
             continue
-        s = float(rng.uniform(5.0, max(6.0, road_len - 30.0)))
-        length = road_len - s
-        lane = chain[-1]
-        turns = ""
-        end_s = 30.0
-        for _junction in range(60):
-            if length >= spec.min_length:
-                break
-            end = info[lane].ends_at
-            moves = sorted(
-                {
-                    info[c].movement
-                    for c in town.junctions[end[0]].connectors
-                    if info[c].from_arm == end[1]
-                }
+        s = float(
+            rng.uniform(
+                RANDOM_START_MIN_S,
+                max(RANDOM_START_MIN_S_HI, road_len - RANDOM_START_END_MARGIN),
             )
-            move = moves[int(rng.integers(len(moves)))]
-            letter = {"left": "L", "right": "R", "straight": "S"}[move]
-            conns = _connector(town, lane, move)
-            # A turn from another lane needs room to change lanes on the road before it.
-            if (
-                info[conns[0]].lane_pos != info[lane].lane_pos
-                and sum(town.table.length[u] for u in _chain_after(town, lane)) < 80
-            ):
-                continue
-            turns += letter
-            exit_lane = info[conns[0]].successors[0]
-            nxt_chain = _chain_after(town, exit_lane)
-            length += town.table.length[conns[0]] + sum(town.table.length[u] for u in nxt_chain)
-            lane = nxt_chain[-1]
-            if length >= spec.min_length:
-                over = length - spec.max_length
-                exit_len = sum(town.table.length[u] for u in nxt_chain)
-                end_s = float(np.clip(exit_len - 15.0 - max(over, 0.0), 10.0, exit_len - 15.0))
-                length -= exit_len - end_s
-        if not turns or not spec.min_length * 0.9 <= length <= spec.max_length * 1.1:
+        )
+        turns, end_s, length = _random_turns(town, spec, rng, chain[-1], road_len - s)
+        lo, hi = RANDOM_LENGTH_SLACK
+        if not turns or not spec.min_length * lo <= length <= spec.max_length * hi:
             continue
         explicit = RouteSpec(
             route_id=spec.route_id,
