@@ -22,6 +22,10 @@ from pcsg_bench.envs.road.frame import wrap_angle
 
 __all__ = ["LaneHit", "LaneTable", "TurnLane"]
 
+# [m] locate() keeps lanes whose nearest sample is within max_lateral + this: the nearest sample
+# can lie up to half a sample step along the lane, farther than the lateral offset.
+_LOCATE_SEARCH_MARGIN = 1.0
+
 
 class TurnLane(AbstractLane):
     """A lane made of an optional straight stub, a circular arc and an optional straight stub.
@@ -340,7 +344,7 @@ class LaneTable:
         d2 = dx * dx + dy * dy
         gmin = np.minimum.reduceat(d2, starts)
         hits: list[LaneHit] = []
-        limit = (max_lateral + 1.0) ** 2
+        limit = (max_lateral + _LOCATE_SEARCH_MARGIN) ** 2
         ends = np.append(starts[1:], len(idx))
         for g in np.flatnonzero(gmin <= limit):
             a, b = starts[g], ends[g]

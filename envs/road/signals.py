@@ -15,10 +15,11 @@ import numpy as np
 
 from pcsg_bench.envs.road.town_model import Town
 
-__all__ = ["GREEN", "PED_CLEARANCE_SPEED", "RED", "YELLOW", "SignalController"]
+__all__ = ["GREEN", "MIN_WALK", "PED_CLEARANCE_SPEED", "RED", "YELLOW", "SignalController"]
 
 RED, YELLOW, GREEN = 0, 1, 2
 PED_CLEARANCE_SPEED = 1.0  # [m/s] slow walking speed used to end the walk phase in time
+MIN_WALK = 5.0  # [s] shortest walk phase (the whole green when that is shorter)
 
 
 class SignalController:
@@ -49,7 +50,7 @@ class SignalController:
                         continue
                     cw = town.crosswalks[arm.crosswalk]
                     clearance = cw.length / PED_CLEARANCE_SPEED
-                    end = t + max(green - clearance, min(green, 5.0))
+                    end = t + max(green - clearance, min(green, MIN_WALK))
                     self._walk.setdefault(cw.id, []).append((t, end))
                 t += green + j.yellow + j.all_red
             self._plan[j.id] = plan

@@ -277,6 +277,16 @@ class _FixtureCull:
     depth: np.ndarray
 
 
+class _FixturePixels(NamedTuple):
+    """The pixels a fixture draw list labelled (arrays (N,) unless noted)."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    labels: np.ndarray  # the draw code of each pixel
+    colors: np.ndarray  # (codes, 3) uint8 RGB of each draw code
+    owner: np.ndarray  # (codes,) fixture rank of each draw code
+
+
 class _DrawItem(NamedTuple):
     """One polygon or lamp disc of a fixture, in the camera frame."""
 
@@ -685,11 +695,11 @@ class Camera:
         if not draw:
             return mask
         draw.sort(key=lambda d: (d.fixture, d.sub))
-        labelled = self._rasterise(draw)
-        if labelled is None:
+        pixels = self._rasterise(draw)
+        if pixels is None:
             return mask
-        rows, cols, lab, colors, owner = labelled
-        fix = owner[lab]
+        rows, cols, lab = pixels.rows, pixels.cols, pixels.labels
+        fix = pixels.owner[lab]
         # Rows left free by the solids nearer than each pixel's fixture.
         zs, tops = occlusion.depth, occlusion.top_min
         if zs.shape[1]:
@@ -699,7 +709,7 @@ class Camera:
         else:
             vis = np.ones(len(rows), bool)
         rows, cols = rows[vis], cols[vis]
-        rgb[rows, cols] = colors[lab[vis]]
+        rgb[rows, cols] = pixels.colors[lab[vis]]
         mask[rows, cols] = True
         return mask
 
@@ -768,12 +778,11 @@ class Camera:
             out.append(_DrawItem(cull.rank[mesh.lamp_owner[i]], _LAMP_SUB_RANK, "disc", p, color))
         return out
 
-    def _rasterise(self, draw: list[_DrawItem]):
+    def _rasterise(self, draw: list[_DrawItem]) -> _FixturePixels | None:
         """Fill the sorted draw list into a label image (a code per drawn item).
 
         Returns:
-            ``(rows, cols, labels, colors, owner)`` of the labelled pixels (``colors`` and
-            ``owner``, the fixture rank, indexed by label), or None when nothing is drawn.
+            The labelled pixels, or None when nothing is drawn.
         """
         cfg = self.config
         W, H, f, cx, cy = self.width, self.height, self.f, self.cx, self.cy
@@ -825,7 +834,7 @@ class Camera:
             return None
         rows += v0
         cols += u0
-        return rows, cols, labels[rows, cols], colors, owner
+        return _FixturePixels(rows, cols, labels[rows, cols], colors, owner)
 
 
 class _FixtureMesh:
