@@ -106,37 +106,26 @@ def place_buildings(grid: Grid, rng: np.random.Generator) -> Buildings:
 
 def _block_extent(grid: Grid, i: int, j: int) -> tuple[float, float, float, float]:
     """``(x0, x1, y0, y1)`` of block (i, j) inside its sidewalks and setback [m]."""
+    return (
+        _inner_edge(grid, grid.xs[i], grid.n_v[i], grid.park_v[i], 1.0),
+        _inner_edge(grid, grid.xs[i + 1], grid.n_v[i + 1], grid.park_v[i + 1], -1.0),
+        _inner_edge(grid, grid.ys[j], grid.n_h[j], grid.park_h[j], 1.0),
+        _inner_edge(grid, grid.ys[j + 1], grid.n_h[j + 1], grid.park_h[j + 1], -1.0),
+    )
+
+
+def _inner_edge(grid: Grid, line: float, lanes: int, parking: bool, sign: float) -> float:
+    """Where buildings may start, from a street's centre line towards the block (``sign`` ±1):
+    past its lanes, parking strip, sidewalk and the setback [m]."""
     s = grid.spec
-    w, sw = s.lane_width, s.sidewalk_width
-    x0 = (
-        grid.xs[i]
-        + grid.n_v[i] * w
-        + (s.parking_width if grid.park_v[i] else 0)
-        + sw
-        + BUILDING_SETBACK
+    park = s.parking_width if parking else 0
+    return (
+        line
+        + sign * (lanes * s.lane_width)
+        + sign * park
+        + sign * s.sidewalk_width
+        + sign * BUILDING_SETBACK
     )
-    x1 = (
-        grid.xs[i + 1]
-        - grid.n_v[i + 1] * w
-        - (s.parking_width if grid.park_v[i + 1] else 0)
-        - sw
-        - BUILDING_SETBACK
-    )
-    y0 = (
-        grid.ys[j]
-        + grid.n_h[j] * w
-        + (s.parking_width if grid.park_h[j] else 0)
-        + sw
-        + BUILDING_SETBACK
-    )
-    y1 = (
-        grid.ys[j + 1]
-        - grid.n_h[j + 1] * w
-        - (s.parking_width if grid.park_h[j + 1] else 0)
-        - sw
-        - BUILDING_SETBACK
-    )
-    return x0, x1, y0, y1
 
 
 def _near_ring_corner(grid: Grid, x0: float, y0: float, x1: float, y1: float) -> bool:

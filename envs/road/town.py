@@ -56,49 +56,16 @@ from pcsg_bench.envs.road.roadside import (
     surfaces,
 )
 from pcsg_bench.envs.road.town_layout import draw_grid, place_junctions
-from pcsg_bench.envs.road.town_model import (
-    ARM_DIRECTIONS,
-    CCW_NEXT,
-    CORNER_MARGIN,
-    CROSSWALK_WIDTH,
-    OPPOSITE,
-    STOP_LINE_GAP,
-    Arm,
-    Buildings,
-    Conflict,
-    Crosswalk,
-    Junction,
-    LaneInfo,
-    ParkedCars,
-    PedEdge,
-    Poles,
-    Road,
-    Town,
-)
-from pcsg_bench.envs.road.town_spec import CONTROL_KINDS, TownSpec
 
-__all__ = [
-    "ARM_DIRECTIONS",
-    "CCW_NEXT",
-    "CONTROL_KINDS",
-    "CORNER_MARGIN",
-    "CROSSWALK_WIDTH",
-    "OPPOSITE",
-    "STOP_LINE_GAP",
-    "Arm",
-    "Buildings",
-    "Conflict",
-    "Crosswalk",
-    "Junction",
-    "LaneInfo",
-    "ParkedCars",
-    "PedEdge",
-    "Poles",
-    "Road",
-    "Town",
-    "TownSpec",
-    "build_town",
-]
+# The town model's names are importable from here, as in release 0.1 (one list: their __all__).
+from pcsg_bench.envs.road.town_model import *  # noqa: F403
+from pcsg_bench.envs.road.town_model import Town
+from pcsg_bench.envs.road.town_model import __all__ as _model_names
+from pcsg_bench.envs.road.town_spec import *  # noqa: F403
+from pcsg_bench.envs.road.town_spec import TownSpec
+from pcsg_bench.envs.road.town_spec import __all__ as _spec_names
+
+__all__ = [*_model_names, *_spec_names, "build_town"]
 
 BOUNDS_MARGIN = 40.0  # [m] added around the lanes and sidewalks to give the town's bounds
 

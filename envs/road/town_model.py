@@ -30,6 +30,7 @@ __all__ = [
     "Buildings",
     "Conflict",
     "Crosswalk",
+    "Footprints",
     "Junction",
     "LaneInfo",
     "ParkedCars",
@@ -326,21 +327,28 @@ class PropTable:
 
 
 @dataclass(frozen=True, eq=False)
-class Buildings(PropTable):
-    """The buildings of a town: box prisms on the ground (see :class:`PropTable`)."""
+class Footprints(PropTable):
+    """Props standing on an oriented rectangle (see :class:`PropTable`)."""
 
-    COLUMNS: ClassVar[tuple[str, ...]] = ("cx", "cy", "half_length", "half_width", "yaw", "height")
+    COLUMNS: ClassVar[tuple[str, ...]] = ("cx", "cy", "half_length", "half_width", "yaw")
     cx = _column(0, "Footprint centre x [m].")
     cy = _column(1, "Footprint centre y [m].")
     half_length = _column(2, "Half the footprint length (along ``yaw``) [m].")
     half_width = _column(3, "Half the footprint width [m].")
     yaw = _column(4, "Footprint heading [rad].")
-    height = _column(5, "Roof height above the ground [m].")
 
     @property
     def footprints(self) -> np.ndarray:
         """(n, 5) rows ``cx, cy, half_length, half_width, yaw`` (a view) [m, rad]."""
         return self.rows[:, :5]
+
+
+@dataclass(frozen=True, eq=False)
+class Buildings(Footprints):
+    """The buildings of a town: box prisms on the ground (see :class:`PropTable`)."""
+
+    COLUMNS: ClassVar[tuple[str, ...]] = (*Footprints.COLUMNS, "height")
+    height = _column(5, "Roof height above the ground [m].")
 
 
 @dataclass(frozen=True, eq=False)
@@ -355,20 +363,9 @@ class Poles(PropTable):
 
 
 @dataclass(frozen=True, eq=False)
-class ParkedCars(PropTable):
-    """Cars parked on the parking strips: footprint rectangles (see :class:`PropTable`)."""
-
-    COLUMNS: ClassVar[tuple[str, ...]] = ("cx", "cy", "half_length", "half_width", "yaw")
-    cx = _column(0, "Footprint centre x [m].")
-    cy = _column(1, "Footprint centre y [m].")
-    half_length = _column(2, "Half the car's length [m].")
-    half_width = _column(3, "Half the car's width [m].")
-    yaw = _column(4, "Heading [rad] (the direction of travel of the strip's side).")
-
-    @property
-    def footprints(self) -> np.ndarray:
-        """(n, 5) rows ``cx, cy, half_length, half_width, yaw`` (the rows themselves) [m, rad]."""
-        return self.rows
+class ParkedCars(Footprints):
+    """Cars parked along the parking strips, heading with the traffic of their side (see
+    :class:`PropTable`)."""
 
 
 @dataclass(eq=False)
