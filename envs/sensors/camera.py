@@ -78,6 +78,10 @@ _SHADE_AMBIENT = 0.62
 _SHADE_SUN = 0.38
 _GLASS_AMBIENT = 0.55
 _GLASS_SUN = 0.45
+# Fixture boxes: base + up * (upward faces) + sun * cos(face azimuth - sun azimuth) (side faces).
+_BOX_SHADE = 0.7
+_BOX_SHADE_UP = 0.3
+_BOX_SHADE_SUN = 0.15
 _LAMP_ON = {RED: (255, 38, 30), YELLOW: (255, 200, 0), GREEN: (40, 235, 90)}
 _LAMP_OFF = (58, 56, 50)
 _HOUSING = (30, 32, 30)
@@ -918,10 +922,11 @@ class _FixtureMesh:
                 [fc + u_vec + v_vec, fc - u_vec + v_vec, fc - u_vec - v_vec, fc + u_vec - v_vec]
             )
             unit = n_vec / np.linalg.norm(n_vec)
+            azimuth = math.atan2(unit[1], unit[0])
             shade = (
-                0.7
-                + 0.3 * max(0.0, unit[2])
-                + 0.15 * math.cos(math.atan2(unit[1], unit[0]) - _SUN_AZIMUTH) * (1 - abs(unit[2]))
+                _BOX_SHADE
+                + _BOX_SHADE_UP * max(0.0, unit[2])
+                + _BOX_SHADE_SUN * math.cos(azimuth - _SUN_AZIMUTH) * (1 - abs(unit[2]))
             )
             self._add_poly(
                 owner, rank, quad, unit, tuple(min(255, int(ch * shade)) for ch in color)
