@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from highway_env.road.lane import AbstractLane
@@ -286,6 +286,9 @@ class PedEdge:
         return float(np.sum(np.linalg.norm(np.diff(self.points, axis=0), axis=1)))
 
 
+_Table = TypeVar("_Table", bound="PropTable")
+
+
 def _column(index: int, doc: str) -> property:
     """A read-only property giving column ``index`` of a prop table's rows (a view, no copy)."""
     return property(lambda self: self.rows[:, index], doc=doc)
@@ -296,8 +299,8 @@ class PropTable:
     """Props of one kind: one row per prop in a float array, columns named by ``COLUMNS``.
 
     The named columns are views of :attr:`rows` (vectorised consumers read them without a copy).
-    Iterating gives the rows and ``np.asarray`` the ``(n, len(COLUMNS))`` array, the form of
-    release 0.1, so code that unpacks rows keeps working.
+    Iterating gives the rows and ``np.asarray`` the ``(n, len(COLUMNS))`` array, so code written
+    for the untyped array form (unpacking rows) keeps working.
 
     Attributes:
         rows: ``(n, len(COLUMNS))`` float64 rows [m, rad].
@@ -307,7 +310,7 @@ class PropTable:
     rows: np.ndarray
 
     @classmethod
-    def from_rows(cls, rows: list[tuple[float, ...]]) -> Any:
+    def from_rows(cls: type[_Table], rows: list[tuple[float, ...]]) -> _Table:
         """The table of a list of rows in ``COLUMNS`` order (empty list: no props)."""
         return cls(np.asarray(rows, dtype=np.float64).reshape(-1, len(cls.COLUMNS)))
 

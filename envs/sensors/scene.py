@@ -164,6 +164,7 @@ _CLOTHES = np.array(
     dtype=np.float64,
 )
 NUM_BANDS = 4  # colour bands per solid side
+SUN_AZIMUTH = math.radians(-50.0)  # the sun's direction in the world frame (south-east)
 _GLASS = (46, 56, 70)
 _TYRES = (34, 34, 36)
 _SHOES = (30, 28, 28)
