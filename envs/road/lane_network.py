@@ -233,8 +233,11 @@ def _movement(a: str, b: str) -> str:
 
 
 def _lane_pairs(movement: str, arm_a: Arm, arm_b: Arm) -> LanePairs:
-    """Connected lane positions: a straight keeps every lane; a turn is one lane, from the curb
-    lane (right) or the inner lane (left) into the same side of the exit."""
+    """The (approach, exit) lane positions a movement connects.
+
+    A straight keeps every lane; a turn is one lane, from the curb lane (right) or the inner lane
+    (left) into the same side of the exit.
+    """
     if movement == "straight":
         return [(k, k) for k in range(min(arm_a.n_lanes, arm_b.n_lanes))]
     if movement == "right":

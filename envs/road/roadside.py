@@ -115,8 +115,10 @@ def _block_extent(grid: Grid, i: int, j: int) -> tuple[float, float, float, floa
 
 
 def _inner_edge(grid: Grid, line: float, lanes: int, parking: bool, sign: float) -> float:
-    """Where buildings may start, from a street's centre line towards the block (``sign`` ±1):
-    past its lanes, parking strip, sidewalk and the setback [m]."""
+    """Where a block's buildings may start, from a street line towards the block (``sign`` ±1).
+
+    Past the street's lanes, parking strip, sidewalk and the setback [m].
+    """
     s = grid.spec
     park = s.parking_width if parking else 0
     return (
@@ -215,8 +217,11 @@ def surfaces(
 
 
 def _corner_sidewalks(j: Junction, sw: float) -> list[np.ndarray]:
-    """Corner L-shapes joining the streets' sidewalks at a junction (the carriageway drawn on top
-    cuts the curb fillets out of them); a straight strip past a T-junction's missing arm."""
+    """The sidewalk polygons of a junction's corners.
+
+    L-shapes join the streets' sidewalks (the carriageway drawn on top cuts the curb fillets out
+    of them); a straight strip runs past a T-junction's missing arm.
+    """
     out = []
     for name in ARM_DIRECTIONS:
         nxt = CCW_NEXT[name]
