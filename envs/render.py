@@ -305,8 +305,10 @@ def render_topdown(
 
 @dataclass(frozen=True)
 class _View:
-    """World → view pixels (fixed point) of a top-down view: the map's pixel transform, then the
-    view's affine crop ``M`` (2, 3)."""
+    """World → view pixels (fixed point) of a top-down view.
+
+    The map's pixel transform, then the view's affine crop ``M`` (2, 3).
+    """
 
     map: MapRasterizer
     M: np.ndarray

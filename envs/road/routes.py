@@ -375,9 +375,10 @@ def _change_lane_before(
     lanes: list[int],
     spans: list[tuple[float, float]],
 ) -> bool:
-    """Append the road from ``lane`` (at ``start_s``) to the next junction, changing to lane
-    position ``need`` on the longest piece left, at least ``LANE_CHANGE_BEFORE_STOP`` before its
-    end.
+    """Append the road from ``lane`` (at ``start_s``) to the next junction, changing lanes.
+
+    The change to lane position ``need`` happens on the longest piece left, at least
+    ``LANE_CHANGE_BEFORE_STOP`` before its end.
 
     Returns:
         False when that piece is too short to change lane on.

@@ -367,8 +367,7 @@ class Poles(PropTable):
 
 @dataclass(frozen=True, eq=False)
 class ParkedCars(Footprints):
-    """Cars parked along the parking strips, heading with the traffic of their side (see
-    :class:`PropTable`)."""
+    """Cars parked along the parking strips, heading with their side's traffic (see :class:`PropTable`)."""
 
 
 @dataclass(eq=False)
