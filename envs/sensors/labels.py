@@ -31,6 +31,7 @@ from pcsg_bench.envs.sensors.scene import (
     ARM_THICKNESS,
     HEAD_DEPTH,
     HEAD_WIDTH,
+    MIN_ARM_LENGTH,
     SEG_OTHER,
     STOP_PLATE_RADIUS,
     SceneFrame,
@@ -55,6 +56,11 @@ NO_LIGHT = 3
 
 _SHIFT = 3
 _SCALE = 1 << _SHIFT
+# Fixtures are looked up within FIXTURE_REACH_FACTOR · window size + FIXTURE_REACH_MARGIN of the
+# ego (a generous bound on the window's farthest corner plus a mast arm) [m].
+FIXTURE_REACH_FACTOR = 1.5
+FIXTURE_REACH_MARGIN = 15.0
+STOP_PLATE_HALF_DEPTH = 0.05  # [m] a stop-sign plate seen from above
 
 
 def traffic_light_label(world: World, max_distance: float = LABEL_DISTANCE) -> int:
@@ -150,7 +156,7 @@ def _fixture_footprints(frame: SceneFrame, static: StaticScene, ext: float) -> l
     """Ego-frame footprints of signal heads, mast arms and stop-sign plates near the window."""
     out = []
     ox, oy = frame.origin
-    reach = (ext * 1.5 + 15.0) ** 2
+    reach = (ext * FIXTURE_REACH_FACTOR + FIXTURE_REACH_MARGIN) ** 2
     yaw = frame.yaw
     c, s = math.cos(yaw), math.sin(yaw)
 
@@ -167,12 +173,12 @@ def _fixture_footprints(frame: SceneFrame, static: StaticScene, ext: float) -> l
         out.append(_rect(head, facing, 0.5 * HEAD_DEPTH, 0.5 * HEAD_WIDTH))
         d = head - pole
         length = float(np.hypot(*d))
-        if length > 0.05:
+        if length > MIN_ARM_LENGTH:
             out.append(_rect(pole + 0.5 * d, d / length, 0.5 * length, 0.5 * ARM_THICKNESS))
     for k in np.flatnonzero(
         (static.stop_xy[:, 0] - ox) ** 2 + (static.stop_xy[:, 1] - oy) ** 2 < reach
     ):
         sign = static.stop_signs[k]
         center = world_to_ego(np.array(sign.center[:2]), frame.origin, yaw)
-        out.append(_rect(center, rot(sign.facing), 0.05, STOP_PLATE_RADIUS))
+        out.append(_rect(center, rot(sign.facing), STOP_PLATE_HALF_DEPTH, STOP_PLATE_RADIUS))
     return out
