@@ -41,14 +41,15 @@ from pcsg_bench.envs.actors.traffic import TrafficConfig, TrafficManager
 from pcsg_bench.envs.road.lanes import LaneHit
 from pcsg_bench.envs.road.signals import SignalController
 from pcsg_bench.envs.road.town import Arm, Town
+from pcsg_bench.envs.road.town_model import (
+    BUILDING_ID_BASE,
+    PARKED_CAR_HEIGHT,
+    PARKED_CAR_ID_BASE,
+    POLE_ID_BASE,
+)
 
 __all__ = ["EgoContact", "LayoutSolid", "World", "WorldConfig"]
 
-# Actor ids of the town's layout solids: these bases plus their index (ego 0, actors from 2).
-BUILDING_ID_BASE = 1_000_000
-POLE_ID_BASE = 2_000_000
-PARKED_CAR_ID_BASE = 3_000_000
-PARKED_CAR_HEIGHT = 1.5  # [m]
 LAYOUT_CELL = 20.0  # [m] grid cell of the layout solids' index
 ARM_CELL = 50.0  # [m] grid cell of the junction arms' index (nearby_arms reaches <= 50 m)
 EGO_LANE_SEARCH = 4.5  # [m] lanes whose centre is this close to the ego are its lane hits
@@ -253,35 +254,45 @@ class World:
         """Static solids on a coarse grid: buildings, poles and parked cars."""
         town = self.town
         solids: list[LayoutSolid] = []
-        for k, (cx, cy, hl, hw, yaw, h) in enumerate(town.buildings):
+        b, p, c = town.buildings, town.poles, town.parked_cars
+        for k in range(len(b)):
             solids.append(
                 LayoutSolid(
                     BUILDING_ID_BASE + k,
-                    cx,
-                    cy,
-                    2 * hl,
-                    2 * hw,
-                    yaw,
-                    h,
+                    b.cx[k],
+                    b.cy[k],
+                    2 * b.half_length[k],
+                    2 * b.half_width[k],
+                    b.yaw[k],
+                    b.height[k],
                     ActorKind.LAYOUT,
                     "building",
                 )
             )
-        for k, (px, py, r, h) in enumerate(town.poles):
+        for k in range(len(p)):
+            size = 2 * p.radius[k]
             solids.append(
                 LayoutSolid(
-                    POLE_ID_BASE + k, px, py, 2 * r, 2 * r, 0.0, h, ActorKind.LAYOUT, "pole"
+                    POLE_ID_BASE + k,
+                    p.x[k],
+                    p.y[k],
+                    size,
+                    size,
+                    0.0,
+                    p.height[k],
+                    ActorKind.LAYOUT,
+                    "pole",
                 )
             )
-        for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars):
+        for k in range(len(c)):
             solids.append(
                 LayoutSolid(
                     PARKED_CAR_ID_BASE + k,
-                    cx,
-                    cy,
-                    2 * hl,
-                    2 * hw,
-                    yaw,
+                    c.cx[k],
+                    c.cy[k],
+                    2 * c.half_length[k],
+                    2 * c.half_width[k],
+                    c.yaw[k],
                     PARKED_CAR_HEIGHT,
                     ActorKind.OBSTACLE,
                     "parked_car",

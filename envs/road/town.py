@@ -30,13 +30,13 @@ each one concept (lowest first):
 * :mod:`~pcsg_bench.envs.road.town_spec`: :class:`TownSpec`, ``CONTROL_KINDS``.
 * :mod:`~pcsg_bench.envs.road.town_model`: the built :class:`Town` and its parts (lanes' roles,
   roads, junctions, arms, conflicts, crosswalks, pedestrian edges, props), the arm compass.
-* :mod:`~pcsg_bench.envs.road.town_layout`: the street grid, the ring and the junction positions.
-* :mod:`~pcsg_bench.envs.road.road_pieces`: straights and corner curves of a road's centre line.
-* :mod:`~pcsg_bench.envs.road.lane_network`: road lanes and junction connectors, their topology.
-* :mod:`~pcsg_bench.envs.road.junction_control`: controls, major roads, signal plans, conflicts.
-* :mod:`~pcsg_bench.envs.road.junction_furniture`: stop lines, crosswalks, stop signs, signals.
-* :mod:`~pcsg_bench.envs.road.pedestrian_network`: sidewalks and crosswalks as a walking graph.
-* :mod:`~pcsg_bench.envs.road.roadside`: sidewalk and parking polygons, buildings, poles and
+* :mod:`~pcsg_bench.envs.road.town_builder.layout`: the street grid, the ring and the junction positions.
+* :mod:`~pcsg_bench.envs.road.town_builder.road_pieces`: straights and corner curves of a road's centre line.
+* :mod:`~pcsg_bench.envs.road.town_builder.lane_network`: road lanes and junction connectors, their topology.
+* :mod:`~pcsg_bench.envs.road.town_builder.junction_control`: controls, major roads, signal plans, conflicts.
+* :mod:`~pcsg_bench.envs.road.town_builder.junction_furniture`: stop lines, crosswalks, stop signs, signals.
+* :mod:`~pcsg_bench.envs.road.town_builder.pedestrian_network`: sidewalks and crosswalks as a walking graph.
+* :mod:`~pcsg_bench.envs.road.town_builder.roadside`: sidewalk and parking polygons, buildings, poles and
   lamps, parked cars.
 """
 
@@ -44,18 +44,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcsg_bench.envs.road.junction_control import assign_control, draw_controls, find_conflicts
-from pcsg_bench.envs.road.junction_furniture import place_furniture
-from pcsg_bench.envs.road.lane_network import LaneNetwork
 from pcsg_bench.envs.road.lanes import LaneTable
-from pcsg_bench.envs.road.pedestrian_network import build_pedestrian_network
-from pcsg_bench.envs.road.roadside import (
+from pcsg_bench.envs.road.town_builder.junction_control import (
+    assign_control,
+    draw_controls,
+    find_conflicts,
+)
+from pcsg_bench.envs.road.town_builder.junction_furniture import place_furniture
+from pcsg_bench.envs.road.town_builder.lane_network import LaneNetwork
+from pcsg_bench.envs.road.town_builder.layout import draw_grid, place_junctions
+from pcsg_bench.envs.road.town_builder.pedestrian_network import build_pedestrian_network
+from pcsg_bench.envs.road.town_builder.roadside import (
     place_buildings,
     place_parked_cars,
     place_poles,
     surfaces,
 )
-from pcsg_bench.envs.road.town_layout import draw_grid, place_junctions
 
 # The town model's names are importable from here, as in release 0.1 (one list: their __all__).
 from pcsg_bench.envs.road.town_model import *  # noqa: F403

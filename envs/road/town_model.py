@@ -2,8 +2,7 @@
 the pedestrian network and the static props), and the compass of junction arms.
 
 Everything here is plain data produced by :func:`~pcsg_bench.envs.road.town.build_town`; the
-builder modules (``town_layout``, ``lane_network``, ``junction_control``, ``junction_furniture``,
-``pedestrian_network``, ``roadside``) fill it in.
+builder modules (:mod:`pcsg_bench.envs.road.town_builder`) fill it in.
 """
 
 from __future__ import annotations
@@ -363,6 +362,16 @@ class Poles(PropTable):
     y = _column(1, "Foot y [m].")
     radius = _column(2, "Radius [m].")
     height = _column(3, "Top above the ground [m].")
+
+
+PARKED_CAR_HEIGHT = 1.5
+"""Height of a parked car [m] (the props table holds footprints only)."""
+BUILDING_ID_BASE = 1_000_000
+"""Actor id of building ``k`` is ``BUILDING_ID_BASE + k`` (the ego is 0, moving actors from 2)."""
+POLE_ID_BASE = 2_000_000
+"""Actor id of pole ``k`` is ``POLE_ID_BASE + k``."""
+PARKED_CAR_ID_BASE = 3_000_000
+"""Actor id of parked car ``k`` is ``PARKED_CAR_ID_BASE + k``."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -35,7 +35,16 @@ import numpy as np
 
 from pcsg_bench.envs.actors.base import ActorKind
 from pcsg_bench.envs.render import carriageway_polygons, marking_geometry, rect
-from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Buildings, Poles, Town
+from pcsg_bench.envs.road.town_model import (
+    ARM_DIRECTIONS,
+    BUILDING_ID_BASE,
+    PARKED_CAR_HEIGHT,
+    PARKED_CAR_ID_BASE,
+    POLE_ID_BASE,
+    Buildings,
+    Poles,
+    Town,
+)
 
 if TYPE_CHECKING:
     from pcsg_bench.envs.world import World
@@ -174,7 +183,6 @@ _BIKE = (44, 44, 48)
 _POLE = (72, 72, 78)
 
 # Solid sizes of the static layout and the actors [m].
-PARKED_CAR_HEIGHT = 1.5
 TALL_VEHICLE_HEIGHT = 2.0  # vans and trucks (at least this tall) get a taller body band
 BUILDING_PLINTH = 0.4  # top of a building's plinth band
 BUILDING_GROUND_FLOOR = 3.5  # top of the ground-floor band
@@ -184,10 +192,6 @@ PEDESTRIAN_BANDS = (0.08, 0.85, 1.5)  # tops of the shoes, trousers and shirt ba
 DOWN_HALF_WIDTH = 0.25  # a knocked-down pedestrian lying on the ground
 DOWN_HEIGHT = 0.35
 CAR_LIKE_WORDS = ("car", "van", "truck", "vehicle")  # obstacle labels drawn as a car
-# Identities of static solids: a base per kind plus the prop's index.
-BUILDING_IDENT = 1_000_000
-POLE_IDENT = 2_000_000
-PARKED_IDENT = 3_000_000
 
 
 class SolidRow(NamedTuple):
@@ -566,7 +570,9 @@ class StaticScene:
         self.town = town
         self.ground = GroundMap(town, ground_px_per_m)
         parked = [
-            _car_row(cx, cy, yaw, hl, hw, PARKED_CAR_HEIGHT, SolidKind.PARKED_CAR, PARKED_IDENT + k)
+            _car_row(
+                cx, cy, yaw, hl, hw, PARKED_CAR_HEIGHT, SolidKind.PARKED_CAR, PARKED_CAR_ID_BASE + k
+            )
             for k, (cx, cy, hl, hw, yaw) in enumerate(town.parked_cars.rows)
         ]
         self.solids = Solids.concat(
@@ -607,7 +613,7 @@ def _building_solids(b: Buildings) -> Solids:
         np.stack(
             [facade * 0.5, facade * 0.72, facade, np.minimum(facade * 1.15, 255)], axis=1
         ).reshape(-1, NUM_BANDS, 3),
-        BUILDING_IDENT + np.arange(n, dtype=np.int64),
+        BUILDING_ID_BASE + np.arange(n, dtype=np.int64),
     )
 
 
@@ -626,7 +632,7 @@ def _pole_solids(p: Poles) -> Solids:
         np.full(n, SEG_OTHER, np.uint8),
         np.zeros((n, NUM_BANDS - 1)),
         np.broadcast_to(np.asarray(_POLE, np.float64), (n, NUM_BANDS, 3)).copy(),
-        POLE_IDENT + np.arange(n, dtype=np.int64),
+        POLE_ID_BASE + np.arange(n, dtype=np.int64),
     )
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pcsg_bench.envs.road import town, town_model, town_spec
-from pcsg_bench.envs.road.road_pieces import (
+from pcsg_bench.envs.road.town_builder.road_pieces import (
     ArcPiece,
     LinePiece,
     centerline_pieces,

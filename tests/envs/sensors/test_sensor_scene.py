@@ -2,14 +2,13 @@
 
 import numpy as np
 
-from pcsg_bench.envs.sensors.scene import (
-    BUILDING_IDENT,
+from pcsg_bench.envs.road.town_model import (
+    BUILDING_ID_BASE,
     PARKED_CAR_HEIGHT,
-    PARKED_IDENT,
-    POLE_IDENT,
-    SolidKind,
-    StaticScene,
+    PARKED_CAR_ID_BASE,
+    POLE_ID_BASE,
 )
+from pcsg_bench.envs.sensors.scene import SolidKind, StaticScene
 from tests.conftest import tiny_town
 
 
@@ -27,9 +26,9 @@ def test_static_solids_are_the_buildings_poles_and_parked_cars_in_order():
     np.testing.assert_array_equal(solids.height[:nb], b.height)
     np.testing.assert_array_equal(solids.half_length[nb : nb + np_], p.radius)
     np.testing.assert_array_equal(solids.half_width[nb : nb + np_], p.radius)
-    np.testing.assert_array_equal(solids.ident[:nb], BUILDING_IDENT + np.arange(nb))
-    np.testing.assert_array_equal(solids.ident[nb : nb + np_], POLE_IDENT + np.arange(np_))
-    assert (solids.ident[nb + np_ :] >= PARKED_IDENT).all()
+    np.testing.assert_array_equal(solids.ident[:nb], BUILDING_ID_BASE + np.arange(nb))
+    np.testing.assert_array_equal(solids.ident[nb : nb + np_], POLE_ID_BASE + np.arange(np_))
+    assert (solids.ident[nb + np_ :] >= PARKED_CAR_ID_BASE).all()
     assert (solids.height[nb + np_ :] == PARKED_CAR_HEIGHT).all()
     # Every building's bands rise from the ground to below its roof.
     assert (np.diff(solids.band_z[:nb], axis=1) > 0).all()

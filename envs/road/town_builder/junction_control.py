@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pcsg_bench.envs.road.lanes import LaneTable
-from pcsg_bench.envs.road.plane import points_in_quad
+from pcsg_bench.envs.road.town_builder.plane import points_in_quad
 from pcsg_bench.envs.road.town_model import Conflict, Crosswalk, Junction, LaneInfo
 from pcsg_bench.envs.road.town_spec import CONTROL_KINDS, TownSpec
 

@@ -14,7 +14,7 @@ import numpy as np
 from highway_env.road.lane import AbstractLane, LineType, StraightLane
 
 from pcsg_bench.envs.road.frame import circular_lane
-from pcsg_bench.envs.road.plane import Vec, add, left_of, right_of
+from pcsg_bench.envs.road.town_builder.plane import Vec, add, left_of, right_of
 
 __all__ = [
     "ARC_SAMPLES",

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pcsg_bench.envs.road.plane import add, left_of, right_of
+from pcsg_bench.envs.road.town_builder.plane import add, left_of, right_of
 from pcsg_bench.envs.road.town_model import (
     ARM_DIRECTIONS,
     CROSSWALK_WIDTH,

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from pcsg_bench.envs.road.plane import Vec, add, band_polygon, offset_polyline
-from pcsg_bench.envs.road.town_layout import Grid
+from pcsg_bench.envs.road.town_builder.layout import Grid
+from pcsg_bench.envs.road.town_builder.plane import Vec, add, band_polygon, offset_polyline
 from pcsg_bench.envs.road.town_model import (
     ARM_DIRECTIONS,
     CCW_NEXT,

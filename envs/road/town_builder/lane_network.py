@@ -21,9 +21,13 @@ from highway_env.road.lane import AbstractLane, LineType, StraightLane
 from highway_env.road.road import RoadNetwork
 
 from pcsg_bench.envs.road.lanes import TurnLane
-from pcsg_bench.envs.road.plane import add, heading, right_of
-from pcsg_bench.envs.road.road_pieces import RoadPiece, centerline_pieces, sample_centerline
-from pcsg_bench.envs.road.town_layout import Grid, Node
+from pcsg_bench.envs.road.town_builder.layout import Grid, Node
+from pcsg_bench.envs.road.town_builder.plane import add, heading, right_of
+from pcsg_bench.envs.road.town_builder.road_pieces import (
+    RoadPiece,
+    centerline_pieces,
+    sample_centerline,
+)
 from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, OPPOSITE, Arm, Junction, LaneInfo, Road
 from pcsg_bench.envs.road.town_spec import TownSpec
 

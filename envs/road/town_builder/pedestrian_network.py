@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pcsg_bench.envs.road.lanes import LaneTable
-from pcsg_bench.envs.road.plane import add, offset_polyline
+from pcsg_bench.envs.road.town_builder.plane import add, offset_polyline
 from pcsg_bench.envs.road.town_model import (
     ARM_DIRECTIONS,
     CCW_NEXT,
