@@ -35,7 +35,7 @@ from pcsg_bench.agents.pcsg.model import (
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig
 
 
-@dataclass
+@dataclass(frozen=True)
 class LateFusionConfig(ModelConfig):
     """LateFusion architecture and loss.
 
@@ -82,7 +82,8 @@ class LateFusionConfig(ModelConfig):
 
     def __post_init__(self) -> None:
         # JSON turns tuples into lists and nested dataclasses into dicts: normalise back.
-        self.join_hidden = tuple(int(h) for h in self.join_hidden)
+        # Frozen: normalise the sequence (a list from JSON) in place of assignment.
+        object.__setattr__(self, "join_hidden", tuple(int(h) for h in self.join_hidden))
         self._check_model()
         self._check_positive("width")
         self._check_sizes("join_hidden")

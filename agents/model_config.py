@@ -113,7 +113,8 @@ class ModelConfig(DictConfig):
         name = type(self).__name__
         penalty = self.penalty  # type: ignore[attr-defined]
         if isinstance(penalty, Mapping):
-            penalty = self.penalty = PenaltyConfig.from_dict(penalty)  # type: ignore[attr-defined]
+            penalty = PenaltyConfig.from_dict(penalty)
+            object.__setattr__(self, "penalty", penalty)  # frozen: normalise, not reassign
         if not isinstance(penalty, PenaltyConfig):
             raise ValueError(f"{name}.penalty must be a PenaltyConfig, got {penalty!r}")
         self.sensors  # noqa: B018 - validates the preset name (ValueError listing valid names)

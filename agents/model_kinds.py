@@ -7,7 +7,7 @@ so no code branches on a kind's name.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,7 +19,7 @@ from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.loss import PCSGLoss
 from pcsg_bench.agents.pcsg.model import PCSG
 
-__all__ = ["MODEL_KINDS", "ModelKind", "get_model_kind", "kind_of_config"]
+__all__ = ["MODEL_KINDS", "ModelKind", "get_model_kind", "kind_of_config", "register_model_kind"]
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class ModelKind:
 
 
 #: Kind name → kind, in the order the command line lists them.
-MODEL_KINDS: Mapping[str, ModelKind] = {
+MODEL_KINDS: dict[str, ModelKind] = {
     kind.name: kind
     for kind in (
         ModelKind("pcsg", "P-CSG", PCSGConfig, PCSG, PCSGLoss, has_csg=True, has_heads=True),
@@ -63,6 +63,17 @@ MODEL_KINDS: Mapping[str, ModelKind] = {
         ),
     )
 }
+
+
+def register_model_kind(kind: ModelKind) -> None:
+    """Make a new model kind trainable (``pcsg-bench train --agent NAME``) and loadable.
+
+    Raises:
+        ValueError: A kind of that name exists.
+    """
+    if kind.name in MODEL_KINDS:
+        raise ValueError(f"a model kind named {kind.name!r} is already registered")
+    MODEL_KINDS[kind.name] = kind
 
 
 def get_model_kind(name: str) -> ModelKind:

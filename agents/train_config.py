@@ -29,7 +29,7 @@ LAMBDAS = ("lambda_red", "lambda_speed", "lambda_stop")
 ABLATION_SWITCHES = ("no_csg", "no_penalty")
 
 
-@dataclass
+@dataclass(frozen=True)
 class TrainConfig(DictConfig):
     """Everything that defines a training run (the ``pcsg-bench train`` options).
 
@@ -90,14 +90,16 @@ class TrainConfig(DictConfig):
     resume: bool = False
 
     def __post_init__(self) -> None:
-        self.data = os.fspath(self.data)
-        self.out = os.fspath(self.out)
+        object.__setattr__(self, "data", os.fspath(self.data))
+        object.__setattr__(self, "out", os.fspath(self.out))
         if not self.data:
             raise ValueError("TrainConfig.data must name the dataset directory")
         if not self.out:
             raise ValueError("TrainConfig.out must name the run directory")
-        if self.agent not in AGENT_KINDS:
-            raise ValueError(f"TrainConfig.agent must be one of {AGENT_KINDS}, got {self.agent!r}")
+        if self.agent not in MODEL_KINDS:  # read now: kinds registered later count too
+            raise ValueError(
+                f"TrainConfig.agent must be one of {tuple(MODEL_KINDS)}, got {self.agent!r}"
+            )
         if self.preset not in MODEL_PRESETS:
             raise ValueError(
                 f"TrainConfig.preset must be one of {MODEL_PRESETS}, got {self.preset!r}"
@@ -137,7 +139,7 @@ class TrainConfig(DictConfig):
                     f"TrainConfig.val_towns must be a list of town names, got the string "
                     f"{self.val_towns!r}"
                 )
-            self.val_towns = tuple(str(t) for t in self.val_towns)
+            object.__setattr__(self, "val_towns", tuple(str(t) for t in self.val_towns))
             if len(set(self.val_towns)) != len(self.val_towns):
                 raise ValueError(f"TrainConfig.val_towns has duplicates: {self.val_towns}")
         if self.best_metric not in BEST_METRICS:
@@ -146,7 +148,7 @@ class TrainConfig(DictConfig):
             )
         if not isinstance(self.model_overrides, Mapping):
             raise ValueError("TrainConfig.model_overrides must be a dict of model config fields")
-        self.model_overrides = dict(self.model_overrides)
+        object.__setattr__(self, "model_overrides", dict(self.model_overrides))
         try:
             json.dumps(self.model_overrides, allow_nan=False)
         except (TypeError, ValueError) as e:

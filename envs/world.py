@@ -37,7 +37,8 @@ from pcsg_bench.envs.actors.base import (
 from pcsg_bench.envs.actors.contacts import footprint, penetration
 from pcsg_bench.envs.actors.ego import EgoSpec, EgoVehicle
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig, PedestrianManager
-from pcsg_bench.envs.actors.traffic import TrafficConfig, TrafficManager
+from pcsg_bench.envs.actors.traffic import TrafficManager
+from pcsg_bench.envs.actors.traffic_config import TrafficConfig
 from pcsg_bench.envs.road.lanes import LaneHit
 from pcsg_bench.envs.road.signals import SignalController
 from pcsg_bench.envs.road.town import Arm, Town

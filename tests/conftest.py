@@ -9,7 +9,7 @@ import pytest
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig
-from pcsg_bench.envs.actors.traffic import TrafficConfig
+from pcsg_bench.envs.actors.traffic_config import TrafficConfig
 from pcsg_bench.envs.road.town import TownSpec
 from pcsg_bench.envs.road.towns import get_town
 from pcsg_bench.envs.world import World, WorldConfig

@@ -64,7 +64,7 @@ LOSS_WEIGHTS = (
 )
 
 
-@dataclass
+@dataclass(frozen=True)
 class PCSGConfig(ModelConfig):
     """P-CSG architecture, loss weights and penalty parameters.
 
@@ -162,8 +162,11 @@ class PCSGConfig(ModelConfig):
 
     def __post_init__(self) -> None:
         # JSON turns tuples into lists and nested dataclasses into dicts: normalise back.
-        self.fusion_hidden = tuple(int(h) for h in self.fusion_hidden)
-        self.seg_class_weights = tuple(float(w) for w in self.seg_class_weights)
+        # Frozen: normalise the sequences (lists from JSON) in place of assignment.
+        object.__setattr__(self, "fusion_hidden", tuple(int(h) for h in self.fusion_hidden))
+        object.__setattr__(
+            self, "seg_class_weights", tuple(float(w) for w in self.seg_class_weights)
+        )
         self._check_model()
         self._check_positive("rgb_width", "lidar_width")
         self._check_at_least(1, *POSITIVE_SIZES)

@@ -270,7 +270,7 @@ def speed_penalty(
     return _reduce(per_frame, reduction)
 
 
-@dataclass
+@dataclass(frozen=True)
 class PenaltyConfig(DictConfig):
     """Parameters of the three penalties (the λ weights live in the model/loss config).
 
@@ -305,8 +305,11 @@ class PenaltyConfig(DictConfig):
     heading_grad: bool = False
 
     def __post_init__(self) -> None:
-        self.red_light_weights = tuple(float(c) for c in self.red_light_weights)
-        self.red_light_states = tuple(int(s) for s in self.red_light_states)
+        # Frozen: normalise the sequences (lists from JSON) in place of assignment.
+        object.__setattr__(
+            self, "red_light_weights", tuple(float(c) for c in self.red_light_weights)
+        )
+        object.__setattr__(self, "red_light_states", tuple(int(s) for s in self.red_light_states))
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"PenaltyConfig.dt must be > 0 s, got {self.dt}")
         if not self.red_light_weights or any(c < 0 for c in self.red_light_weights):

@@ -28,3 +28,26 @@ def test_training_and_checkpoints_share_the_registry() -> None:
         if not kind.has_csg:
             with pytest.raises(ValueError, match=f"{kind.title} has no CSG"):
                 TrainConfig(data="d", out="o", agent=name, no_csg=True)
+
+
+def test_a_registered_kind_is_found_and_a_taken_name_is_refused() -> None:
+    from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig, LateFusionLoss
+    from pcsg_bench.agents.model_kinds import (
+        MODEL_KINDS,
+        ModelKind,
+        get_model_kind,
+        register_model_kind,
+    )
+
+    kind = ModelKind(
+        "my_fusion", "Mine", LateFusionConfig, LateFusion, LateFusionLoss, False, False
+    )
+    register_model_kind(kind)
+    try:
+        assert get_model_kind("my_fusion") is kind
+        with pytest.raises(ValueError, match="'my_fusion' is already registered"):
+            register_model_kind(kind)
+    finally:
+        del MODEL_KINDS["my_fusion"]
+    with pytest.raises(ValueError, match="unknown model kind 'my_fusion'"):
+        get_model_kind("my_fusion")

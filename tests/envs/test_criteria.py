@@ -9,7 +9,7 @@ import pytest
 import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig
-from pcsg_bench.envs.actors.traffic import TrafficConfig
+from pcsg_bench.envs.actors.traffic_config import TrafficConfig
 from pcsg_bench.envs.criteria import RouteCriteria, RouteStatus
 from pcsg_bench.envs.road.routes import RouteSpec, build_route
 from pcsg_bench.envs.road.signals import GREEN, RED

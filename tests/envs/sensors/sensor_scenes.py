@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig
-from pcsg_bench.envs.actors.traffic import TrafficConfig
+from pcsg_bench.envs.actors.traffic_config import TrafficConfig
 from pcsg_bench.envs.road.frame import ego_to_world
 from pcsg_bench.envs.world import World, WorldConfig
 from tests.conftest import center_junction, tiny_town
