@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import cv2
 import numpy as np
 
-from pcsg_bench.envs.actors.base import ActorKind
+from pcsg_bench.envs.actors.base import ActorKind, StaticObstacle
 from pcsg_bench.envs.render import carriageway_polygons, marking_geometry, rect
 from pcsg_bench.envs.road.town_model import (
     ARM_DIRECTIONS,
@@ -724,11 +724,11 @@ def _pedestrian_row(p) -> SolidRow:
     )
 
 
-def _obstacle_row(ob) -> SolidRow:
+def _obstacle_row(ob: StaticObstacle) -> SolidRow:
     """A static obstacle: a car-like one (by its label) painted as a car, else striped bands."""
     x, y = float(ob.position[0]), float(ob.position[1])
     hl, hw, h = 0.5 * ob.LENGTH, 0.5 * ob.WIDTH, ob.height
-    label = getattr(ob, "label", "")
+    label = ob.label
     if any(word in label for word in CAR_LIKE_WORDS):
         return _car_row(x, y, ob.heading, hl, hw, h, SolidKind.OBSTACLE, ob.actor_id)
     bands = (h / 4, h / 2, 3 * h / 4)
