@@ -56,6 +56,10 @@ _MOVED: dict[str, str] = {
     "pcsg_bench.envs.suite_generation": "pcsg_bench.envs.suites.generation",
 }
 
+# The new module's own spec while the import machinery handles it under the old name (per name:
+# two threads may resolve two old names at once).
+_OWN_SPECS: dict[str, Any] = {}
+
 __all__ = sorted(_PUBLIC)
 
 
@@ -81,16 +85,18 @@ class _MovedModule(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     def create_module(self, spec: Any) -> ModuleType:
         new = _MOVED[spec.name]
         warnings.warn(
-            f"{spec.name} moved to {new}; import it from there", DeprecationWarning, stacklevel=2
+            f"{spec.name} moved to {new}; import it from there",
+            DeprecationWarning,
+            stacklevel=2,  # the importing line (warnings skips importlib's own frames)
         )
         module = importlib.import_module(new)
-        self._own_spec = module.__spec__
+        _OWN_SPECS[spec.name] = module.__spec__
         return module
 
     def exec_module(self, module: ModuleType) -> None:
         # The module is the new one, already executed: nothing to run. The import machinery has
-        # just pointed its __spec__ at the old name; give it back its own.
-        module.__spec__ = self._own_spec
+        # just pointed its __spec__ at the old name (keyed by it); give the module back its own.
+        module.__spec__ = _OWN_SPECS.pop(module.__spec__.name)
 
 
 if not any(isinstance(f, _MovedModule) for f in sys.meta_path):
