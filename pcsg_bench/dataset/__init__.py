@@ -14,6 +14,8 @@ A dataset directory (format version 1) holds:
   control, rgb and lidar channels; class histograms of segmentation, traffic light, stop sign,
   command; hazard rates; stop-line presence).
 
+:func:`verify_dataset` checks all of them (every episode decoded) without writing anything.
+
 ``info.json`` and ``stats.json`` hold no wall-clock time: the same episodes give byte-identical
 files however the collection was interrupted, resumed or parallelised. See
 :mod:`pcsg_bench.dataset.storage` for the crash-safety protocol.
@@ -50,6 +52,7 @@ from pcsg_bench.dataset.storage import (
     read_episode,
     read_episode_record,
 )
+from pcsg_bench.dataset.verify import Problem, VerifyReport, verify_dataset
 from pcsg_bench.dataset.writer import DatasetWriter
 
 if TYPE_CHECKING:
@@ -67,6 +70,8 @@ __all__ = [
     "DrivingDataset",
     "FeatureSpec",
     "FrameInfo",
+    "Problem",
+    "VerifyReport",
     "dataset_features",
     "dataset_info",
     "load_dataset_info",
@@ -77,6 +82,7 @@ __all__ = [
     "split_by_town",
     "stack_frames",
     "validate_frames",
+    "verify_dataset",
 ]
 
 

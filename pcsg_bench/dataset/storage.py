@@ -39,7 +39,7 @@ import re
 import zipfile
 import zlib
 from collections.abc import Mapping
-from pathlib import Path
+from pathlib import Path, PurePosixPath, PureWindowsPath
 from typing import IO
 
 import numpy as np
@@ -83,7 +83,30 @@ class DatasetError(ValueError):
     """A dataset directory or file is missing, corrupt, truncated or inconsistent.
 
     The message always names the offending file or directory.
+
+    Raised inside a PyTorch ``DataLoader`` worker, the error reaches the main process as a new
+    ``DatasetError`` built with ``message=`` set to "Caught ... Original Traceback ..." (torch
+    rebuilds exceptions that have a ``message`` attribute that way); the constructor then keeps
+    only the original message, so a corrupt episode reads as one line naming its file instead
+    of a traceback embedded in the message.
     """
+
+    def __init__(self, *args: object, message: str | None = None) -> None:
+        if message is not None:
+            args = (_original_message(type(self), message),)
+        super().__init__(*args)
+
+    @property
+    def message(self) -> str:
+        """The error message."""
+        return str(self)
+
+
+def _original_message(cls: type, wrapped: str) -> str:
+    """The message of the ``cls`` exception at the end of a formatted traceback ``wrapped``."""
+    marker = f"{cls.__module__}.{cls.__qualname__}: "
+    at = wrapped.rfind(marker)
+    return wrapped if at < 0 else wrapped[at + len(marker) :].rstrip("\n")
 
 
 def check_episode_id(episode_id: str) -> str:
@@ -99,6 +122,41 @@ def check_episode_id(episode_id: str) -> str:
 def episode_path(root: Path, episode_id: str) -> Path:
     """Path of an episode's ``.npz`` file."""
     return Path(root) / EPISODES_DIR / f"{episode_id}{EPISODE_SUFFIX}"
+
+
+def resolve_episode_file(root: str | os.PathLike, entry: Mapping) -> Path:
+    """The episode file of an ``info.json`` episode entry, checked to lie inside the dataset.
+
+    ``info.json`` is data, so its ``file`` entries are not trusted: an absolute path, a ``..``
+    step or a symlink leading out of ``root`` would make training read another dataset's (or
+    any) file.
+
+    Args:
+        root: The dataset directory.
+        entry: An element of ``info.json``'s ``episodes`` list (``id`` and ``file``).
+
+    Returns:
+        ``root / file`` (not resolved, so messages show the dataset's own path).
+
+    Raises:
+        DatasetError: Naming ``info.json``, the episode id and the entry when the path is not
+            a relative path that resolves inside ``root``.
+    """
+    root = Path(root)
+    rel = entry.get("file") if isinstance(entry, Mapping) else None
+    eid = entry.get("id") if isinstance(entry, Mapping) else None
+    where = f"{root / INFO_FILE}: episode {eid!r} has file {rel!r}"
+    if not isinstance(rel, str) or not rel or "\0" in rel or "\\" in rel:
+        raise DatasetError(f"{where}; expected a relative path like 'episodes/<id>.npz'")
+    parts = PurePosixPath(rel)
+    if parts.is_absolute() or PureWindowsPath(rel).drive or ".." in parts.parts:
+        raise DatasetError(f"{where}, which leads outside the dataset (absolute or '..')")
+    path = root / parts
+    real_root = root.resolve()
+    real = path.resolve()
+    if real != real_root and real_root not in real.parents:
+        raise DatasetError(f"{where}, which resolves to {real}, outside the dataset (a symlink?)")
+    return path
 
 
 def dropped_path(root: Path, episode_id: str) -> Path:

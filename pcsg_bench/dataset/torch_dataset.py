@@ -12,7 +12,7 @@ import torch
 from torch.utils.data import Dataset
 
 from pcsg_bench.dataset.index import features_from_info, load_dataset_info
-from pcsg_bench.dataset.storage import DatasetError, read_episode
+from pcsg_bench.dataset.storage import INFO_FILE, DatasetError, read_episode, resolve_episode_file
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,8 @@ class DrivingDataset(Dataset):
         cache_episodes: Number of decoded episodes kept in memory (0 disables caching).
 
     Raises:
-        FileNotFoundError, DatasetError: If the dataset or its ``info.json`` is missing/corrupt.
+        FileNotFoundError, DatasetError: If the dataset or its ``info.json`` is missing/corrupt,
+            or an episode's ``file`` entry leads outside the dataset directory.
         ValueError: If a town, episode or feature is unknown, or ``cache_episodes`` < 0.
     """
 
@@ -97,6 +98,10 @@ class DrivingDataset(Dataset):
             entries = [e for e in entries if e["id"] in set(episodes)]
         self._entries: list[dict] = entries
         self._by_id: dict[str, dict] = {e["id"]: e for e in entries}
+        # Checked here, before any DataLoader worker starts, so a bad entry fails at once.
+        self._files: dict[str, Path] = {
+            e["id"]: resolve_episode_file(self.root, e) for e in entries
+        }
         counts = np.array([int(e["n_frames"]) for e in entries], dtype=np.int64)
         #: Global index of each episode's first frame, plus the total at the end.
         self._starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
@@ -147,8 +152,8 @@ class DrivingDataset(Dataset):
         """Decoded arrays of one episode (through the cache; do not modify them in place).
 
         Raises:
-            DatasetError: Naming the file if it is corrupt, truncated or does not match the
-                schema and frame count of ``info.json``.
+            DatasetError: Naming the file if it is missing, corrupt, truncated or does not
+                match the schema and frame count of ``info.json``.
         """
         cached = self._cache.get(episode_id)
         if cached is not None:
@@ -157,8 +162,16 @@ class DrivingDataset(Dataset):
         entry = self._by_id.get(episode_id)
         if entry is None:
             raise ValueError(f"episode {episode_id!r} is not in this dataset view")
-        path = self.root / entry["file"]
-        arrays = read_episode(path, self.features)
+        path = self._files[episode_id]
+        try:
+            arrays = read_episode(path, self.features)
+        except FileNotFoundError:
+            # A DatasetError (not FileNotFoundError) so that, raised in a DataLoader worker, it
+            # still reads as one line (see DatasetError).
+            raise DatasetError(
+                f"episode file {path} (episode {episode_id!r} of {self.root / INFO_FILE}) "
+                f"is missing; run `pcsg-bench dataset verify {self.root}`"
+            ) from None
         n = int(entry["n_frames"])
         for name, arr in arrays.items():
             spec = self.schema[name]

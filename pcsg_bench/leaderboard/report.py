@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from pcsg_bench.core.events import STATUS_CATEGORIES, Event
+from pcsg_bench.core.file_names import safe_file_name
 from pcsg_bench.leaderboard.metrics import (
     METRICS_VERSION,
     GlobalMetrics,
@@ -371,6 +372,18 @@ def _event_type_xy(event: Event | Mapping[str, Any]) -> tuple[str, float, float]
     return kind, float(x), float(y)
 
 
+def route_map_path(out_dir: str | os.PathLike[str], record: RouteRecord) -> Path:
+    """Where ``leaderboard --maps`` draws a record's map: ``OUT/maps/<agent>_<route>_seed<n>.png``.
+
+    The agent name and route id come from a results file, so they are made safe file names
+    (:func:`~pcsg_bench.core.file_names.safe_file_name`; a route id's ``/`` becomes ``_``
+    first, so ordinary ids stay readable): the map always lands inside ``OUT/maps``.
+    """
+    agent = safe_file_name(record.agent)
+    route = safe_file_name(record.route_id.replace("/", "_"))
+    return Path(out_dir) / "maps" / f"{agent}_{route}_seed{record.seed}.png"
+
+
 def plot_route_map(
     out_png: str | os.PathLike[str],
     background_bgr: np.ndarray | None,
@@ -505,7 +518,8 @@ def make_report(
             per agent.
         out_dir: folder for the report (created).
         route_map_fn: called once per route record, e.g. to draw its map with
-            :func:`plot_route_map` and the town image (the report does not know the towns).
+            :func:`plot_route_map` and the town image (the report does not know the towns)
+            at :func:`route_map_path`.
 
     Raises:
         FileNotFoundError / ValueError: from :func:`load_results` and :func:`leaderboard_table`;

@@ -381,7 +381,12 @@ def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
     p = resolve_results_path(path)
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
+    except UnicodeDecodeError as exc:  # a binary file: the decoder's message names no file
+        raise ValueError(
+            f"{p}: not a results file (binary, not UTF-8 JSON text: {exc.reason} at byte "
+            f"{exc.start})"
+        ) from exc
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise ValueError(f"{p}: not valid JSON ({exc})") from exc
     if not isinstance(data, dict):
         raise ValueError(f"{p}: the top level must be a JSON object")
