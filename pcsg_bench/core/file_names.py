@@ -37,7 +37,7 @@ def safe_file_name(name: str) -> str:
         different inputs give different outputs unless their hashes collide.
     """
     slug = _UNSAFE_RUN.sub("-", name).lstrip(".-")[:MAX_SLUG_CHARS].rstrip(".-")
-    if slug == name:
+    if slug == name and name:
         return name
     digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:HASH_CHARS]
     return f"{slug}-{digest}" if slug else digest
