@@ -13,6 +13,18 @@ the same records (wall-clock durations aside), whatever the number of workers.
 written with; resuming a file of another benchmark version is refused (its records were driven
 in a different simulated world and cannot be mixed with new ones), as is resuming a file whose
 scores do not match its infractions (:func:`~pcsg_bench.leaderboard.results.load_results`).
+
+Resuming cannot lose or mix records. ``meta.plan`` of ``results.json`` records the full plan
+(:func:`eval_plan`: suite, route ids, seed count, agent, checkpoint path and content hash,
+benchmark version). A resume may *extend* the plan (more seeds, more routes of the same suite)
+and keeps every earlier record; any other difference is refused with a one-line ``ValueError``
+naming it, and so is a plan that would leave out records already in the file (fewer seeds, a
+subset of the routes): they are never dropped. Files written before ``meta.plan`` existed resume
+as before, with the same rule that none of their records may fall outside the new plan.
+
+While it runs, an evaluation holds the exclusive lock of its output folder
+(:func:`~pcsg_bench.core.locks.output_lock`): a second evaluation into the same folder fails at
+once with :class:`~pcsg_bench.core.locks.OutputLockedError`.
 """
 
 from __future__ import annotations
@@ -22,15 +34,18 @@ import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from pcsg_bench.leaderboard.records import RouteRecord
 
-__all__ = ["EvalConfig", "evaluate", "plan_runs"]
+__all__ = ["MAX_EVAL_SEEDS", "EvalConfig", "eval_plan", "evaluate", "plan_runs"]
 
 ENV_ID = "PCSGUrban-v0"
+
+MAX_EVAL_SEEDS = 1000
+"""Most evaluation seeds of one evaluation: the plan and its records are held in memory."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -44,10 +59,11 @@ class EvalConfig:
             ``smoke``, ...) or a suite file.
         agent: Agent name (``expert``, ``random``, ``no-rules``, ``pcsg``...) or ``module:Class``.
         out: Output directory (``results.json``, ``videos/``).
-        seeds: Number of evaluation seeds (0 … seeds-1).
+        seeds: Number of evaluation seeds (0 … seeds-1), at most :data:`MAX_EVAL_SEEDS` (1000).
         checkpoint: Checkpoint directory for learned agents.
         workers: Parallel worker processes.
-        resume: Skip the route × seed runs already in ``out/results.json``.
+        resume: Skip the route × seed runs already in ``out/results.json`` (the plan may only
+            be extended: more seeds or routes).
         video: Write an mp4 per route × seed.
         route_ids: Only these routes of the suite (``None``: all).
         agent_kwargs: Extra keyword arguments for the agent's constructor.
@@ -71,8 +87,13 @@ class EvalConfig:
         if self.route_ids is not None:
             for rid in self.route_ids:
                 suite.spec(rid)
-        if self.seeds < 1:
-            raise ValueError(f"seeds must be >= 1, got {self.seeds}")
+        if isinstance(self.seeds, bool) or not isinstance(self.seeds, int) or self.seeds < 1:
+            raise ValueError(f"seeds must be an integer >= 1, got {self.seeds!r}")
+        if self.seeds > MAX_EVAL_SEEDS:
+            raise ValueError(
+                f"seeds must be at most {MAX_EVAL_SEEDS} (one evaluation holds its plan and "
+                f"records in memory), got {self.seeds}; split it into several evaluations"
+            )
         if self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.checkpoint is not None and not Path(self.checkpoint).exists():
@@ -101,18 +122,65 @@ class Run:
         return 1000 * self.seed_index + self.route_index
 
 
-def plan_runs(config: EvalConfig) -> list[Run]:
-    """Every route × seed of an evaluation, in a fixed order (seed-major)."""
+def _chosen_routes(config: EvalConfig) -> tuple[list[str], list[str]]:
+    """The suite's route ids and the evaluated ones among them (suite order)."""
     from pcsg_bench.envs.suites import get_suite
 
-    suite = get_suite(config.routes)
-    ids = suite.route_ids
+    ids = list(get_suite(config.routes).route_ids)
     chosen = ids if config.route_ids is None else [r for r in ids if r in config.route_ids]
-    runs = []
+    return ids, chosen
+
+
+def plan_runs(config: EvalConfig) -> list[Run]:
+    """Every route × seed of an evaluation, in a fixed order (seed-major)."""
+    ids, chosen = _chosen_routes(config)
+    runs: list[Run] = []
     for k in range(config.seeds):
         for rid in chosen:
             runs.append(Run(len(runs), rid, ids.index(rid), k))
     return runs
+
+
+def eval_plan(config: EvalConfig) -> dict[str, Any]:
+    """The plan of an evaluation as recorded in ``results.json`` ``meta.plan``.
+
+    Keys: ``suite``, ``route_ids`` (evaluated, suite order), ``seeds`` (count), ``agent``,
+    ``checkpoint`` (resolved path or ``None``), ``checkpoint_hash``
+    (:func:`~pcsg_bench.core.content_hash.content_hash` of its files, or ``None``) and
+    ``benchmark_version``.
+    """
+    from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+    from pcsg_bench.core.content_hash import content_hash
+
+    ckpt = config.checkpoint
+    return {
+        "suite": config.routes,
+        "route_ids": _chosen_routes(config)[1],
+        "seeds": config.seeds,
+        "agent": config.agent,
+        "checkpoint": None if ckpt is None else str(Path(ckpt).resolve()),
+        "checkpoint_hash": None if ckpt is None else content_hash(ckpt),
+        "benchmark_version": BENCHMARK_VERSION,
+    }
+
+
+#: Plan keys a resume must keep; ``seeds`` and ``route_ids`` may grow (:func:`_plan_differences`).
+_FIXED_PLAN_KEYS = ("suite", "agent", "checkpoint", "checkpoint_hash", "benchmark_version")
+
+
+def _plan_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """What in ``new`` is not the same as, or an extension of, the recorded plan ``old``."""
+    diff = [
+        f"{k} (results have {old.get(k)!r}, now {new[k]!r})"
+        for k in _FIXED_PLAN_KEYS
+        if old.get(k) != new[k]
+    ]
+    if isinstance(old.get("seeds"), int) and new["seeds"] < old["seeds"]:
+        diff.append(f"seeds (results have {old['seeds']}, now fewer: {new['seeds']})")
+    missing = [r for r in old.get("route_ids") or [] if r not in new["route_ids"]]
+    if missing:
+        diff.append(f"route_ids (now without {missing[:5]}{' ...' if len(missing) > 5 else ''})")
+    return diff
 
 
 # ------------------------------------------------------------------------------ workers
@@ -199,12 +267,15 @@ def _run_one(run: Run) -> dict:
 
 
 # --------------------------------------------------------------------------------- main
-def _resumed_records(path: Path, runs: list[Run], resume: bool) -> dict[int, RouteRecord]:
-    """The records of ``path`` that belong to ``runs``, by run index (none without a file).
+def _resumed_records(
+    path: Path, runs: list[Run], resume: bool, plan: dict[str, Any]
+) -> dict[int, RouteRecord]:
+    """The records of ``path`` by run index of ``runs`` (none without a file), re-indexed.
 
     Raises:
         FileExistsError: ``path`` exists and ``resume`` is False.
-        ValueError: ``path`` holds results of another benchmark version, or does not load.
+        ValueError: ``path`` holds results of another benchmark version or plan (see the module
+            notes), records outside ``runs``, or does not load.
     """
     from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
     from pcsg_bench.leaderboard.results import load_results, records_from_results
@@ -223,11 +294,33 @@ def _resumed_records(path: Path, runs: list[Run], resume: bool) -> dict[int, Rou
             f"benchmark version {BENCHMARK_VERSION}: they cannot be resumed into one "
             "evaluation; choose another --out (or delete the old results)"
         )
+    meta = doc.data.get("meta") if isinstance(doc.data.get("meta"), dict) else {}
+    if isinstance(meta.get("plan"), dict):
+        diff = _plan_differences(meta["plan"], plan)
+    else:  # written before meta.plan existed: what the file says of itself
+        diff = [
+            f"{key} (results have {meta[key]!r}, now {plan[key]!r})"
+            for key in ("suite", "agent")
+            if meta.get(key) and meta[key] != plan[key]
+        ]
+    if diff:
+        raise ValueError(
+            f"cannot resume {path}: the plan differs in {'; '.join(diff)}; resume with the same "
+            "plan (more seeds or routes may be added), or choose another --out"
+        )
     by_run = {(r.route_id, r.seed): r for r in records_from_results(doc)}
     for run in runs:
-        rec = by_run.get((run.route_id, run.seed_index))
+        rec = by_run.pop((run.route_id, run.seed_index), None)
         if rec is not None:
-            records[run.index] = rec
+            # Extending the routes moves runs in the seed-major order: the index follows the plan.
+            records[run.index] = rec if rec.index == run.index else replace(rec, index=run.index)
+    if by_run:
+        lost = sorted(by_run)
+        raise ValueError(
+            f"cannot resume {path}: {len(lost)} of its records are not in the new plan (e.g. "
+            f"route {lost[0][0]!r} seed {lost[0][1]}) and would be lost; pass at least the "
+            "routes and seeds already evaluated, or choose another --out"
+        )
     return records
 
 
@@ -255,19 +348,27 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
 
     Raises:
         FileExistsError: ``out`` holds results and ``resume`` is False.
+        OutputLockedError: another evaluation is writing into ``out``.
         ValueError: ``resume`` is True but ``out`` holds results of another benchmark version
-            (choose another ``out``), or results that do not load.
+            or plan (see the module notes; choose another ``out``), or results that do not load.
     """
+    from pcsg_bench.core.locks import output_lock
+
+    plan = eval_plan(config)
+    with output_lock(config.out, "evaluation") as out:
+        return _evaluate_locked(config, out, plan, progress)
+
+
+def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progress: bool) -> Path:
+    """The body of :func:`evaluate`, run while holding the lock of ``out``."""
     from tqdm import tqdm
 
     import pcsg_bench
     from pcsg_bench.leaderboard.results import RESULTS_FILENAME, write_results
 
-    out = Path(config.out)
     path = out / RESULTS_FILENAME
     runs = plan_runs(config)
-    records = _resumed_records(path, runs, config.resume)
-    out.mkdir(parents=True, exist_ok=True)
+    records = _resumed_records(path, runs, config.resume, plan)
     todo = [run for run in runs if run.index not in records]
     total_km = 0.0
     bar = tqdm(
@@ -292,6 +393,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
             finished=finished,
             sensors=sensors_used,
             package_version=pcsg_bench.__version__,
+            plan=plan,
         )
 
     try:

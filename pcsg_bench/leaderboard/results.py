@@ -200,11 +200,13 @@ def build_results(
     finished: bool = True,
     sensors: Sequence[str] = (),
     package_version: str | None = None,
+    plan: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The results.json document as a dict (pure; :func:`write_results` writes it).
 
     ``meta`` records the suite, agent, env id, package version, ``metrics_version`` and
-    ``benchmark_version`` (:data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`).
+    ``benchmark_version`` (:data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`), and
+    ``plan`` when given (the evaluator's full plan, checked when an evaluation is resumed).
 
     Args:
         records: the route × seed records so far.
@@ -215,6 +217,7 @@ def build_results(
         finished: False while the evaluation is still running (``entry_status`` "Started").
         sensors: LB1.0 sensor icon names (e.g. ``carla_camera``, ``carla_lidar``).
         package_version: pcsg-bench version; default the installed one.
+        plan: the evaluation's plan (``meta.plan``; JSON values), or ``None`` for no plan.
 
     Raises:
         ValueError: on records of another suite/agent, duplicate runs, or ``total`` too small.
@@ -232,6 +235,19 @@ def build_results(
         package_version = pcsg_bench.__version__
     entry_status, eligible = _entry_status(ordered, total, finished)
     summary = _summary(ordered)
+    meta: dict[str, Any] = {
+        "suite": suite,
+        "agent": agent,
+        "env_id": env_id,
+        "package_version": package_version,
+        "metrics_version": METRICS_VERSION,
+        "benchmark_version": BENCHMARK_VERSION,
+        "seeds": sorted({r.seed for r in ordered}),
+        "route_length": "dense route length [m]",
+        "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
+    }
+    if plan is not None:
+        meta["plan"] = dict(check_mapping("plan", plan))
     return {
         "_checkpoint": {
             "global_record": summary.global_record,
@@ -245,17 +261,7 @@ def build_results(
         "labels": summary.labels,
         "per_seed": summary.per_seed,
         "aggregated": summary.aggregated,
-        "meta": {
-            "suite": suite,
-            "agent": agent,
-            "env_id": env_id,
-            "package_version": package_version,
-            "metrics_version": METRICS_VERSION,
-            "benchmark_version": BENCHMARK_VERSION,
-            "seeds": sorted({r.seed for r in ordered}),
-            "route_length": "dense route length [m]",
-            "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
-        },
+        "meta": meta,
     }
 
 
@@ -270,6 +276,7 @@ def write_results(
     finished: bool = True,
     sensors: Sequence[str] = (),
     package_version: str | None = None,
+    plan: Mapping[str, Any] | None = None,
 ) -> Path:
     """Build the results document (:func:`build_results`) and write it atomically to ``path``.
 
@@ -288,6 +295,7 @@ def write_results(
         finished=finished,
         sensors=sensors,
         package_version=package_version,
+        plan=plan,
     )
     return write_json_atomic(path, doc)
 
