@@ -17,6 +17,13 @@ chosen towns, cycling, with seed ``seed * 1_000_003 + k``); workers record disjo
 write them atomically through :class:`pcsg_bench.dataset.DatasetWriter`, so a collection killed
 at any point resumes (``resume=True``) without losing or duplicating an episode and ends equal
 to an uninterrupted one.
+
+A resume may extend a collection (more ``episodes`` or ``frames``) but never shrink it: when the
+dataset already holds episodes that a smaller ``episodes``/``frames`` would leave out, it is
+refused with a ``ValueError`` (nothing is deleted). The plan is generated lazily, a few episodes
+per worker at a time, so a huge ``episodes`` costs no memory before recording starts. While it
+runs, a collection holds the exclusive lock of its folder
+(:func:`~pcsg_bench.core.locks.output_lock`).
 """
 
 from __future__ import annotations
@@ -25,18 +32,29 @@ import multiprocessing as mp
 import os
 import re
 import sys
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass
+from itertools import count, islice
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CollectConfig", "EpisodePlan", "collect", "plan_episodes", "record_episode"]
+__all__ = [
+    "CollectConfig",
+    "EpisodePlan",
+    "collect",
+    "iter_episode_plans",
+    "plan_episodes",
+    "record_episode",
+]
 
 RECORD_EVERY = 5  # env steps per recorded frame (10 Hz / 5 = 2 Hz)
 N_WAYPOINTS = 4  # +0.5 ... +2.0 s
 ENV_HZ = 10.0  # PCSGUrban-v0's step rate
 SEED_STRIDE = 1_000_003  # episode k of a collection with seed n has reset seed n × stride + k
 NOISE_STREAM = 7  # the DART noise generator of an episode is seeded with (reset seed, this)
+PLAN_CHUNK_PER_WORKER = 8  # episodes planned (and queued) per worker at a time: bounded memory
+EPISODE_ID = re.compile(r"^e(\d+)-")  # the plan index at the front of an episode id
 
 
 @dataclass(frozen=True)
@@ -130,19 +148,22 @@ class EpisodePlan:
     seed: int
 
 
-def plan_episodes(config: CollectConfig, count: int, start: int = 0) -> list[EpisodePlan]:
-    """Episodes ``start`` … ``start + count - 1`` of a collection's deterministic plan."""
+def iter_episode_plans(config: CollectConfig, start: int = 0) -> Iterator[EpisodePlan]:
+    """Episodes ``start``, ``start + 1``, … of a collection's deterministic plan (endless, lazy)."""
     from pcsg_bench.envs.suites import get_suite
 
     suite = get_suite(config.suite)
     ids = [r.route_id for r in suite.routes if config.towns is None or r.town in config.towns]
-    out = []
-    for k in range(start, start + count):
+    for k in count(start):
         route_id = ids[k % len(ids)]
         seed = config.seed * SEED_STRIDE + k
         safe = re.sub(r"[^A-Za-z0-9_-]+", "-", route_id)
-        out.append(EpisodePlan(k, f"e{k:06d}-{safe}-s{seed}", route_id, seed))
-    return out
+        yield EpisodePlan(k, f"e{k:06d}-{safe}-s{seed}", route_id, seed)
+
+
+def plan_episodes(config: CollectConfig, count: int, start: int = 0) -> list[EpisodePlan]:
+    """Episodes ``start`` … ``start + count - 1`` of a collection's deterministic plan."""
+    return list(islice(iter_episode_plans(config, start), count))
 
 
 def _ego_pose(world) -> np.ndarray:
@@ -279,14 +300,24 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
 
     Raises:
         FileExistsError: ``out`` already holds a dataset and ``resume`` is False.
+        OutputLockedError: another collection is writing into ``out``.
+        ValueError: ``resume`` with fewer ``episodes``/``frames`` than ``out`` already holds.
     """
+    from pcsg_bench.core.locks import output_lock
+
+    with output_lock(config.out, "collection") as out:
+        return _collect_locked(config, out, progress)
+
+
+def _collect_locked(config: CollectConfig, out: Path, progress: bool) -> dict:
+    """The body of :func:`collect`, run while holding the lock of ``out``."""
     from tqdm import tqdm
 
+    from pcsg_bench.core.locks import LOCK_FILES
     from pcsg_bench.dataset import DatasetWriter
     from pcsg_bench.expert.autopilot import EXPERT_VERSION
 
-    out = Path(config.out)
-    if out.exists() and any(out.iterdir()) and not config.resume:
+    if any(p.name not in LOCK_FILES for p in out.iterdir()) and not config.resume:
         raise FileExistsError(
             f"{out} is not empty: pass --resume to continue that collection, or choose --out"
         )
@@ -301,6 +332,7 @@ def collect(config: CollectConfig, progress: bool = True) -> dict:
     )
     done = writer.completed_episodes()
     frames_done = _frames_done(out, done)
+    _check_not_shrinking(config, out, frames_done)
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     pool = ctx.Pool(config.workers, initializer=_init_worker) if config.workers > 1 else None
     bar = tqdm(desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
@@ -333,6 +365,43 @@ def _frames_done(out: Path, done: set[str]) -> dict[str, int]:
     return frames_done
 
 
+def _check_not_shrinking(config: CollectConfig, out: Path, frames_done: dict[str, int]) -> None:
+    """Refuse a resume whose smaller ``episodes``/``frames`` would leave recorded episodes out.
+
+    With ``frames``, the plan's contiguous prefix of recorded episodes that already reaches the
+    target fixes the cut; a recorded episode after it would be deleted as surplus. That is
+    refused only for a dataset that was finished (``info.json``) with those episodes: the
+    surplus of parallel workers in a crashed run of the same target is removed as usual.
+    """
+    from pcsg_bench.dataset.storage import INFO_FILE
+
+    if config.frames is not None and not (out / INFO_FILE).is_file():
+        return
+    by_index = {int(m[1]): n for eid, n in frames_done.items() if (m := EPISODE_ID.match(eid))}
+    if not by_index:
+        return
+    last = max(by_index)
+    if config.episodes is not None:
+        keep = config.episodes
+        what = f"--episodes {config.episodes}"
+    else:
+        total, keep = 0, None
+        for k in count():
+            if k not in by_index:
+                return  # not reached yet: the collection goes on from the first gap
+            total += by_index[k]
+            if total >= config.frames:
+                keep = k + 1
+                break
+        what = f"--frames {config.frames}"
+    if last >= keep:
+        raise ValueError(
+            f"cannot resume {out}: it already holds {len(by_index)} episodes "
+            f"({sum(by_index.values())} frames, up to plan episode {last}), more than {what} "
+            "keeps; resume with at least as many, or choose another --out"
+        )
+
+
 def _record(config: CollectConfig, pool, todo: list[EpisodePlan]):
     """Record ``todo`` in the worker pool (or here): ``(index, episode id, frames)`` as they end."""
     jobs = [(config, p) for p in todo]
@@ -342,15 +411,22 @@ def _record(config: CollectConfig, pool, todo: list[EpisodePlan]):
 def _collect_episodes(
     config: CollectConfig, pool, done: set[str], frames_done: dict[str, int], bar
 ) -> None:
-    """Record the plan's first ``episodes`` episodes (those not ``done`` yet)."""
-    plans = plan_episodes(config, config.episodes)
-    todo = [p for p in plans if p.episode_id not in done]
-    bar.total = len(plans)
-    bar.update(len(plans) - len(todo))
-    for _index, eid, n in _record(config, pool, todo):
-        frames_done[eid] = n
-        bar.update(1)
-        bar.set_postfix(frames=sum(frames_done.values()))
+    """Record the plan's first ``episodes`` episodes (those not ``done`` yet), chunk by chunk.
+
+    The plan is drawn lazily, ``PLAN_CHUNK_PER_WORKER`` episodes per worker at a time, so memory
+    does not grow with ``episodes``; every episode is written on its own, so the chunking does
+    not change the dataset.
+    """
+    bar.total = config.episodes
+    chunk = max(config.workers, 1) * PLAN_CHUNK_PER_WORKER
+    plans = islice(iter_episode_plans(config), config.episodes)
+    while batch := list(islice(plans, chunk)):
+        todo = [p for p in batch if p.episode_id not in done]
+        bar.update(len(batch) - len(todo))
+        for _index, eid, n in _record(config, pool, todo):
+            frames_done[eid] = n
+            bar.update(1)
+            bar.set_postfix(frames=sum(frames_done.values()))
 
 
 def _collect_frames(

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pcsg_bench.core.atomic import atomic_create, atomic_write
+from pcsg_bench.core.locks import LOCK_FILES
 from pcsg_bench.dataset.index import RESERVED_META_KEYS, load_collection, scan_episodes, write_index
 from pcsg_bench.dataset.schema import (
     FeatureSpec,
@@ -203,7 +204,8 @@ class DatasetWriter:
             foreign = sorted(
                 p.name
                 for p in root.iterdir()
-                if temp_token(p.name) is None and p.name not in (WRITERS_DIR, EPISODES_DIR)
+                if temp_token(p.name) is None
+                and p.name not in (WRITERS_DIR, EPISODES_DIR, *LOCK_FILES)
             )
             if foreign:
                 raise DatasetError(
