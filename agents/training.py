@@ -32,7 +32,12 @@ shuffle from ``numpy.random.default_rng([seed, e])`` and re-seeds torch with a v
 ``(seed, e)`` (for any stochastic layer), so an epoch's computation depends only on the weights
 and optimizer state it starts from. Hence the same config gives bit-identical weights, and a run
 resumed after epoch ``k`` equals an uninterrupted one (same thread count, same machine). A run
-interrupted mid-epoch resumes from the start of that epoch.
+interrupted mid-epoch resumes from the start of that epoch; one interrupted in its first epoch
+(``train_config.json`` written, no ``training_state.pt`` yet) restarts from scratch on resume,
+once its recorded config and split are checked against the new ones.
+
+While it runs, a training run holds the exclusive lock of ``out``
+(:func:`~pcsg_bench.core.locks.output_lock`): a second run into the same directory fails at once.
 
 Shuffling: :class:`DrivingDataset` decodes whole episodes (compressed ``.npz``) through an LRU cache,
 so a uniform shuffle over a large dataset would decode an episode for nearly every frame.
@@ -64,6 +69,7 @@ from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
 from pcsg_bench.agents.train_config import TrainConfig, build_model_config  # also re-exported
 from pcsg_bench.core.atomic import atomic_write_bytes
+from pcsg_bench.core.locks import output_lock
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.torch_dataset import DrivingDataset
 from pcsg_bench.envs.sensors import get_sensor_preset
@@ -366,7 +372,8 @@ def train(config: TrainConfig) -> Path:
 
     Raises:
         FileNotFoundError: The dataset directory (or its ``info.json``) is missing, or ``resume``
-            is set but ``out`` holds no training state (paths named).
+            is set but ``out`` holds no run at all (paths named).
+        OutputLockedError: Another run is writing into ``out``.
         DatasetError: The dataset index or an episode file is corrupt (file named).
         ValueError: Sensor preset mismatch, missing features, a bad split, an existing run in
             ``out`` without ``resume``, a resume whose config or split differs, or a non-finite
@@ -376,7 +383,8 @@ def train(config: TrainConfig) -> Path:
     if config.threads is not None:
         torch.set_num_threads(config.threads)
     try:
-        return _train(config)
+        with output_lock(config.out, "training run"):
+            return _train(config)
     finally:
         torch.set_num_threads(old_threads)
 
@@ -509,17 +517,45 @@ def _check_run_directory(config: TrainConfig, out: Path, split: dict) -> dict | 
             )
         return None
     if not state_path.is_file():
-        raise FileNotFoundError(f"nothing to resume: no {STATE_FILE} in run directory {out}")
+        _check_unfinished_first_epoch(config, out, split)
+        return None  # killed in epoch 1: nothing to keep, the run starts again
     resumed = _load_state(state_path)
-    diff = _config_differences(resumed["train_config"], config.to_dict())
+    _check_same_run(config, out, resumed["train_config"], resumed["split"], split)
+    return resumed
+
+
+def _check_unfinished_first_epoch(config: TrainConfig, out: Path, split: dict) -> None:
+    """A run directory without a training state: a run killed in epoch 1 may restart.
+
+    Raises:
+        FileNotFoundError: ``out`` holds no run (no ``train_config.json`` either).
+        ValueError: Its ``train_config.json`` is unreadable, or of another config or split.
+    """
+    description = out / TRAIN_CONFIG_FILE
+    if not description.is_file():
+        raise FileNotFoundError(
+            f"nothing to resume: no {STATE_FILE} or {TRAIN_CONFIG_FILE} in run directory {out}"
+        )
+    try:
+        recorded = json.loads(description.read_text(encoding="utf-8"))
+        old_config, old_split = dict(recorded["train"]), recorded["split"]
+    except (ValueError, KeyError, TypeError) as e:
+        raise ValueError(f"cannot resume {out}: {description} is unreadable ({e})") from e
+    _check_same_run(config, out, old_config, old_split, split)
+
+
+def _check_same_run(
+    config: TrainConfig, out: Path, old_config: Mapping[str, Any], old_split: dict, split: dict
+) -> None:
+    """Refuse a resume whose config (but for :data:`RESUMABLE_CHANGES`) or split differs."""
+    diff = _config_differences(old_config, config.to_dict())
     if diff:
         raise ValueError(f"cannot resume {out}: the config differs in {diff}")
-    if resumed["split"] != split:
+    if old_split != split:
         raise ValueError(
             f"cannot resume {out}: dataset {config.data} gives another train/validation "
             "split (different episodes) than the run was started with"
         )
-    return resumed
 
 
 def _run_description(config: TrainConfig, data: _Data) -> dict[str, Any]:
