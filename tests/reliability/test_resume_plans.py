@@ -1,33 +1,22 @@
 """Resuming an evaluation cannot lose or mix records: the plan in results.json is checked."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
 from pcsg_bench.leaderboard.evaluator import ENV_ID, EvalConfig, eval_plan, evaluate
-from pcsg_bench.leaderboard.results import load_results, make_route_record, write_results
+from pcsg_bench.leaderboard.results import load_results, write_results
+from tests.leaderboard.sample_records import record
 
 STOP, SIGNAL = "smoke/stop-right", "smoke/signal-left"
 
 
 def _record(index: int, route_id: str, seed: int, agent: str = "random"):
-    return make_route_record(
-        index=index,
-        route_id=route_id,
-        seed=seed,
-        suite="smoke",
-        agent=agent,
-        route_length_m=200.0,
-        route_completion_pct=50.0,
-        route_completion_m=100.0,
-        completed=False,
-        outside_route_lanes_pct=0.0,
-        outside_route_lanes_m=0.0,
-        events=[],
-        duration_game=30.0,
-        duration_system=1.0,
-    )
+    """A half-driven record of the smoke suite (not driven: resume checks come first)."""
+    base = record(index, route_id=route_id, seed=seed, rc=50.0, completed=False, agent=agent)
+    return replace(base, suite="smoke")
 
 
 def _results(out: Path, runs: list[tuple[str, int]], plan_of: EvalConfig | None) -> Path:
