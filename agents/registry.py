@@ -8,7 +8,7 @@ from typing import Any
 
 from pcsg_bench.agents.base import Agent
 
-__all__ = ["AGENTS", "agent_names", "make_agent", "register_agent"]
+__all__ = ["AGENTS", "agent_factory", "agent_names", "make_agent", "register_agent"]
 
 # name -> "module:attribute" (imported lazily so that listing agents never imports torch).
 AGENTS: dict[str, str] = {
@@ -47,21 +47,28 @@ def _resolve(target: str | Callable[..., Agent]) -> Callable[..., Agent]:
         raise ValueError(f"module {module_name!r} has no attribute {attr!r}") from None
 
 
+def agent_factory(spec: str) -> Callable[..., Agent]:
+    """The factory (class or function) of a registered name or a ``module:Class`` path.
+
+    Raises:
+        ValueError: Unknown name (the message lists the registered ones) or bad path.
+    """
+    if spec in AGENTS:
+        return _resolve(AGENTS[spec])
+    if ":" in spec:
+        return _resolve(spec)
+    raise ValueError(
+        f"unknown agent {spec!r}; registered agents: {agent_names()} (or give module:Class)"
+    )
+
+
 def make_agent(spec: str, **kwargs: Any) -> Agent:
     """Build an agent from a registered name or a ``module:Class`` path.
 
     Raises:
         ValueError: Unknown name (the message lists the registered ones) or bad path.
     """
-    if spec in AGENTS:
-        factory = _resolve(AGENTS[spec])
-    elif ":" in spec:
-        factory = _resolve(spec)
-    else:
-        raise ValueError(
-            f"unknown agent {spec!r}; registered agents: {agent_names()} (or give module:Class)"
-        )
-    agent = factory(**kwargs)
+    agent = agent_factory(spec)(**kwargs)
     if not isinstance(agent, Agent):
         raise ValueError(f"{spec!r} did not build a pcsg_bench Agent (got {type(agent).__name__})")
     return agent

@@ -1,7 +1,8 @@
 """``pcsg-bench``: the command-line interface (a thin layer over the library).
 
 Every sub-command prints examples with ``--help``. Errors in the user's input (unknown names,
-bad values, missing files) are reported in one line and exit with status 2.
+bad values, bad combinations, missing, corrupt or unwritable files) are reported in one line and
+exit with status 2 (:mod:`~pcsg_bench.cli.errors`); ``--debug`` shows the traceback.
 
 One module per command group adds its sub-commands (``register``) and holds their handlers:
 :mod:`~pcsg_bench.cli.routes`, :mod:`~pcsg_bench.cli.drive`, :mod:`~pcsg_bench.cli.suite`,
@@ -15,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from collections.abc import Callable, Sequence
 
 # Before the command modules: one of their imports may load pygame, which greets on import.
@@ -32,16 +32,20 @@ from pcsg_bench.cli import (
     train,
 )
 from pcsg_bench.cli.common import CLIError, examples, formatter
+from pcsg_bench.cli.errors import OneLineParser, run_handler
+from pcsg_bench.cli.paths import new_folders, remove_empty
 
-__all__ = ["CLIError", "build_parser", "main"]
+__all__ = ["CLIError", "build_parser", "command_name", "main"]
 
 #: The command groups, in the order ``pcsg-bench --help`` lists them.
 COMMAND_GROUPS = (routes, drive, suite, evaluate, collect, train, render, dataset)
+#: Flags that name outputs: a folder they create is removed again if the command fails early.
+OUTPUT_FLAGS = ("out", "video")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="pcsg-bench",
         description="Headless, CPU-fast closed-loop urban driving benchmark with CARLA leaderboard metrics.",
         formatter_class=formatter,
@@ -53,6 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
             "pcsg-bench suite generate --town-seed 7 --routes 10 --length 500-2000 --out heldout.json",
         ),
     )
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the traceback of an error (also: PCSG_BENCH_DEBUG=1)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for group in COMMAND_GROUPS:
         group.register(sub)
@@ -60,15 +70,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``pcsg-bench`` console script."""
+    """Entry point of the ``pcsg-bench`` console script: its exit status.
+
+    A parse error exits (``SystemExit(2)``) after one line on stderr, ``--help`` exits 0.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     func: Callable[[argparse.Namespace], None] = args.func
-    try:
-        func(args)
-    except (CLIError, ValueError, FileNotFoundError) as exc:
-        if os.environ.get("PCSG_BENCH_DEBUG"):
-            raise
-        print(f"pcsg-bench {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+    outputs = [v for name in OUTPUT_FLAGS if isinstance(v := getattr(args, name, None), str) and v]
+    created = new_folders(outputs)
+    status = run_handler(func, args, command_name(args))
+    if status:
+        remove_empty(created)
+    return status
+
+
+def command_name(args: argparse.Namespace) -> str:
+    """The command as messages name it: ``evaluate``, ``suite generate``."""
+    action = getattr(args, f"{args.command}_command", None)
+    return args.command if action is None else f"{args.command} {action}"

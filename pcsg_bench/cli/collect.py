@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from pcsg_bench.cli.common import add_command, positive_int
+from pcsg_bench.cli.common import add_command, positive_int, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
+from pcsg_bench.cli.paths import check_output
 from pcsg_bench.envs.sensors.presets import SENSOR_PRESETS
 from pcsg_bench.expert.recorder import CollectConfig
 
@@ -18,6 +19,7 @@ COLLECT_FLAGS = {
     "frames": Flag(type=positive_int),
     "sensors": Flag(choices=sorted(SENSOR_PRESETS)),
     "workers": Flag(type=positive_int),
+    "seed": Flag(type=seed_int),
 }
 #: Fields set from Python only (the env's traffic densities).
 COLLECT_LIBRARY_ONLY = ("vehicle_density", "pedestrian_density")
@@ -51,6 +53,7 @@ def _cmd_collect(args: argparse.Namespace) -> None:
     from pcsg_bench.expert.recorder import collect
 
     config = config_from_args(CollectConfig, args)
+    check_output(config.out, folder=True)
     t0 = time.perf_counter()
     info = collect(config, progress=not args.quiet)
     wall = time.perf_counter() - t0

@@ -5,7 +5,20 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 
-__all__ = ["CLIError", "add_command", "add_group", "examples", "formatter", "positive_int"]
+__all__ = [
+    "MAX_SEED",
+    "CLIError",
+    "add_command",
+    "add_group",
+    "examples",
+    "formatter",
+    "non_negative_int",
+    "positive_int",
+    "seed_int",
+]
+
+#: The largest seed a flag accepts: collection seeds are multiplied into 64-bit episode seeds.
+MAX_SEED = 2**31 - 1
 
 
 class CLIError(Exception):
@@ -40,6 +53,13 @@ def add_command(
     )
     if func is not None:
         parser.set_defaults(func=func)
+        # SUPPRESS: the namespace holds ``debug`` only when given (here or before the command).
+        parser.add_argument(
+            "--debug",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="show the traceback of an error (also: PCSG_BENCH_DEBUG=1)",
+        )
     return parser
 
 
@@ -59,4 +79,28 @@ def positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value <= 0:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def seed_int(text: str) -> int:
+    """An argparse type: a seed, an integer in [0, :data:`MAX_SEED`]."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a seed (an integer >= 0), got {text!r}"
+        ) from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"a seed must be in [0, {MAX_SEED}], got {value}")
     return value

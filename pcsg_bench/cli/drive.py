@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from pcsg_bench.cli.common import add_command, positive_int
+from pcsg_bench.cli.agent_checks import check_agent
+from pcsg_bench.cli.common import add_command, positive_int, seed_int
+from pcsg_bench.cli.paths import check_output
 
 __all__ = ["register"]
 
@@ -30,7 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     drive.add_argument(
         "--episodes", type=positive_int, default=1, help="episodes to run (default 1)"
     )
-    drive.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
+    drive.add_argument(
+        "--seed", type=seed_int, default=0, help="seed of the first episode (default 0)"
+    )
     drive.add_argument("--video", default=None, help="write an mp4 of the debug view to this path")
 
 
@@ -41,6 +45,10 @@ def _cmd_drive(args: argparse.Namespace) -> None:
     from pcsg_bench.agents.registry import make_agent
     from pcsg_bench.rollout import run_episode
 
+    check_agent(args.agent, takes_checkpoint=False)
+    if args.video is not None:
+        check_output(args.video, "--video", folder=False, suffix=".mp4")
+    _check_route(args.suite, args.route)
     agent = make_agent(args.agent)
     env = gym.make(
         "PCSGUrban-v0",
@@ -72,3 +80,12 @@ def _cmd_drive(args: argparse.Namespace) -> None:
         path = writer.close()
         print(f"video: {path}")
     env.close()
+
+
+def _check_route(suite: str, route: str | None) -> None:
+    """The suite exists and holds ``route``: before the env is built."""
+    from pcsg_bench.envs.suites import get_suite
+
+    chosen = get_suite(suite)  # raises with the valid names
+    if route is not None:
+        chosen.spec(route)  # raises with the suite's routes

@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import time
 
+from pcsg_bench.cli.agent_checks import check_agent
 from pcsg_bench.cli.common import add_command, positive_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
+from pcsg_bench.cli.paths import check_output
 from pcsg_bench.leaderboard.evaluator import EvalConfig
 
 __all__ = ["register"]
@@ -59,6 +61,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
     from pcsg_bench.leaderboard.results import load_results
 
     config = config_from_args(EvalConfig, args)
+    check_output(config.out, folder=True)
+    check_agent(config.agent, config.checkpoint)
     t0 = time.perf_counter()
     path = evaluate(config, progress=not args.quiet)
     wall = time.perf_counter() - t0
@@ -73,6 +77,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
 def _cmd_leaderboard(args: argparse.Namespace) -> None:
     from pcsg_bench.leaderboard.report import format_table, make_report
 
+    check_output(args.out, folder=True)
     files = make_report(
         args.dirs, args.out, route_map_fn=_route_map_fn(args.out) if args.maps else None
     )

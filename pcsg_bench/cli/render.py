@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from pcsg_bench.cli.common import CLIError, add_command, positive_int
+from pcsg_bench.cli.agent_checks import check_agent
+from pcsg_bench.cli.common import CLIError, add_command, non_negative_int, positive_int, seed_int
+from pcsg_bench.cli.paths import check_output
 from pcsg_bench.cli.routes import split_route
 from pcsg_bench.envs.sensors.presets import SENSOR_PRESETS
 
@@ -29,7 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     rd.add_argument("--suite", default=None, help="the route's suite (name or suite file)")
     rd.add_argument("--out", required=True, help="an .mp4 path, or a folder with --frame")
     rd.add_argument(
-        "--frame", type=int, default=None, help="write PNGs of this frame (steps after reset)"
+        "--frame",
+        type=non_negative_int,
+        default=None,
+        help="write PNGs of this frame (steps after reset)",
     )
     rd.add_argument("--agent", default="expert", help="who drives (default expert)")
     rd.add_argument(
@@ -38,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         choices=sorted(SENSOR_PRESETS),
         help="sensor preset (default paper)",
     )
-    rd.add_argument("--seed", type=int, default=0, help="reset seed (default 0)")
+    rd.add_argument("--seed", type=seed_int, default=0, help="reset seed (default 0)")
     rd.add_argument(
         "--max-steps", type=positive_int, default=None, help="stop the video after this many steps"
     )
@@ -49,7 +54,9 @@ def _cmd_render(args: argparse.Namespace) -> None:
 
     suite, route_id = split_route(args.route, args.suite)
     route = route_id if route_id is not None else 0
+    check_agent(args.agent, takes_checkpoint=False)
     if args.frame is not None:
+        check_output(args.out, folder=True)
         files = render_route_frame(
             suite,
             route,
@@ -66,6 +73,7 @@ def _cmd_render(args: argparse.Namespace) -> None:
         raise CLIError(
             f"--out must be an .mp4 file for a video (or give --frame K for PNGs), got {args.out}"
         )
+    check_output(args.out, folder=False, suffix=".mp4")
     path = render_route_video(
         suite,
         route,

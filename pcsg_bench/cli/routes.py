@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int
+from pcsg_bench.cli.paths import check_output
 
 __all__ = ["register", "split_route"]
 
@@ -71,6 +72,7 @@ def _cmd_routes_show(args: argparse.Namespace) -> None:
     from pcsg_bench.envs.render import draw_route_map
     from pcsg_bench.envs.suites import get_route, get_suite
 
+    check_output(args.out, folder=False, suffix=".png")
     suite_name, route_id = split_route(args.name, args.suite)
     suite = get_suite(suite_name)
     route = get_route(suite, route_id if route_id is not None else 0)

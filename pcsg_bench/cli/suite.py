@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import time
 
-from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int
+from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int, seed_int
+from pcsg_bench.cli.paths import check_output
 
 __all__ = ["register"]
 
@@ -40,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         ),
     )
     sgen.add_argument(
-        "--town-seed", type=int, required=True, help="seed of the town (named gen-SEED)"
+        "--town-seed", type=seed_int, required=True, help="seed of the town (named gen-SEED)"
     )
     sgen.add_argument("--routes", type=positive_int, required=True, help="number of routes")
     sgen.add_argument(
@@ -51,7 +52,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--name", default=None, help="suite name, the route ids' prefix (default from the args)"
     )
     sgen.add_argument(
-        "--seed", type=int, default=None, help="seed of the route search (default: --town-seed)"
+        "--seed",
+        type=seed_int,
+        default=None,
+        help="seed of the route search (default: --town-seed)",
     )
     sgen.add_argument("--force", action="store_true", help="overwrite an existing --out file")
 
@@ -70,18 +74,12 @@ def length_range(text: str) -> tuple[float, float]:
 
 
 def _cmd_suite_generate(args: argparse.Namespace) -> None:
-    from pathlib import Path
-
     from pcsg_bench.envs.suites.files import save_suite
     from pcsg_bench.envs.suites.generation import generate_suite
 
-    out = Path(args.out)
-    if out.suffix != ".json":
-        raise CLIError(f"--out must be a .json file, got {args.out}")
+    out = check_output(args.out, folder=False, suffix=".json")
     if not out.parent.is_dir():
         raise CLIError(f"--out folder {out.parent} does not exist")
-    if out.is_dir():
-        raise CLIError(f"--out {args.out} is a folder")
     if out.exists() and not args.force:
         raise CLIError(f"{args.out} exists: pass --force to overwrite it")
     t0 = time.perf_counter()

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from pcsg_bench.agents.model_kinds import MODEL_KINDS
 from pcsg_bench.agents.train_config import BEST_METRICS, MODEL_PRESETS, TrainConfig
-from pcsg_bench.cli.common import add_command
+from pcsg_bench.cli.common import CLIError, add_command, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
+from pcsg_bench.cli.paths import check_output
 
 __all__ = ["add_train_arguments", "register", "train_config_from_args"]
 
@@ -22,6 +24,7 @@ TRAIN_FLAGS = {
         help="validation towns (default: the last town alphabetically; none given = no validation)",
     ),
     "progress": Flag(help="no progress bars or per-epoch summaries"),
+    "seed": Flag(type=seed_int),
 }
 #: Fields set from Python only.
 TRAIN_LIBRARY_ONLY = ("model_overrides",)
@@ -73,6 +76,11 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from pcsg_bench.agents.training import train
 
     config = config_from_args(TrainConfig, args)
+    check_output(config.out, folder=True)
+    if not Path(config.data).is_dir():
+        raise CLIError(
+            f"--data {config.data} is not a dataset folder (make one with pcsg-bench collect)"
+        )
     best = train(config)
     print(f"best checkpoint: {best}")
     print(
