@@ -73,34 +73,25 @@ def add_group(
 
 def positive_int(text: str) -> int:
     """An argparse type: an integer > 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
+    return _int_in(text, 1, None, "a positive integer")
 
 
 def non_negative_int(text: str) -> int:
     """An argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    return value
+    return _int_in(text, 0, None, "an integer >= 0")
 
 
 def seed_int(text: str) -> int:
     """An argparse type: a seed, an integer in [0, :data:`MAX_SEED`]."""
+    return _int_in(text, 0, MAX_SEED, f"a seed (an integer in [0, {MAX_SEED}])")
+
+
+def _int_in(text: str, low: int, high: int | None, what: str) -> int:
+    """``text`` as an integer in [low, high] (no upper bound for None), else an argparse error."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a seed (an integer >= 0), got {text!r}"
-        ) from None
-    if not 0 <= value <= MAX_SEED:
-        raise argparse.ArgumentTypeError(f"a seed must be in [0, {MAX_SEED}], got {value}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if value < low or (high is not None and value > high):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {value}")
     return value

@@ -38,6 +38,13 @@ def _cases(command: str, rows: list[tuple[str, list[str], str | None]]) -> list[
 
 
 EV = ["evaluate", "--routes", "smoke"]
+
+
+def _ev(agent: str, *flags: str) -> list[str]:
+    """``evaluate`` on the smoke suite with ``agent`` and ``flags``, into ``ev``."""
+    return [*EV, "--agent", agent, *flags, "--out", "ev"]
+
+
 EVX = [*EV, "--agent", "expert"]
 COL = ["collect", "--suite", "smoke", "--episodes", "1"]
 TR = ["train", "--data", "dataset_bad"]
@@ -156,51 +163,19 @@ CASES = [
             ("no-args", ["evaluate"], "required"),
             ("no-out", [*EVX], "--out"),
             ("pcsg-without-checkpoint", [*EV, "--agent", "pcsg", "--out", "ev"], "--checkpoint"),
-            (
-                "late-fusion-without-checkpoint",
-                [*EV, "--agent", "late_fusion", "--out", "ev"],
-                "--checkpoint",
+            ("late-fusion-without-checkpoint", _ev("late_fusion"), "--checkpoint"),
+            *(
+                (
+                    f"{agent}-with-checkpoint",
+                    _ev(agent, "--checkpoint", "ckpt_empty"),
+                    "no checkpoint",
+                )
+                for agent in ("expert", "random", "no-rules", "route_follower")
             ),
-            (
-                "expert-with-checkpoint",
-                [*EVX, "--checkpoint", "ckpt_empty", "--out", "ev"],
-                "no checkpoint",
-            ),
-            (
-                "random-with-checkpoint",
-                [*EV, "--agent", "random", "--checkpoint", "ckpt_empty", "--out", "ev"],
-                "no checkpoint",
-            ),
-            (
-                "no-rules-with-checkpoint",
-                [*EV, "--agent", "no-rules", "--checkpoint", "ckpt_empty", "--out", "ev"],
-                "no checkpoint",
-            ),
-            (
-                "follower-with-checkpoint",
-                [*EV, "--agent", "route_follower", "--checkpoint", "ckpt_empty", "--out", "ev"],
-                "no checkpoint",
-            ),
-            (
-                "missing-checkpoint",
-                [*EV, "--agent", "pcsg", "--checkpoint", "missing", "--out", "ev"],
-                "missing",
-            ),
-            (
-                "empty-checkpoint",
-                [*EV, "--agent", "pcsg", "--checkpoint", "ckpt_empty", "--out", "ev"],
-                None,
-            ),
-            (
-                "corrupt-checkpoint",
-                [*EV, "--agent", "pcsg", "--checkpoint", "ckpt_garbage", "--out", "ev"],
-                "corrupt",
-            ),
-            (
-                "file-as-checkpoint",
-                [*EV, "--agent", "pcsg", "--checkpoint", "afile.txt", "--out", "ev"],
-                None,
-            ),
+            ("missing-checkpoint", _ev("pcsg", "--checkpoint", "missing"), "missing"),
+            ("empty-checkpoint", _ev("pcsg", "--checkpoint", "ckpt_empty"), None),
+            ("corrupt-checkpoint", _ev("pcsg", "--checkpoint", "ckpt_garbage"), "corrupt"),
+            ("file-as-checkpoint", _ev("pcsg", "--checkpoint", "afile.txt"), None),
             ("unknown-agent", [*EV, "--agent", "nope", "--out", "ev"], "nope"),
             ("missing-agent-module", [*EV, "--agent", "no_such_module:Agent", "--out", "ev"], None),
             (
