@@ -5,7 +5,20 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 
-__all__ = ["CLIError", "add_command", "add_group", "examples", "formatter", "positive_int"]
+__all__ = [
+    "MAX_SEED",
+    "CLIError",
+    "add_command",
+    "add_group",
+    "examples",
+    "formatter",
+    "non_negative_int",
+    "positive_int",
+    "seed_int",
+]
+
+#: The largest seed a flag accepts: collection seeds are multiplied into 64-bit episode seeds.
+MAX_SEED = 2**31 - 1
 
 
 class CLIError(Exception):
@@ -40,6 +53,13 @@ def add_command(
     )
     if func is not None:
         parser.set_defaults(func=func)
+        # SUPPRESS: the namespace holds ``debug`` only when given (here or before the command).
+        parser.add_argument(
+            "--debug",
+            action="store_true",
+            default=argparse.SUPPRESS,
+            help="show the traceback of an error (also: PCSG_BENCH_DEBUG=1)",
+        )
     return parser
 
 
@@ -53,10 +73,25 @@ def add_group(
 
 def positive_int(text: str) -> int:
     """An argparse type: an integer > 0."""
+    return _int_in(text, 1, None, "a positive integer")
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    return _int_in(text, 0, None, "an integer >= 0")
+
+
+def seed_int(text: str) -> int:
+    """An argparse type: a seed, an integer in [0, :data:`MAX_SEED`]."""
+    return _int_in(text, 0, MAX_SEED, f"a seed (an integer in [0, {MAX_SEED}])")
+
+
+def _int_in(text: str, low: int, high: int | None, what: str) -> int:
+    """``text`` as an integer in [low, high] (no upper bound for None), else an argparse error."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if value < low or (high is not None and value > high):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {value}")
     return value
