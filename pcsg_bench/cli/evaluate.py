@@ -90,18 +90,16 @@ def _cmd_leaderboard(args: argparse.Namespace) -> None:
 
 def _route_map_fn(out_dir: str):
     """Per-route infraction maps drawn on the town map (for ``leaderboard --maps``)."""
-    from pathlib import Path
 
     def draw(record) -> None:
         from pcsg_bench.envs.render import get_map
         from pcsg_bench.envs.road.towns import get_town
         from pcsg_bench.envs.suites import get_route
-        from pcsg_bench.leaderboard.report import plot_route_map
+        from pcsg_bench.leaderboard.report import plot_route_map, route_map_path
 
         route = get_route(record.suite, record.route_id)
         m = get_map(get_town(route.town))
-        safe = record.route_id.replace("/", "_")
-        out = Path(out_dir) / "maps" / f"{record.agent}_{safe}_seed{record.seed}.png"
+        out = route_map_path(out_dir, record)  # names from the file are made safe
         title = f"{record.agent} {record.route_id} seed {record.seed}: DS {record.scores.score_composed:.1f}"
         plot_route_map(out, m.image, m.world_to_pixel, route.dense, list(record.events), title)
 

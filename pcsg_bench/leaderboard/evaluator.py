@@ -228,9 +228,11 @@ def _run_one(run: Run) -> dict:
     writer = None
     video_path = None
     if config.video:
+        from pcsg_bench.core.file_names import safe_file_name
         from pcsg_bench.envs.video import VideoWriter
 
-        safe = run.route_id.replace("/", "_")
+        # Route ids may come from a user's suite file: a safe name (built-in ids are unchanged).
+        safe = safe_file_name(run.route_id.replace("/", "_"))
         video_path = Path(config.out) / "videos" / f"{safe}_seed{run.seed_index}.mp4"
         writer = VideoWriter(video_path, fps=10)
     on_step = (lambda e, _o, _i: writer.add(e.render())) if writer is not None else None

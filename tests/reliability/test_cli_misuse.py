@@ -14,6 +14,7 @@ from typing import NamedTuple
 import pytest
 
 from pcsg_bench.cli import main
+from pcsg_bench.core.locks import LOCK_FILES
 
 #: A name over every common file system's 255-byte limit.
 LONG = "n" * 300
@@ -325,6 +326,19 @@ CASES = [
             ("out-through-file", [*RD, "--out", "afile.txt/x.mp4"], None),
         ],
     ),
+    # Bounded planning, dataset verification and corrupt resumes (the other reliability parts).
+    *_cases(
+        "plans and files",
+        [
+            ("evaluate-huge-seeds", [*EVX, "--seeds", "100000000", "--out", "ev"], "seeds"),
+            ("verify-not-a-dataset", ["dataset", "verify", "adir"], None),
+            ("verify-missing", ["dataset", "verify", "missing"], None),
+            ("info-verify-not-a-dataset", ["dataset", "info", "adir", "--verify"], None),
+            ("verify-garbage-info", ["dataset", "verify", "dataset_bad"], None),
+            ("resume-garbage-results", [*EVX, "--out", "results_garbage", "--resume"], None),
+            ("resume-binary-results", [*EVX, "--out", "results_binary", "--resume"], "results"),
+        ],
+    ),
 ]
 
 
@@ -354,7 +368,9 @@ def workspace(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 
 def _listing(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")}
+    # An output folder's lock file stays by design (removing it on release would let two
+    # writers hold the lock at once); it is not output.
+    return {str(p.relative_to(root)) for p in root.rglob("*") if p.name not in LOCK_FILES}
 
 
 def _writable(folder: Path) -> bool:
@@ -512,3 +528,21 @@ def test_a_permission_error_names_the_folder(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert len(err.splitlines()) == 1 and "cannot write in" in err and str(tmp_path) in err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_second_writer_on_a_locked_folder_is_one_line_within_a_second(workspace, capsys):
+    import time
+
+    from pcsg_bench.core.locks import output_lock
+
+    with output_lock(workspace / "busy", "evaluation"):
+        t0 = time.perf_counter()
+        try:
+            status = main([*EVX, "--out", "busy"])
+        except SystemExit as exc:
+            status = exc.code
+        elapsed = time.perf_counter() - t0
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert status == 2 and len(lines) == 1 and "Traceback" not in err, err
+    assert "busy" in lines[0] and elapsed < 1.0, (elapsed, err)
