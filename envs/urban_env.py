@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, ClassVar
 
@@ -18,7 +20,7 @@ from pcsg_bench.envs.road.towns import get_town
 from pcsg_bench.envs.suites import get_route, get_suite
 from pcsg_bench.envs.world import World, WorldConfig
 
-__all__ = ["PCSGUrbanEnv", "RewardConfig", "UrbanEnvConfig"]
+__all__ = ["PCSGUrbanEnv", "ResetNeededError", "RewardConfig", "UrbanEnvConfig"]
 
 MAX_SPEED_OBS = 40.0  # [m/s] upper bound of the speed measurement
 TARGET_RANGE = 200.0  # [m] the target point is clipped to ±TARGET_RANGE
@@ -26,6 +28,20 @@ TARGET_RANGE = 200.0  # [m] the target point is clipped to ±TARGET_RANGE
 # GOAL_LOOKAHEAD route metres ahead.
 GOAL_REACHED = 4.0  # [m]
 GOAL_LOOKAHEAD = 50.0  # [m]
+ACTION_SIZE = 3  # [steer, throttle, brake]
+MAX_SEED = 2**32 - 1  # reset seeds are 0..MAX_SEED (a uint32, like most RL seeding)
+RESET_OPTIONS = ("route",)  # the keys ``reset(options=...)`` understands
+# numpy dtype kinds that are real numbers: signed and unsigned integers, floats (no bool, complex,
+# strings, objects, dates).
+REAL_DTYPE_KINDS = "iuf"
+
+
+class ResetNeededError(gym.error.ResetNeeded, RuntimeError):
+    """``step()`` without a running route: before the first ``reset()`` or after the route ended.
+
+    Both a Gymnasium ``ResetNeeded`` (what ``OrderEnforcing`` raises before the first reset) and
+    a ``RuntimeError`` (what the unwrapped env raised before), so either ``except`` catches it.
+    """
 
 
 @dataclass(frozen=True)
@@ -131,8 +147,11 @@ class PCSGUrbanEnv(gym.Env):
     ## Action Space
 
     ``Box([-1, 0, 0], [1, 1, 1], float32)``: ``[steer, throttle, brake]`` with CARLA
-    ``VehicleControl`` semantics (steer > 0 turns right). Out-of-range values are clipped to the
-    box; NaN or infinite values raise ``ValueError``. Limits: 40° front-wheel angle, 3.5 m/s²
+    ``VehicleControl`` semantics (steer > 0 turns right). An action is a numpy array of shape
+    exactly ``(3,)`` with a real dtype (integer or float) or a list/tuple of 3 real numbers;
+    anything else (another shape such as ``(1, 3)``, strings, bools, complex numbers, object
+    arrays) and NaN or infinite values raise ``ValueError``. Out-of-range values are clipped to
+    the box. Limits: 40° front-wheel angle, 3.5 m/s²
     full-throttle acceleration (fading to 0 at 25 m/s), 8 m/s² full braking, no reverse.
 
     ## Observation Space
@@ -164,14 +183,17 @@ class PCSGUrbanEnv(gym.Env):
     ``terminated`` when the route is completed (RC > 99 % and within 10 m of the goal), the ego
     deviated from the route (>= 30 m away, or too long >= 15 m away) or got blocked (< 0.1 m/s for
     180 s). ``truncated`` when the route times out (0.8 s/m × route length + 5 s). Collisions,
-    red lights, stop signs and off-road driving do not end the episode.
+    red lights, stop signs and off-road driving do not end the episode. After the end,
+    ``step()`` raises :class:`ResetNeededError` until ``reset()`` (nothing is paid after the end).
 
     ## Arguments
 
     ``gym.make("PCSGUrban-v0", suite="training", route=None, town=None, vehicle_density=None,
     pedestrian_density=None, sensors=None, render_mode=None, world=..., criteria=..., reward=...)``;
     see :class:`UrbanEnvConfig`. ``reset(seed=...)`` seeds the route draw and the world: the same
-    seed and actions give the same observations, rewards and events.
+    seed and actions give the same observations, rewards and events. Seeds are integers
+    0..2**32-1 (or ``None``); ``options`` may hold only ``"route"``; anything else raises
+    ``ValueError`` and leaves the env as it was.
 
     ## Version History
 
@@ -224,15 +246,20 @@ class PCSGUrbanEnv(gym.Env):
         self.route: Route | None = None
         self.criteria: RouteCriteria | None = None
         self._goal = 0
+        self._ended = False  # the route ended: step() refuses until reset()
 
     # ------------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
-        """Start a route. ``options={"route": id_or_index}`` picks one explicitly."""
+        """Start a route. ``options={"route": id_or_index}`` picks one explicitly.
+
+        Raises:
+            ValueError: A seed that is not an integer in 0..2**32-1, options that are not a
+                dict of known keys, or an unknown route; the env is left as it was.
+        """
+        seed = _checked_seed(seed)
+        route_id = self._option_route_id(options)  # checked before anything changes
         super().reset(seed=seed)
-        options = options or {}
-        if "route" in options:
-            route_id = self.suite.spec(options["route"]).route_id
-        else:
+        if route_id is None:
             route_id = self._route_ids[int(self.np_random.integers(len(self._route_ids)))]
         self.route = get_route(self.suite, route_id)
         town = get_town(self.route.town)
@@ -244,6 +271,7 @@ class PCSGUrbanEnv(gym.Env):
         self.criteria = RouteCriteria(self.route, self.world, self.config.criteria)
         self._goal = 0
         self._prev_completion_m = 0.0
+        self._ended = False
         obs = self._observation()
         return obs, self._info([], {k: 0.0 for k in self._reward_names()})
 
@@ -254,9 +282,33 @@ class PCSGUrbanEnv(gym.Env):
 
             attach_scenarios(self.world, self.route)
 
+    def _option_route_id(self, options: Mapping | None) -> str | None:
+        """The route id ``options`` asks for (``None``: draw one), validated."""
+        if options is None:
+            return None
+        if not isinstance(options, Mapping):
+            raise ValueError(f"reset options must be a dict or None, got {type(options).__name__}")
+        unknown = sorted(set(options) - set(RESET_OPTIONS), key=repr)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; valid: {list(RESET_OPTIONS)}")
+        if "route" not in options:
+            return None
+        route = options["route"]
+        if isinstance(route, np.integer):  # an index drawn with numpy is still an index
+            route = int(route)
+        return self.suite.spec(route).route_id
+
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
+        """Apply ``action`` for one 0.1 s world step.
+
+        Raises:
+            ResetNeededError: Before ``reset()`` or after the route ended.
+            ValueError: An action that is not 3 finite real numbers (see the class docs).
+        """
         if self.world is None:
-            raise RuntimeError("call reset() before step()")
+            raise ResetNeededError("call reset() before step()")
+        if self._ended:
+            raise ResetNeededError(f"call reset() first: the route ended ({self.criteria.status})")
         control = self._validate_action(action)
         self.world.step(control)
         events = self.criteria.update()
@@ -264,17 +316,15 @@ class PCSGUrbanEnv(gym.Env):
         status = self.criteria.status
         terminated = status in (RouteStatus.COMPLETED, RouteStatus.DEVIATED, RouteStatus.BLOCKED)
         truncated = status == RouteStatus.TIMEOUT
+        self._ended = terminated or truncated
         obs = self._observation()
         info = self._info(events, rewards)
         return obs, float(sum(rewards.values())), terminated, truncated, info
 
     @staticmethod
     def _validate_action(action: Any) -> tuple[float, float, float]:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (3,):
-            raise ValueError(
-                f"action must have 3 components [steer, throttle, brake], got shape {np.shape(action)}"
-            )
+        """``action`` as a clipped ``(steer, throttle, brake)``; a ValueError names what is wrong."""
+        a = _action_array(action)
         if not np.all(np.isfinite(a)):
             raise ValueError(f"action contains NaN or infinite values: {a.tolist()}")
         return (
@@ -397,3 +447,46 @@ class PCSGUrbanEnv(gym.Env):
 
     def close(self) -> None:
         self.world = None
+
+
+def _is_real_number(x: Any) -> bool:
+    """A real scalar (int, float, numpy integer or float), not a bool."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_))
+
+
+def _action_array(action: Any) -> np.ndarray:
+    """``action`` as a float64 array of shape (3,), refusing every other shape and dtype."""
+    if isinstance(action, (list, tuple)):
+        if len(action) != ACTION_SIZE:
+            raise ValueError(
+                f"action must have 3 components [steer, throttle, brake], got {len(action)}"
+            )
+        for i, x in enumerate(action):
+            if not _is_real_number(x):
+                raise ValueError(f"action[{i}] must be a real number, got {type(x).__name__} {x!r}")
+        try:
+            return np.array([float(x) for x in action], dtype=np.float64)
+        except OverflowError as exc:  # a Python int beyond float range
+            raise ValueError(f"action contains a number too large for a float: {exc}") from None
+    a = action if isinstance(action, np.ndarray) else np.asarray(action)
+    if a.dtype.kind not in REAL_DTYPE_KINDS:
+        kind = type(action).__name__ if a.ndim == 0 else f"an array of dtype {a.dtype}"
+        raise ValueError(f"action must hold real numbers (int or float), got {kind}")
+    if a.shape != (ACTION_SIZE,):
+        raise ValueError(
+            f"action must have 3 components [steer, throttle, brake] (shape (3,)), got shape {a.shape}"
+        )
+    return a.astype(np.float64)
+
+
+def _checked_seed(seed: Any) -> int | None:
+    """``seed`` as a Python int in 0..MAX_SEED (or ``None``); a ValueError otherwise."""
+    if seed is None:
+        return None
+    if not isinstance(seed, numbers.Integral) or isinstance(seed, (bool, np.bool_)):
+        raise ValueError(
+            f"reset seed must be an integer 0..{MAX_SEED} or None, got {type(seed).__name__} {seed!r}"
+        )
+    if not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"reset seed must be in 0..{MAX_SEED}, got {seed}")
+    return int(seed)
