@@ -151,8 +151,8 @@ class PCSGUrbanEnv(gym.Env):
     exactly ``(3,)`` with a real dtype (integer or float) or a list/tuple of 3 real numbers;
     anything else (another shape such as ``(1, 3)``, strings, bools, complex numbers, object
     arrays) and NaN or infinite values raise ``ValueError``. Out-of-range values are clipped to
-    the box. Limits: 40° front-wheel angle, 3.5 m/s²
-    full-throttle acceleration (fading to 0 at 25 m/s), 8 m/s² full braking, no reverse.
+    the box. Limits: 40° front-wheel angle, 3.5 m/s² full-throttle acceleration (fading to 0 at
+    25 m/s), 8 m/s² full braking, no reverse.
 
     ## Observation Space
 
