@@ -3,7 +3,8 @@
 Two phases, each on its own ``gym.make`` env of the ``training`` suite: without sensors and with
 ``sensors="small"``. Actions are random (uniform over a box a little larger than the action
 space, so clipping is exercised); every route end and, at random, a running route is followed
-by a reset on a random route with a random seed. Exceptions are counted (expected: 0) and the env
+by a reset on a random route with a random seed. The warm-up builds every town of the suite (a
+bounded per-process cache) before its steps. Exceptions are counted (expected: 0) and the env
 is reset after one. RSS is read after a warm-up and at the end (growth expected < 50 MB); the
 steps/s are indicative only on a shared machine. The last line is one JSON object.
 
@@ -27,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import pcsg_bench  # noqa: F401
+from pcsg_bench.envs.road.towns import get_town
 
 SUITE = "training"
 MAX_RSS_GROWTH_MB = 50.0  # [MB] the acceptance bound on RSS growth after the warm-up
@@ -81,7 +83,10 @@ def soak(sensors: str | None, steps: int, warmup: int, seed: int) -> PhaseResult
     """Run one phase: ``steps`` random steps (RSS start read after ``warmup`` of them)."""
     rng = np.random.default_rng(seed)
     env = gym.make("PCSGUrban-v0", suite=SUITE, sensors=sensors)
-    n_routes = len(env.unwrapped.suite.routes)
+    suite = env.unwrapped.suite
+    n_routes = len(suite.routes)
+    for town in suite.towns:  # towns are cached per process (bounded): part of the warm-up
+        get_town(town)
     errors: list[str] = []
     resets = route_ends = exceptions = 0
 
