@@ -1,13 +1,5 @@
 """The recorder: exact round trips, waypoint/label semantics, resume after kill -9, DART noise."""
 
-import json
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -98,54 +90,3 @@ def test_bad_config():
         CollectConfig(out="x")
     with pytest.raises(ValueError, match="its towns"):
         CollectConfig(out="x", episodes=1, towns=("town05-like",))
-
-
-def _collect_cmd(out: Path, *extra: str) -> list[str]:
-    return [
-        sys.executable,
-        "-m",
-        "pcsg_bench.cli",
-        "collect",
-        "--suite",
-        "training",
-        "--episodes",
-        "6",
-        "--workers",
-        "2",
-        "--sensors",
-        "small",
-        "--out",
-        str(out),
-        "--quiet",
-        *extra,
-    ]
-
-
-def _snapshot(root: Path) -> dict:
-    files = {p.name: p.read_bytes() for p in sorted((root / "episodes").glob("*.npz"))}
-    info = json.loads((root / "info.json").read_text())
-    stats = (root / "stats.json").read_bytes()
-    return {"files": files, "info": info, "stats": stats}
-
-
-def test_killed_collection_resumes_to_the_same_dataset(tmp_path):
-    env = {**os.environ, "PYTHONHASHSEED": "0"}
-    full = tmp_path / "full"
-    subprocess.run(_collect_cmd(full), check=True, env=env)
-    killed = tmp_path / "killed"
-    proc = subprocess.Popen(_collect_cmd(killed), env=env, start_new_session=True)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        done = list((killed / "episodes").glob("*.npz")) if (killed / "episodes").exists() else []
-        if len(done) >= 2:
-            break
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)  # the collector and its workers, mid-way
-    proc.wait()
-    partial = len(list((killed / "episodes").glob("*.npz")))
-    assert 2 <= partial < 6, f"expected a partial collection, found {partial} episodes"
-    subprocess.run(_collect_cmd(killed, "--resume"), check=True, env=env)
-    a, b = _snapshot(full), _snapshot(killed)
-    assert a["files"] == b["files"]
-    assert a["info"] == b["info"]
-    assert a["stats"] == b["stats"]

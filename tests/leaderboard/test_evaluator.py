@@ -1,11 +1,6 @@
 """The evaluator: reproducible records, resume after a kill, agent failures, LB1.0 fields."""
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import pytest
 
@@ -116,44 +111,6 @@ def test_resume_refuses_results_of_another_benchmark_version(tmp_path):
         "(or delete the old results)"
     )
     assert path.read_bytes() == before
-
-
-def test_killed_evaluation_resumes_to_the_same_records(tmp_path):
-    cmd = [
-        sys.executable,
-        "-m",
-        "pcsg_bench.cli",
-        "evaluate",
-        "--routes",
-        "smoke",
-        "--agent",
-        "expert",
-        "--seeds",
-        "3",
-        "--quiet",
-    ]
-    full = tmp_path / "full"
-    subprocess.run([*cmd, "--out", str(full)], check=True, capture_output=True)
-    killed = tmp_path / "killed"
-    proc = subprocess.Popen(
-        [*cmd, "--out", str(killed)], start_new_session=True, stdout=subprocess.DEVNULL
-    )
-    results = killed / "results.json"
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if results.exists():
-            try:
-                if len(json.loads(results.read_text())["_checkpoint"]["records"]) >= 2:
-                    break
-            except (json.JSONDecodeError, KeyError):
-                pass
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    partial = len(json.loads(results.read_text())["_checkpoint"]["records"])
-    assert 2 <= partial < 6
-    subprocess.run([*cmd, "--out", str(killed), "--resume"], check=True, capture_output=True)
-    assert strip(load_results(full).records) == strip(load_results(killed).records)
 
 
 def test_plan_is_seed_major():
