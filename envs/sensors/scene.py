@@ -636,12 +636,18 @@ def _pole_solids(p: Poles) -> Solids:
     )
 
 
-@lru_cache(maxsize=4)
+#: Static scenes kept per process: the training suite's seven towns and the held-out one. With
+#: fewer, a run over the training suite evicts and rebuilds scenes, and the heap fragments: RSS
+#: grew ~30 MB per pass over the seven towns with four kept (``benchmarks/soak.py``).
+STATIC_SCENE_CACHE = 8
+
+
+@lru_cache(maxsize=STATIC_SCENE_CACHE)
 def get_static_scene(town: Town, ground_px_per_m: float = 8.0) -> StaticScene:
     """The (per-process cached) static scene of a town.
 
     The ground map is the largest part (one byte per cell: about 50 MB for ``town05-like`` at
-    8 cells/m); four towns are kept.
+    8 cells/m); :data:`STATIC_SCENE_CACHE` towns are kept.
     """
     return StaticScene(town, ground_px_per_m)
 
