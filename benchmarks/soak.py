@@ -85,8 +85,14 @@ def soak(sensors: str | None, steps: int, warmup: int, seed: int) -> PhaseResult
     env = gym.make("PCSGUrban-v0", suite=SUITE, sensors=sensors)
     suite = env.unwrapped.suite
     n_routes = len(suite.routes)
-    for town in suite.towns:  # towns are cached per process (bounded): part of the warm-up
+    # Towns and their sensor scenes are cached per process (bounded): a reset on one route of
+    # every town fills those caches as part of the warm-up, so the RSS start sees them.
+    first_route = {}
+    for i, spec in enumerate(suite.routes):
+        first_route.setdefault(spec.town, i)
+    for town, index in first_route.items():
         get_town(town)
+        env.reset(seed=0, options={"route": index})
     errors: list[str] = []
     resets = route_ends = exceptions = 0
 
