@@ -246,7 +246,6 @@ class PCSGUrbanEnv(gym.Env):
         self.route: Route | None = None
         self.criteria: RouteCriteria | None = None
         self._goal = 0
-        self._ended = False  # the route ended: step() refuses until reset()
 
     # ------------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
@@ -271,7 +270,6 @@ class PCSGUrbanEnv(gym.Env):
         self.criteria = RouteCriteria(self.route, self.world, self.config.criteria)
         self._goal = 0
         self._prev_completion_m = 0.0
-        self._ended = False
         obs = self._observation()
         return obs, self._info([], {k: 0.0 for k in self._reward_names()})
 
@@ -307,7 +305,7 @@ class PCSGUrbanEnv(gym.Env):
         """
         if self.world is None:
             raise ResetNeededError("call reset() before step()")
-        if self._ended:
+        if self.criteria.done:  # the route ended: nothing more until reset()
             raise ResetNeededError(f"call reset() first: the route ended ({self.criteria.status})")
         control = self._validate_action(action)
         self.world.step(control)
@@ -316,7 +314,6 @@ class PCSGUrbanEnv(gym.Env):
         status = self.criteria.status
         terminated = status in (RouteStatus.COMPLETED, RouteStatus.DEVIATED, RouteStatus.BLOCKED)
         truncated = status == RouteStatus.TIMEOUT
-        self._ended = terminated or truncated
         obs = self._observation()
         info = self._info(events, rewards)
         return obs, float(sum(rewards.values())), terminated, truncated, info

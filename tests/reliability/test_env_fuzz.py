@@ -35,7 +35,7 @@ def env():
 
 def running(env):
     """``env`` with a running route (random fuzzing may drive one to its timeout)."""
-    if env._ended:
+    if env.criteria.done:
         env.reset(seed=0)
     return env
 
