@@ -1,9 +1,18 @@
-"""Agents by name (one dict) or as ``module:Class``."""
+"""Agents by name (one dict) or as ``module:Class``.
+
+A ``module:Class`` path is imported as Python imports it (installed packages, ``PYTHONPATH``);
+when the module is not found there it is looked for in the current working directory, so
+``pcsg-bench evaluate --agent my_agent:MyAgent`` works from the folder holding ``my_agent.py``
+(see :func:`_import_agent_module`).
+"""
 
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from collections.abc import Callable
+from types import ModuleType
 from typing import Any
 
 from pcsg_bench.agents.base import Agent
@@ -35,16 +44,56 @@ def agent_names() -> list[str]:
     return sorted(AGENTS)
 
 
+def _is_missing(exc: ModuleNotFoundError, module_name: str) -> bool:
+    """Whether ``exc`` says ``module_name`` itself (or a package above it) is missing.
+
+    A module that exists but imports a missing dependency raises for the dependency's name: that
+    error is the user's to see, not a reason to look elsewhere.
+    """
+    parts = module_name.split(".")
+    return exc.name in {".".join(parts[: i + 1]) for i in range(len(parts))}
+
+
+def _import_agent_module(module_name: str) -> ModuleType:
+    """Import ``module_name``; when it is not importable, from the current working directory.
+
+    The working directory is put at the front of ``sys.path`` only while the module is imported
+    and removed afterwards (whether the import worked or not), so later imports of other names
+    are not shadowed by files that happen to lie in the folder a command was started from. The
+    module, and whatever it imports at import time, stay in ``sys.modules``; a module it imports
+    later (inside a function) from that folder is not found: install the package or set
+    ``PYTHONPATH`` for such layouts.
+
+    Raises:
+        ValueError: the module is found in neither place (the message names both), or it fails
+            to import a dependency.
+    """
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        cwd = os.getcwd()
+        if not _is_missing(exc, module_name) or cwd in sys.path or "" in sys.path:
+            raise ValueError(f"cannot import agent module {module_name!r}: {exc}") from exc
+    sys.path.insert(0, cwd)
+    try:
+        importlib.invalidate_caches()  # the file may have been written after the last lookup
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        raise ValueError(
+            f"cannot import agent module {module_name!r}: {exc} (looked on sys.path and in the "
+            f"current folder {cwd}; set PYTHONPATH or install the package)"
+        ) from exc
+    finally:
+        sys.path.remove(cwd)
+
+
 def _resolve(target: str | Callable[..., Agent]) -> Callable[..., Agent]:
     if callable(target):
         return target
     module_name, _, attr = target.partition(":")
     if not module_name or not attr:
         raise ValueError(f"agent path {target!r} must look like 'package.module:ClassName'")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise ValueError(f"cannot import agent module {module_name!r}: {exc}") from exc
+    module = _import_agent_module(module_name)
     try:
         return getattr(module, attr)
     except AttributeError:

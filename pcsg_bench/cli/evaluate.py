@@ -30,7 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         [
             "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 1 --out runs/expert",
             "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/best --seeds 3 --out runs/pcsg --workers 2",
-            "pcsg-bench evaluate --routes smoke --agent my_pkg.my_agent:MyAgent --out runs/mine --video",
+            "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/last --seeds 3 --out runs/pcsg-last --label pcsg-last",
+            "pcsg-bench evaluate --routes smoke --agent my_agent:MyAgent --out runs/mine --video  # my_agent.py in this folder",
             "pcsg-bench evaluate --routes town05-long-like --agent expert --out runs/expert --resume",
             "pcsg-bench evaluate --routes heldout.json --agent expert --out runs/expert-heldout",
         ],
@@ -44,7 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "compare evaluations: tables, plots, per-route maps",
         [
             "pcsg-bench leaderboard runs/expert runs/no-rules runs/random --out report",
+            "pcsg-bench leaderboard runs/pcsg runs/pcsg-last --out report  # best vs last: two rows",
             "pcsg-bench leaderboard runs/* --out report --maps",
+            "pcsg-bench leaderboard runs/expert runs/expert-heldout --out report --allow-mixed",
         ],
         _cmd_leaderboard,
     )
@@ -52,6 +55,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     lb.add_argument("--out", required=True, help="report directory")
     lb.add_argument(
         "--maps", action="store_true", help="also draw a map of each route's infractions"
+    )
+    lb.add_argument(
+        "--allow-mixed",
+        action="store_true",
+        help="rank runs on different routes or seeds side by side (refused by default)",
     )
 
 
@@ -79,7 +87,10 @@ def _cmd_leaderboard(args: argparse.Namespace) -> None:
 
     check_output(args.out, folder=True)
     files = make_report(
-        args.dirs, args.out, route_map_fn=_route_map_fn(args.out) if args.maps else None
+        args.dirs,
+        args.out,
+        route_map_fn=_route_map_fn(args.out) if args.maps else None,
+        allow_mixed=args.allow_mixed,
     )
     print(format_table(list(files.rows)))
     for path in (files.markdown, files.csv, files.scores_png, files.infractions_png):
@@ -91,7 +102,7 @@ def _cmd_leaderboard(args: argparse.Namespace) -> None:
 def _route_map_fn(out_dir: str):
     """Per-route infraction maps drawn on the town map (for ``leaderboard --maps``)."""
 
-    def draw(record) -> None:
+    def draw(record, label: str) -> None:
         from pcsg_bench.envs.render import get_map
         from pcsg_bench.envs.road.towns import get_town
         from pcsg_bench.envs.suites import get_route
@@ -99,8 +110,10 @@ def _route_map_fn(out_dir: str):
 
         route = get_route(record.suite, record.route_id)
         m = get_map(get_town(route.town))
-        out = route_map_path(out_dir, record)  # names from the file are made safe
-        title = f"{record.agent} {record.route_id} seed {record.seed}: DS {record.scores.score_composed:.1f}"
+        out = route_map_path(out_dir, record, label)  # names from the file are made safe
+        title = (
+            f"{label} {record.route_id} seed {record.seed}: DS {record.scores.score_composed:.1f}"
+        )
         plot_route_map(out, m.image, m.world_to_pixel, route.dense, list(record.events), title)
 
     return draw

@@ -1,16 +1,20 @@
-"""Safe file names for names that come from file content (agent names, route ids).
+"""Safe file names for names that come from file content or users (agent names, labels, route ids).
 
-An agent name or route id read from a results file or a suite file is data, not a path: put
-into a file name unchanged, ``../../x`` writes outside the output folder and ``module:Class``
+An agent name, run label or route id read from a results file, a suite file or the command line
+is data, not a path: put into a file name unchanged, ``../../x`` writes outside the output folder and ``module:Class``
 puts a colon in the name (invalid on Windows, awkward everywhere). :func:`safe_file_name` keeps
 a name that is already safe unchanged and otherwise turns it into a readable slug plus a short
-hash of the original, so distinct names stay distinct.
+hash of the original, so distinct names stay distinct. :func:`safe_id_file_name` does the same
+for identifiers whose ``/`` separates a namespace (route ids such as ``town05-short-like/0003``),
+keeping them readable. Every file name derived from such a name goes through one of the two.
 """
 
 from __future__ import annotations
 
 import hashlib
 import re
+
+__all__ = ["HASH_CHARS", "MAX_SLUG_CHARS", "safe_file_name", "safe_id_file_name"]
 
 #: Characters kept in a file name; every run of others becomes one ``-``.
 _UNSAFE_RUN = re.compile(r"[^A-Za-z0-9._-]+")
@@ -41,3 +45,12 @@ def safe_file_name(name: str) -> str:
         return name
     digest = hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:HASH_CHARS]
     return f"{slug}-{digest}" if slug else digest
+
+
+def safe_id_file_name(identifier: str) -> str:
+    """:func:`safe_file_name` of ``identifier`` with each ``/`` turned into ``_`` first.
+
+    ``town05-short-like/0003`` gives ``town05-short-like_0003`` (unchanged otherwise); an id
+    that is still unsafe (``../../x``) gets the slug and hash of :func:`safe_file_name`.
+    """
+    return safe_file_name(identifier.replace("/", "_"))

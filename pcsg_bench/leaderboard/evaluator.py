@@ -14,9 +14,13 @@ written with; resuming a file of another benchmark version is refused (its recor
 in a different simulated world and cannot be mixed with new ones), as is resuming a file whose
 scores do not match its infractions (:func:`~pcsg_bench.leaderboard.results.load_results`).
 
+Every evaluation has a leaderboard label (``EvalConfig.label``, by default the agent's name plus
+the checkpoint's name, :func:`run_label`), recorded in ``meta.label`` with the checkpoint as
+given, resolved and hashed (``meta.checkpoint``, :mod:`pcsg_bench.leaderboard.labels`).
+
 Resuming cannot lose or mix records. ``meta.plan`` of ``results.json`` records the full plan
-(:func:`eval_plan`: suite, route ids, seed count, agent, checkpoint path and content hash,
-benchmark version). A resume may *extend* the plan (more seeds, more routes of the same suite)
+(:func:`eval_plan`: suite, route ids, seed count, agent, label, checkpoint path and content
+hash, benchmark version). A resume may *extend* the plan (more seeds, more routes of the same suite)
 and keeps every earlier record; any other difference is refused with a one-line ``ValueError``
 naming it, and so is a plan that would leave out records already in the file (fewer seeds, a
 subset of the routes): they are never dropped. Files written before ``meta.plan`` existed resume
@@ -40,7 +44,7 @@ from typing import Any
 
 from pcsg_bench.leaderboard.records import RouteRecord
 
-__all__ = ["MAX_EVAL_SEEDS", "EvalConfig", "eval_plan", "evaluate", "plan_runs"]
+__all__ = ["MAX_EVAL_SEEDS", "EvalConfig", "eval_plan", "evaluate", "plan_runs", "run_label"]
 
 ENV_ID = "PCSGUrban-v0"
 
@@ -67,6 +71,8 @@ class EvalConfig:
         video: Write an mp4 per route × seed.
         route_ids: Only these routes of the suite (``None``: all).
         agent_kwargs: Extra keyword arguments for the agent's constructor.
+        label: Leaderboard label of the run; None = the agent's name, plus ``@`` and the
+            checkpoint's folder name when there is one (``pcsg@best``).
     """
 
     routes: str = "town05-long-like"
@@ -79,9 +85,14 @@ class EvalConfig:
     video: bool = False
     route_ids: tuple[str, ...] | None = None
     agent_kwargs: dict = field(default_factory=dict)
+    label: str | None = None
 
     def __post_init__(self) -> None:
         from pcsg_bench.envs.suites import get_suite
+        from pcsg_bench.leaderboard.labels import check_label
+
+        if self.label is not None:
+            check_label(self.label)
 
         suite = get_suite(self.routes)  # raises with the valid names
         if self.route_ids is not None:
@@ -141,13 +152,37 @@ def plan_runs(config: EvalConfig) -> list[Run]:
     return runs
 
 
-def eval_plan(config: EvalConfig) -> dict[str, Any]:
+def run_label(config: EvalConfig) -> str:
+    """The leaderboard label of an evaluation: ``config.label``, else the default label.
+
+    The default (:func:`~pcsg_bench.leaderboard.labels.default_label`) is the agent's name plus
+    the checkpoint's name: a registered agent is named by its registry name; a ``module:Class``
+    agent by its instance's ``name`` (:func:`~pcsg_bench.leaderboard.labels.agent_display_name`),
+    so such an agent is built once here, in the calling process, to read it.
+
+    Raises:
+        ValueError: the agent cannot be built (unknown name, bad path, bad checkpoint).
+    """
+    from pcsg_bench.agents.registry import AGENTS, make_agent
+    from pcsg_bench.leaderboard.labels import agent_display_name, default_label
+
+    if config.label is not None:
+        return config.label
+    name = config.agent
+    if name not in AGENTS:
+        name = agent_display_name(
+            config.agent, make_agent(config.agent, **config.agent_arguments())
+        )
+    return default_label(name, config.checkpoint)
+
+
+def eval_plan(config: EvalConfig, label: str | None = None) -> dict[str, Any]:
     """The plan of an evaluation as recorded in ``results.json`` ``meta.plan``.
 
     Keys: ``suite``, ``route_ids`` (evaluated, suite order), ``seeds`` (count), ``agent``,
-    ``checkpoint`` (resolved path or ``None``), ``checkpoint_hash``
-    (:func:`~pcsg_bench.core.content_hash.content_hash` of its files, or ``None``) and
-    ``benchmark_version``.
+    ``label`` (``label``, or :func:`run_label` when ``None``), ``checkpoint`` (resolved path or
+    ``None``), ``checkpoint_hash`` (:func:`~pcsg_bench.core.content_hash.content_hash` of its
+    files, or ``None``) and ``benchmark_version``.
     """
     from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
     from pcsg_bench.core.content_hash import content_hash
@@ -158,6 +193,7 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
         "route_ids": _chosen_routes(config)[1],
         "seeds": config.seeds,
         "agent": config.agent,
+        "label": run_label(config) if label is None else label,
         "checkpoint": None if ckpt is None else str(Path(ckpt).resolve()),
         "checkpoint_hash": None if ckpt is None else content_hash(ckpt),
         "benchmark_version": BENCHMARK_VERSION,
@@ -165,7 +201,11 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
 
 
 #: Plan keys a resume must keep; ``seeds`` and ``route_ids`` may grow (:func:`_plan_differences`).
-_FIXED_PLAN_KEYS = ("suite", "agent", "checkpoint", "checkpoint_hash", "benchmark_version")
+_FIXED_PLAN_KEYS = ("suite", "agent", "label", "checkpoint", "checkpoint_hash", "benchmark_version")
+
+#: Fixed keys that plans written before them lack: such a plan keeps any value (its file takes
+#: the new one), since the rest of the plan already pins what the records are of.
+_LATER_PLAN_KEYS = ("label",)
 
 
 def _plan_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
@@ -173,7 +213,7 @@ def _plan_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
     diff = [
         f"{k} (results have {old.get(k)!r}, now {new[k]!r})"
         for k in _FIXED_PLAN_KEYS
-        if old.get(k) != new[k]
+        if old.get(k) != new[k] and (k in old or k not in _LATER_PLAN_KEYS)
     ]
     if isinstance(old.get("seeds"), int) and new["seeds"] < old["seeds"]:
         diff.append(f"seeds (results have {old['seeds']}, now fewer: {new['seeds']})")
@@ -356,7 +396,7 @@ def evaluate(config: EvalConfig, progress: bool = True) -> Path:
     """
     from pcsg_bench.core.locks import output_lock
 
-    plan = eval_plan(config)
+    plan = eval_plan(config)  # before the lock: a bad agent or checkpoint leaves no folder
     with output_lock(config.out, "evaluation") as out:
         return _evaluate_locked(config, out, plan, progress)
 
@@ -366,9 +406,13 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
     from tqdm import tqdm
 
     import pcsg_bench
+    from pcsg_bench.leaderboard.labels import CheckpointRef
     from pcsg_bench.leaderboard.results import RESULTS_FILENAME, write_results
 
     path = out / RESULTS_FILENAME
+    checkpoint = None
+    if config.checkpoint is not None:
+        checkpoint = CheckpointRef(config.checkpoint, plan["checkpoint"], plan["checkpoint_hash"])
     runs = plan_runs(config)
     records = _resumed_records(path, runs, config.resume, plan)
     todo = [run for run in runs if run.index not in records]
@@ -396,6 +440,8 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
             sensors=sensors_used,
             package_version=pcsg_bench.__version__,
             plan=plan,
+            label=plan["label"],
+            checkpoint=checkpoint,
         )
 
     try:

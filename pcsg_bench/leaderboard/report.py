@@ -1,8 +1,12 @@
-"""Leaderboard reports: agent-comparison tables (markdown, CSV, terminal) and plots.
+"""Leaderboard reports: comparison tables (markdown, CSV, terminal) and plots.
 
 Every number is recomputed from the route records with :mod:`pcsg_bench.leaderboard.metrics`
 (so a plain CARLA LB1.0 results.json can be compared too): per-seed globals, then mean ± N−1 std
-over seeds, as in the paper's Table I. Plots use matplotlib's object API on the Agg canvas
+over seeds, as in the paper's Table I; with one seed the std is undefined and shown as
+:data:`UNDEFINED_STD` (empty in the CSV), not as 0. Rows are run labels
+(:mod:`~pcsg_bench.leaderboard.labels`: agent plus checkpoint), so two checkpoints of one agent
+rank as two rows; each row shows its routes × seeds, and rows of different route × seed runs
+are refused unless ``allow_mixed`` (:mod:`~pcsg_bench.leaderboard.coverage`). Plots use matplotlib's object API on the Agg canvas
 (headless; pyplot and its global backend are never touched).
 
 Only results of one benchmark version are ranked together (``meta.benchmark_version``, see
@@ -25,7 +29,8 @@ from typing import Any
 import numpy as np
 
 from pcsg_bench.core.events import STATUS_CATEGORIES, Event
-from pcsg_bench.core.file_names import safe_file_name
+from pcsg_bench.core.file_names import safe_file_name, safe_id_file_name
+from pcsg_bench.leaderboard.coverage import RunCoverage, check_same_runs
 from pcsg_bench.leaderboard.metrics import (
     METRICS_VERSION,
     GlobalMetrics,
@@ -99,16 +104,18 @@ INFRACTION_STYLE: Mapping[str, tuple[str, str, str]] = {
 
 @dataclass(frozen=True)
 class LeaderboardRow:
-    """One agent on one suite, aggregated over its evaluation seeds.
+    """One label (an agent and its checkpoint) on one suite, aggregated over its seeds.
 
     Attributes:
-        agent: agent name.
+        agent: agent name (``--agent`` of the evaluation).
         suite: route suite name.
         n_seeds: number of evaluation seeds.
         n_records: number of route × seed records.
         metrics: flat metric name → mean ± std over seeds.
         per_seed: the globals of each seed.
         benchmark_version: the benchmark version of the results (the same for every row).
+        label: the leaderboard label (:mod:`~pcsg_bench.leaderboard.labels`); ``""`` = ``agent``.
+        coverage: the route × seed runs of the row (:class:`RunCoverage`); None = not known.
     """
 
     agent: str
@@ -118,6 +125,22 @@ class LeaderboardRow:
     metrics: Mapping[str, MeanStd]
     per_seed: Mapping[int, GlobalMetrics]
     benchmark_version: int = 1
+    label: str = ""
+    coverage: RunCoverage | None = None
+
+    def __post_init__(self) -> None:
+        if not self.label:
+            object.__setattr__(self, "label", self.agent)
+
+    @property
+    def n_routes(self) -> int:
+        """Number of distinct routes (0 when the coverage is not known)."""
+        return 0 if self.coverage is None else len(self.coverage.routes)
+
+    @property
+    def runs(self) -> str:
+        """``routes × seeds`` (``"10 × 3"``; the run count added when some are missing)."""
+        return self.coverage.text() if self.coverage is not None else f"? × {self.n_seeds}"
 
 
 def _input_name(doc: ResultsDocument) -> str:
@@ -163,72 +186,124 @@ def check_benchmark_versions(
     return versions.pop()
 
 
-def leaderboard_table(results: Sequence[ResultsDocument]) -> list[LeaderboardRow]:
-    """Rows comparing agents, sorted by mean driving score (best first, ties by name).
-
-    Documents of the same agent and suite (e.g. seeds evaluated in separate runs) are merged.
-    All documents must have the same benchmark version (:func:`check_benchmark_versions`).
+def _group_by_label(
+    results: Sequence[ResultsDocument],
+) -> dict[tuple[str, str], list[ResultsDocument]]:
+    """The documents per (label, suite), in input order.
 
     Raises:
-        ValueError: when ``results`` is empty, the documents have different benchmark versions,
-            a group mixes env ids, a route × seed appears twice for one agent, or a document has
-            no records.
+        ValueError: a document without records, or a label shared by runs of different agents
+            or checkpoints (their records would be merged into one row).
     """
-    if not results:
-        raise ValueError("leaderboard_table needs at least one results document")
-    version = check_benchmark_versions(results)
     groups: dict[tuple[str, str], list[ResultsDocument]] = {}
     for doc in results:
         if not doc.records:
             raise ValueError(f"{doc.path}: no route records")
-        groups.setdefault((doc.agent, doc.suite), []).append(doc)
-    rows = []
-    for (agent, suite), docs in groups.items():
-        env_ids = {d.env_id for d in docs}
-        if len(env_ids) > 1:
+        group = groups.setdefault((doc.label, doc.suite), [])
+        if group and _model(group[0]) != _model(doc):
             raise ValueError(
-                f"agent {agent!r} on {suite!r} was evaluated on env ids {sorted(env_ids)}"
+                f"label {doc.label!r} names different models: {_input_name(group[0])} "
+                f"({_model_text(group[0])}) and {_input_name(doc)} ({_model_text(doc)}); "
+                "evaluate them with different --label names"
             )
-        records: list[RouteRecord] = []
-        seen: dict[tuple[str, int], Path] = {}
-        for d in docs:
-            for r in d.records:
-                run = (r.route_id, r.seed)
-                if run in seen:
-                    raise ValueError(
-                        f"agent {agent!r}: route {r.route_id!r} seed {r.seed} is in both "
-                        f"{seen[run]} and {d.path}"
-                    )
-                seen[run] = d.path
-                records.append(r)
-        per_seed = metrics_by_seed(r.outcome() for r in records)
-        rows.append(
-            LeaderboardRow(
-                agent=agent,
-                suite=suite,
-                n_seeds=len(per_seed),
-                n_records=len(records),
-                metrics=aggregate_seeds(per_seed),
-                per_seed=per_seed,
-                benchmark_version=version,
-            )
-        )
-    rows.sort(key=lambda r: (-r.metrics["driving_score"].mean, r.agent))
+        group.append(doc)
+    return groups
+
+
+def _model(doc: ResultsDocument) -> tuple[str, str | None]:
+    """What a row stands for: the agent and the content hash of its checkpoint."""
+    return doc.agent, None if doc.checkpoint is None else doc.checkpoint.hash
+
+
+def _model_text(doc: ResultsDocument) -> str:
+    ckpt = "no checkpoint" if doc.checkpoint is None else f"checkpoint {doc.checkpoint.hash[:19]}"
+    return f"agent {doc.agent!r}, {ckpt}"
+
+
+def _row(label: str, suite: str, docs: Sequence[ResultsDocument], version: int) -> LeaderboardRow:
+    """The row of one label on one suite (its documents' records merged).
+
+    Raises:
+        ValueError: the documents mix env ids, or a route × seed appears in two of them.
+    """
+    env_ids = {d.env_id for d in docs}
+    if len(env_ids) > 1:
+        raise ValueError(f"label {label!r} on {suite!r} was evaluated on env ids {sorted(env_ids)}")
+    records: list[RouteRecord] = []
+    seen: dict[tuple[str, int], Path] = {}
+    for d in docs:
+        for r in d.records:
+            run = (r.route_id, r.seed)
+            if run in seen:
+                raise ValueError(
+                    f"label {label!r}: route {r.route_id!r} seed {r.seed} is in both "
+                    f"{seen[run]} and {d.path}"
+                )
+            seen[run] = d.path
+            records.append(r)
+    per_seed = metrics_by_seed(r.outcome() for r in records)
+    return LeaderboardRow(
+        agent=docs[0].agent,
+        suite=suite,
+        n_seeds=len(per_seed),
+        n_records=len(records),
+        metrics=aggregate_seeds(per_seed),
+        per_seed=per_seed,
+        benchmark_version=version,
+        label=label,
+        coverage=RunCoverage.of(
+            label, [_input_name(d) for d in docs], [(suite, rid, seed) for rid, seed in seen]
+        ),
+    )
+
+
+def leaderboard_table(
+    results: Sequence[ResultsDocument], *, allow_mixed: bool = False
+) -> list[LeaderboardRow]:
+    """Rows comparing labels, sorted by mean driving score (best first, ties by label).
+
+    One row per label and suite (:mod:`~pcsg_bench.leaderboard.labels`: the best and the last
+    checkpoint of one agent are two rows); documents of one label and suite (e.g. seeds
+    evaluated in separate runs) are merged. All documents must have the same benchmark version
+    (:func:`check_benchmark_versions`), and every row the same route × seed runs
+    (:func:`~pcsg_bench.leaderboard.coverage.check_same_runs`) unless ``allow_mixed``.
+
+    Raises:
+        ValueError: when ``results`` is empty, the documents have different benchmark versions,
+            a label names two models (agent or checkpoint), a group mixes env ids, a route ×
+            seed appears twice for one label, a document has no records, or (without
+            ``allow_mixed``) the rows differ in routes or seeds.
+    """
+    if not results:
+        raise ValueError("leaderboard_table needs at least one results document")
+    version = check_benchmark_versions(results)
+    groups = _group_by_label(results)
+    rows = [_row(label, suite, docs, version) for (label, suite), docs in groups.items()]
+    if not allow_mixed:
+        check_same_runs([r.coverage for r in rows if r.coverage is not None])
+    rows.sort(key=lambda r: (-r.metrics["driving_score"].mean, r.label))
     return rows
 
 
+#: Shown for a standard deviation over fewer than two seeds (undefined, not zero).
+UNDEFINED_STD = "—"
+
+
 def _cell(ms: MeanStd, col: Column) -> str:
-    return f"{ms.mean * col.scale:.{col.decimals}f} ± {ms.std * col.scale:.{col.decimals}f}"
+    mean = f"{ms.mean * col.scale:.{col.decimals}f}"
+    if ms.n < 2:
+        return f"{mean} ± {UNDEFINED_STD}"
+    return f"{mean} ± {ms.std * col.scale:.{col.decimals}f}"
 
 
 def _grid(rows: Sequence[LeaderboardRow], columns: Sequence[Column]) -> list[list[str]]:
     with_suite = len({r.suite for r in rows}) > 1
-    header = ["Agent", *(["Suite"] if with_suite else []), "Seeds", *(c.header for c in columns)]
+    header = ["Agent", *(["Suite"] if with_suite else []), "Runs", *(c.header for c in columns)]
     body = [
         [
-            r.agent,
+            r.label,
             *([r.suite] if with_suite else []),
-            str(r.n_seeds),
+            r.runs,
             *(_cell(r.metrics[c.key], c) for c in columns),
         ]
         for r in rows
@@ -260,19 +335,25 @@ def format_table(rows: Sequence[LeaderboardRow], columns: Sequence[Column] = PAP
     return "\n".join([fmt[0], rule, *fmt[1:]]) + "\n"
 
 
+def _csv_values(ms: MeanStd) -> list[str]:
+    """Mean and std in full precision; the std empty when undefined (fewer than two seeds)."""
+    return [repr(ms.mean), repr(ms.std) if ms.n >= 2 else ""]
+
+
 def csv_text(rows: Sequence[LeaderboardRow], columns: Sequence[Column] = ALL_COLUMNS) -> str:
-    """CSV with one row per agent: agent, suite, n_seeds, n_records, then ``<key>_mean``,
-    ``<key>_std`` for every column (unscaled, full precision)."""
+    """CSV with one row per label: label, agent, suite, runs (``routes × seeds``), n_routes,
+    n_seeds, n_records, then ``<key>_mean``, ``<key>_std`` for every column (unscaled, full
+    precision; the std empty for one seed)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(
-        ["agent", "suite", "n_seeds", "n_records"]
+        ["label", "agent", "suite", "runs", "n_routes", "n_seeds", "n_records"]
         + [f"{c.key}_{part}" for c in columns for part in ("mean", "std")]
     )
     for r in rows:
         writer.writerow(
-            [r.agent, r.suite, r.n_seeds, r.n_records]
-            + [repr(v) for c in columns for v in (r.metrics[c.key].mean, r.metrics[c.key].std)]
+            [r.label, r.agent, r.suite, r.runs, r.n_routes, r.n_seeds, r.n_records]
+            + [v for c in columns for v in _csv_values(r.metrics[c.key])]
         )
     return buf.getvalue()
 
@@ -287,7 +368,8 @@ def markdown_report(rows: Sequence[LeaderboardRow]) -> str:
             "",
             f"Suite: {suites}. Benchmark version {versions}. "
             f"Metrics `{METRICS_VERSION}`: CARLA leaderboard 1.0 definitions; "
-            "each cell is mean ± N−1 std over evaluation seeds of the per-seed global. "
+            "each cell is mean ± N−1 std over evaluation seeds of the per-seed global "
+            f"({UNDEFINED_STD}: one seed, no std); Runs = routes × seeds. "
             "DS = mean of per-route RC × penalty; infractions per km are pooled over the driven "
             "km (RC/100 × dense route length).",
             "",
@@ -315,7 +397,7 @@ def plot_scores(rows: Sequence[LeaderboardRow], out_png: str | os.PathLike[str])
     """Bars of DS, RC and IS per agent with ±std error bars over seeds."""
     fig = _figure(max(7.0, 4.0 + 1.5 * len(rows)), 3.6)
     axes = fig.subplots(1, 3)
-    names = [r.agent for r in rows]
+    names = [r.label for r in rows]
     x = np.arange(len(rows))
     for ax, (key, title) in zip(
         axes,
@@ -349,7 +431,7 @@ def plot_infractions(rows: Sequence[LeaderboardRow], out_png: str | os.PathLike[
         means = [r.metrics[c.key].mean for c in cols]
         stds = [r.metrics[c.key].std for c in cols]
         ax.bar(
-            x + (i - (len(rows) - 1) / 2) * width, means, width, yerr=stds, capsize=3, label=r.agent
+            x + (i - (len(rows) - 1) / 2) * width, means, width, yerr=stds, capsize=3, label=r.label
         )
     ax.set_xticks(x, [c.header.replace(" ↓", "") for c in cols], rotation=20, ha="right")
     ax.set_ylabel("infractions per km")
@@ -372,16 +454,19 @@ def _event_type_xy(event: Event | Mapping[str, Any]) -> tuple[str, float, float]
     return kind, float(x), float(y)
 
 
-def route_map_path(out_dir: str | os.PathLike[str], record: RouteRecord) -> Path:
-    """Where ``leaderboard --maps`` draws a record's map: ``OUT/maps/<agent>_<route>_seed<n>.png``.
+def route_map_path(
+    out_dir: str | os.PathLike[str], record: RouteRecord, label: str | None = None
+) -> Path:
+    """Where ``leaderboard --maps`` draws a record's map: ``OUT/maps/<label>_<route>_seed<n>.png``.
 
-    The agent name and route id come from a results file, so they are made safe file names
-    (:func:`~pcsg_bench.core.file_names.safe_file_name`; a route id's ``/`` becomes ``_``
-    first, so ordinary ids stay readable): the map always lands inside ``OUT/maps``.
+    The label (default: the record's agent) and the route id come from a results file or a
+    user, so they are made safe file names (:func:`~pcsg_bench.core.file_names.safe_file_name`,
+    :func:`~pcsg_bench.core.file_names.safe_id_file_name`, which keeps ordinary route ids
+    readable): the map always lands inside ``OUT/maps``, and two labels never share a map.
     """
-    agent = safe_file_name(record.agent)
-    route = safe_file_name(record.route_id.replace("/", "_"))
-    return Path(out_dir) / "maps" / f"{agent}_{route}_seed{record.seed}.png"
+    name = safe_file_name(record.agent if label is None else label)
+    route = safe_id_file_name(record.route_id)
+    return Path(out_dir) / "maps" / f"{name}_{route}_seed{record.seed}.png"
 
 
 def plot_route_map(
@@ -509,7 +594,8 @@ def make_report(
     result_dirs: Sequence[str | os.PathLike[str]],
     out_dir: str | os.PathLike[str],
     *,
-    route_map_fn: Callable[[RouteRecord], None] | None = None,
+    route_map_fn: Callable[[RouteRecord, str], None] | None = None,
+    allow_mixed: bool = False,
 ) -> ReportFiles:
     """Write ``leaderboard.md``, ``leaderboard.csv``, ``scores.png`` and ``infractions.png``.
 
@@ -517,9 +603,11 @@ def make_report(
         result_dirs: folders holding a ``results.json`` (or the files themselves), one or more
             per agent.
         out_dir: folder for the report (created).
-        route_map_fn: called once per route record, e.g. to draw its map with
-            :func:`plot_route_map` and the town image (the report does not know the towns)
-            at :func:`route_map_path`.
+        route_map_fn: called once per route record with the record and its document's
+            label, e.g. to draw its map with :func:`plot_route_map` and the town image (the
+            report does not know the towns) at :func:`route_map_path`.
+        allow_mixed: rank rows of different routes or seeds side by side (see
+            :func:`leaderboard_table`).
 
     Raises:
         FileNotFoundError / ValueError: from :func:`load_results` and :func:`leaderboard_table`;
@@ -530,7 +618,7 @@ def make_report(
     docs = [load_results(p) for p in result_dirs]
     if docs:
         check_benchmark_versions(docs, result_dirs)
-    rows = leaderboard_table(docs)
+    rows = leaderboard_table(docs, allow_mixed=allow_mixed)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     md = out / "leaderboard.md"
@@ -542,5 +630,5 @@ def make_report(
     if route_map_fn is not None:
         for doc in docs:
             for record in doc.records:
-                route_map_fn(record)
+                route_map_fn(record, doc.label)
     return ReportFiles(md, csv_path, scores_png, infractions_png, tuple(rows))

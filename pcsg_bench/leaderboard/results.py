@@ -38,6 +38,7 @@ from pcsg_bench.core.atomic import write_json_atomic
 from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION, LEGACY_BENCHMARK_VERSION
 from pcsg_bench.core.events import INFRACTION_KEYS, STATUS_COMPLETED, STATUS_FAILED
 from pcsg_bench.core.json_checks import check_int, check_mapping, check_str
+from pcsg_bench.leaderboard.labels import CheckpointRef, check_label, default_label
 from pcsg_bench.leaderboard.metrics import (
     METRICS_VERSION,
     aggregate_seeds,
@@ -201,12 +202,17 @@ def build_results(
     sensors: Sequence[str] = (),
     package_version: str | None = None,
     plan: Mapping[str, Any] | None = None,
+    label: str | None = None,
+    checkpoint: CheckpointRef | None = None,
 ) -> dict[str, Any]:
     """The results.json document as a dict (pure; :func:`write_results` writes it).
 
     ``meta`` records the suite, agent, env id, package version, ``metrics_version`` and
-    ``benchmark_version`` (:data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`), and
-    ``plan`` when given (the evaluator's full plan, checked when an evaluation is resumed).
+    ``benchmark_version`` (:data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`), the
+    run's ``label`` (:mod:`~pcsg_bench.leaderboard.labels`; default: the agent name, plus the
+    checkpoint's name), ``checkpoint`` (:class:`~pcsg_bench.leaderboard.labels.CheckpointRef`
+    or ``None``) and ``plan`` when given (the evaluator's full plan, checked when an evaluation
+    is resumed).
 
     Args:
         records: the route × seed records so far.
@@ -218,9 +224,13 @@ def build_results(
         sensors: LB1.0 sensor icon names (e.g. ``carla_camera``, ``carla_lidar``).
         package_version: pcsg-bench version; default the installed one.
         plan: the evaluation's plan (``meta.plan``; JSON values), or ``None`` for no plan.
+        label: the leaderboard label; ``None`` = :func:`~pcsg_bench.leaderboard.labels.default_label`
+            of ``agent`` and ``checkpoint``.
+        checkpoint: the checkpoint the agent drove with, if any.
 
     Raises:
-        ValueError: on records of another suite/agent, duplicate runs, or ``total`` too small.
+        ValueError: on records of another suite/agent, duplicate runs, ``total`` too small, or
+            a bad label.
     """
     check_str("suite", suite)
     check_str("agent", agent)
@@ -235,9 +245,13 @@ def build_results(
         package_version = pcsg_bench.__version__
     entry_status, eligible = _entry_status(ordered, total, finished)
     summary = _summary(ordered)
+    if label is None:
+        label = default_label(agent, None if checkpoint is None else checkpoint.resolved)
     meta: dict[str, Any] = {
         "suite": suite,
         "agent": agent,
+        "label": check_label(label),
+        "checkpoint": None if checkpoint is None else checkpoint.to_json(),
         "env_id": env_id,
         "package_version": package_version,
         "metrics_version": METRICS_VERSION,
@@ -277,6 +291,8 @@ def write_results(
     sensors: Sequence[str] = (),
     package_version: str | None = None,
     plan: Mapping[str, Any] | None = None,
+    label: str | None = None,
+    checkpoint: CheckpointRef | None = None,
 ) -> Path:
     """Build the results document (:func:`build_results`) and write it atomically to ``path``.
 
@@ -296,6 +312,8 @@ def write_results(
         sensors=sensors,
         package_version=package_version,
         plan=plan,
+        label=label,
+        checkpoint=checkpoint,
     )
     return write_json_atomic(path, doc)
 
@@ -316,6 +334,11 @@ class ResultsDocument:
         data: the raw JSON document.
         benchmark_version: from ``meta.benchmark_version``; 1 when absent (files written before
             the field existed, plain LB1.0 files).
+        label: the leaderboard label, from ``meta.label``; for files written before labels
+            existed the agent, plus the checkpoint's name when the file records one; ``""`` (in
+            a document built by hand) means ``agent``.
+        checkpoint: from ``meta.checkpoint``, else what ``meta.plan`` records of it (older
+            files), else ``None``.
     """
 
     path: Path
@@ -328,6 +351,12 @@ class ResultsDocument:
     progress: tuple[int, int]
     data: Mapping[str, Any]
     benchmark_version: int = LEGACY_BENCHMARK_VERSION
+    label: str = ""
+    checkpoint: CheckpointRef | None = None
+
+    def __post_init__(self) -> None:
+        if not self.label:
+            object.__setattr__(self, "label", self.agent)
 
 
 def resolve_results_path(path: str | os.PathLike[str]) -> Path:
@@ -418,6 +447,10 @@ def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
     agent = meta.get("agent") or _common([r.agent for r in records])
     if not agent:
         agent = p.parent.name if p.name == RESULTS_FILENAME else p.stem
+    try:
+        checkpoint, label = _checkpoint_and_label(meta, agent)
+    except ValueError as exc:
+        raise ValueError(f"{p}: {exc}") from exc
     return ResultsDocument(
         path=p,
         records=tuple(records),
@@ -429,4 +462,23 @@ def load_results(path: str | os.PathLike[str]) -> ResultsDocument:
         progress=(progress[0], progress[1]),
         data=data,
         benchmark_version=version,
+        label=label,
+        checkpoint=checkpoint,
     )
+
+
+def _checkpoint_and_label(meta: Mapping[str, Any], agent: str) -> tuple[CheckpointRef | None, str]:
+    """``meta.checkpoint`` and ``meta.label``, or what an older file's meta implies for them.
+
+    Raises:
+        ValueError: a malformed ``meta.checkpoint`` or ``meta.label``.
+    """
+    if meta.get("checkpoint") is not None:
+        checkpoint = CheckpointRef.from_json(meta["checkpoint"])
+    elif isinstance(meta.get("plan"), Mapping):
+        checkpoint = CheckpointRef.from_plan(meta["plan"])
+    else:
+        checkpoint = None
+    if "label" in meta:
+        return checkpoint, check_label(meta["label"])
+    return checkpoint, default_label(agent, None if checkpoint is None else checkpoint.resolved)

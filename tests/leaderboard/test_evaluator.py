@@ -6,8 +6,11 @@ import pytest
 
 from pcsg_bench.core.atomic import write_json_atomic
 from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+from pcsg_bench.core.content_hash import content_hash
 from pcsg_bench.leaderboard.evaluator import ENV_ID, EvalConfig, evaluate, plan_runs
+from pcsg_bench.leaderboard.report import leaderboard_table
 from pcsg_bench.leaderboard.results import build_results, load_results, make_route_record
+from tests.leaderboard.checkpoint_agent import make_checkpoint
 
 WALL_CLOCK = ("duration_system",)
 
@@ -122,3 +125,77 @@ def test_plan_is_seed_major():
         ("smoke/stop-right", 1),
     ]
     assert len({r.reset_seed for r in runs}) == 4
+
+
+THROTTLE_AGENT = "tests.leaderboard.checkpoint_agent:ThrottleAgent"
+SIGNAL = ("smoke/signal-left",)
+
+
+def test_label_and_checkpoint_are_recorded_and_two_checkpoints_rank_as_two_rows(tmp_path):
+    best = make_checkpoint(tmp_path / "run" / "best", throttle=0.8)
+    last = make_checkpoint(tmp_path / "run" / "last", throttle=0.3)
+    docs = []
+    for ckpt in (best, last):
+        cfg = EvalConfig(
+            routes="smoke",
+            agent=THROTTLE_AGENT,
+            checkpoint=str(ckpt),
+            out=str(tmp_path / ckpt.name),
+            route_ids=SIGNAL,
+        )
+        docs.append(load_results(evaluate(cfg, progress=False)))
+    # The default label: the agent instance's name, "@", the checkpoint folder's name.
+    assert [d.label for d in docs] == ["throttle@best", "throttle@last"]
+    meta = docs[0].data["meta"]
+    assert meta["label"] == meta["plan"]["label"] == "throttle@best"
+    assert meta["checkpoint"] == {
+        "path": str(best),
+        "resolved": str(best.resolve()),
+        "hash": content_hash(best),
+    }
+    assert docs[0].checkpoint.hash != docs[1].checkpoint.hash
+    rows = leaderboard_table(docs)  # the same agent twice: two rows, not "in both"
+    assert [(r.label, r.agent, r.runs) for r in rows] == [
+        ("throttle@best", THROTTLE_AGENT, "1 × 1"),
+        ("throttle@last", THROTTLE_AGENT, "1 × 1"),
+    ]
+    assert rows[0].metrics["route_completion"].mean > rows[1].metrics["route_completion"].mean
+
+
+def test_an_explicit_label_is_used_and_a_resume_must_keep_label_and_checkpoint(tmp_path):
+    ckpt = make_checkpoint(tmp_path / "ckpt", throttle=0.5)
+    other = make_checkpoint(tmp_path / "other", throttle=0.5)
+    kw = {"routes": "smoke", "agent": THROTTLE_AGENT, "out": str(tmp_path / "ev")}
+    path = evaluate(
+        EvalConfig(**kw, checkpoint=str(ckpt), route_ids=SIGNAL, label="mine v1"), progress=False
+    )
+    assert load_results(path).label == "mine v1"
+    before = path.read_bytes()
+    cases = [
+        (
+            {"checkpoint": str(ckpt), "label": "mine v2"},
+            "label (results have 'mine v1', now 'mine v2')",
+        ),
+        ({"checkpoint": str(ckpt)}, "label (results have 'mine v1', now 'throttle@ckpt')"),
+        ({"checkpoint": str(other), "label": "mine v1"}, "checkpoint (results have"),
+    ]
+    for change, says in cases:
+        with pytest.raises(ValueError) as info:
+            evaluate(EvalConfig(**kw, resume=True, **change), progress=False)
+        assert "\n" not in str(info.value) and says in str(info.value)
+        assert path.read_bytes() == before
+    (ckpt / "throttle.json").write_text('{"throttle": 0.9}')  # same folder, other weights
+    with pytest.raises(ValueError, match=r"checkpoint_hash \(results have 'sha256:"):
+        evaluate(
+            EvalConfig(**kw, resume=True, checkpoint=str(ckpt), label="mine v1"), progress=False
+        )
+    # Resuming the same plan extends it (here: the other smoke route).
+    (ckpt / "throttle.json").write_text('{"throttle": 0.5}')
+    evaluate(EvalConfig(**kw, resume=True, checkpoint=str(ckpt), label="mine v1"), progress=False)
+    assert len(load_results(path).records) == 2
+
+
+def test_bad_labels_are_refused():
+    for bad, says in (("", "must not be empty"), ("a\nb", "one line"), ("x" * 201, "at most")):
+        with pytest.raises(ValueError, match=says):
+            EvalConfig(routes="smoke", agent="expert", out="x", label=bad)

@@ -79,10 +79,11 @@ def write_agents(tmp_path):
 
 
 def test_leaderboard_rows_merge_seeds_and_sort_by_ds(tmp_path):
-    rows = leaderboard_table([load_results(d) for d in write_agents(tmp_path)])
-    assert [r.agent for r in rows] == ["A", "B"]
+    rows = leaderboard_table([load_results(d) for d in write_agents(tmp_path)], allow_mixed=True)
+    assert [r.agent for r in rows] == ["A", "B"] and [r.label for r in rows] == ["A", "B"]
     a, b = rows
     assert (a.n_seeds, a.n_records, b.n_seeds, b.n_records) == (3, 6, 1, 2)
+    assert (a.n_routes, a.runs, b.runs) == (2, "2 × 3", "2 × 1")
     # A per-seed DS = (100 + 0.6 rc) / 2 = 62, 65, 68 -> 65 ± 3.
     assert a.metrics["driving_score"].mean == pytest.approx(65.0)
     assert a.metrics["driving_score"].std == pytest.approx(3.0)
@@ -93,7 +94,7 @@ def test_leaderboard_rows_merge_seeds_and_sort_by_ds(tmp_path):
     assert a.metrics["collisions_vehicle_per_km"].mean == pytest.approx(np.mean(per_km))
     assert a.metrics["collisions_vehicle_per_km"].std == pytest.approx(np.std(per_km, ddof=1))
     assert b.metrics["driving_score"].mean == pytest.approx(20.0)
-    assert b.metrics["driving_score"].std == 0.0
+    assert b.metrics["driving_score"].n == 1  # one seed: the std is undefined (shown as "—")
     assert b.metrics["status_blocked"].mean == 0.5 and b.metrics["status_timed_out"].mean == 0.5
 
 
@@ -139,47 +140,56 @@ def test_results_of_different_benchmark_versions_are_not_ranked_together(tmp_pat
     # Equal versions rank, old or new alike.
     set_benchmark_version(a1, 1)
     set_benchmark_version(a2, 1)
-    rows = leaderboard_table([load_results(d) for d in (a1, a2, b)])
+    rows = leaderboard_table([load_results(d) for d in (a1, a2, b)], allow_mixed=True)
     assert [(r.agent, r.benchmark_version) for r in rows] == [("A", 1), ("B", 1)]
-    files = make_report([a1, a2, b], tmp_path / "report")
+    files = make_report([a1, a2, b], tmp_path / "report", allow_mixed=True)
     assert "Benchmark version v1." in files.markdown.read_text()
 
 
 def test_make_report_writes_the_files(tmp_path):
     seen = []
-    files = make_report(write_agents(tmp_path), tmp_path / "report", route_map_fn=seen.append)
-    assert len(seen) == 8 and all(isinstance(r, RouteRecord) for r in seen)
+    files = make_report(
+        write_agents(tmp_path),
+        tmp_path / "report",
+        route_map_fn=lambda record, label: seen.append((record, label)),
+        allow_mixed=True,
+    )
+    assert len(seen) == 8 and all(isinstance(r, RouteRecord) for r, _ in seen)
+    assert [label for _, label in seen] == ["A"] * 6 + ["B"] * 2
     for png in (files.scores_png, files.infractions_png):
         data = png.read_bytes()
         assert data[:8] == PNG_MAGIC and len(data) > 5000
     md = files.markdown.read_text()
     assert f"Benchmark version v{BENCHMARK_VERSION}." in md
-    assert "| Agent | Seeds | DS % ↑ | RC % ↑ | IS ↑ | Coll. pedestrian /km ↓" in md
+    assert "| Agent | Runs | DS % ↑ | RC % ↑ | IS ↑ | Coll. pedestrian /km ↓" in md
     a_line = next(line for line in md.splitlines() if line.startswith("| A |"))
     # per-seed RC = (100 + rc) / 2 = 70, 75, 80; vehicle collisions/km = mean(1/1.4, 1/1.5, 1/1.6).
     assert a_line == (
-        "| A | 3 | 65.00 ± 3.00 | 75.00 ± 5.00 | 0.80 ± 0.00 | 0.00 ± 0.00 | 0.67 ± 0.04 "
+        "| A | 2 × 3 | 65.00 ± 3.00 | 75.00 ± 5.00 | 0.80 ± 0.00 | 0.00 ± 0.00 | 0.67 ± 0.04 "
         "| 0.00 ± 0.00 | 0.00 ± 0.00 | 0.00 ± 0.00 |"
     )
-    assert "| B | 1 | 20.00 ± 0.00 | 20.00 ± 0.00 | 1.00 ± 0.00 |" in md
-    assert (
-        "| B | 1 | 0.0 ± 0.0 | 0.0 ± 0.0 | 50.0 ± 0.0 | 50.0 ± 0.0 | 0.0 ± 0.0 | 0.0 ± 0.0 |" in md
-    )
+    # One seed: the std is undefined, not 0.
+    assert "| B | 2 × 1 | 20.00 ± — | 20.00 ± — | 1.00 ± — |" in md
+    assert "| B | 2 × 1 | 0.0 ± — | 0.0 ± — | 50.0 ± — | 50.0 ± — | 0.0 ± — | 0.0 ± — |" in md
     rows = list(csv.DictReader(io.StringIO(files.csv.read_text())))
-    assert [r["agent"] for r in rows] == ["A", "B"]
+    assert [r["label"] for r in rows] == ["A", "B"] and [r["agent"] for r in rows] == ["A", "B"]
     assert float(rows[0]["driving_score_mean"]) == pytest.approx(65.0)
     assert float(rows[0]["driving_score_std"]) == pytest.approx(3.0)
+    assert float(rows[1]["driving_score_mean"]) == pytest.approx(20.0)
+    assert rows[1]["driving_score_std"] == ""  # undefined for one seed
     assert float(rows[1]["status_timed_out_mean"]) == 0.5
-    assert rows[0]["n_seeds"] == "3"
+    assert (rows[0]["runs"], rows[0]["n_routes"], rows[0]["n_seeds"]) == ("2 × 3", "2", "3")
+    assert (rows[1]["runs"], rows[1]["n_seeds"]) == ("2 × 1", "1")
 
 
 def test_terminal_table(tmp_path):
-    rows = leaderboard_table([load_results(d) for d in write_agents(tmp_path)])
+    rows = leaderboard_table([load_results(d) for d in write_agents(tmp_path)], allow_mixed=True)
     text = format_table(rows)
     lines = text.splitlines()
-    assert lines[0].startswith("Agent") and all(c.header in lines[0] for c in PAPER_COLUMNS)
-    assert set(lines[1]) == {"-"}
-    assert lines[2].split()[:5] == ["A", "3", "65.00", "±", "3.00"]
+    assert lines[0].startswith("Agent  ") and all(c.header in lines[0] for c in PAPER_COLUMNS)
+    assert "Runs" in lines[0] and set(lines[1]) == {"-"}
+    assert lines[2].split()[:7] == ["A", "2", "×", "3", "65.00", "±", "3.00"]
+    assert lines[3].split()[:7] == ["B", "2", "×", "1", "20.00", "±", "—"]
     assert len({len(line) for line in lines}) == 1  # fixed width
 
 
