@@ -201,7 +201,8 @@ def eval_plan(config: EvalConfig, label: str | None = None) -> dict[str, Any]:
 
 
 #: Plan keys a resume must keep; ``seeds`` and ``route_ids`` may grow (:func:`_plan_differences`).
-_FIXED_PLAN_KEYS = ("suite", "agent", "label", "checkpoint", "checkpoint_hash", "benchmark_version")
+#: The label comes after the checkpoint: a default label changes with it, the cause is named first.
+_FIXED_PLAN_KEYS = ("suite", "agent", "checkpoint", "checkpoint_hash", "label", "benchmark_version")
 
 #: Fixed keys that plans written before them lack: such a plan keeps any value (its file takes
 #: the new one), since the rest of the plan already pins what the records are of.

@@ -22,7 +22,9 @@ Every record's scores are recomputed on load (see :mod:`pcsg_bench.leaderboard.r
 edited ``score_penalty`` fails :func:`load_results` instead of changing the ranking.
 
 ``meta.benchmark_version`` records the :data:`~pcsg_bench.core.benchmark_version.BENCHMARK_VERSION`
-that produced the file (1 when absent, :attr:`ResultsDocument.benchmark_version`).
+that produced the file (1 when absent, :attr:`ResultsDocument.benchmark_version`);
+``meta.label`` the run's leaderboard label and ``meta.checkpoint`` the checkpoint it drove with
+(:mod:`pcsg_bench.leaderboard.labels`; older files get the default label when loaded).
 """
 
 from __future__ import annotations
@@ -191,6 +193,35 @@ def _entry_status(ordered: Sequence[RouteRecord], total: int, finished: bool) ->
     return ENTRY_FINISHED, True
 
 
+def _meta(
+    suite: str,
+    agent: str,
+    env_id: str,
+    package_version: str | None,
+    ordered: Sequence[RouteRecord],
+    label: str,
+    checkpoint: CheckpointRef | None,
+) -> dict[str, Any]:
+    """The ``meta`` block without the plan (:func:`build_results` documents the fields)."""
+    if package_version is None:
+        import pcsg_bench
+
+        package_version = pcsg_bench.__version__
+    return {
+        "suite": suite,
+        "agent": agent,
+        "label": label,
+        "checkpoint": None if checkpoint is None else checkpoint.to_json(),
+        "env_id": env_id,
+        "package_version": package_version,
+        "metrics_version": METRICS_VERSION,
+        "benchmark_version": BENCHMARK_VERSION,
+        "seeds": sorted({r.seed for r in ordered}),
+        "route_length": "dense route length [m]",
+        "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
+    }
+
+
 def build_results(
     records: Sequence[RouteRecord],
     *,
@@ -239,27 +270,11 @@ def build_results(
     total = len(ordered) if total is None else check_int("total", total)
     if total < len(ordered):
         raise ValueError(f"total ({total}) is smaller than the number of records ({len(ordered)})")
-    if package_version is None:
-        import pcsg_bench
-
-        package_version = pcsg_bench.__version__
     entry_status, eligible = _entry_status(ordered, total, finished)
     summary = _summary(ordered)
     if label is None:
         label = default_label(agent, None if checkpoint is None else checkpoint.resolved)
-    meta: dict[str, Any] = {
-        "suite": suite,
-        "agent": agent,
-        "label": check_label(label),
-        "checkpoint": None if checkpoint is None else checkpoint.to_json(),
-        "env_id": env_id,
-        "package_version": package_version,
-        "metrics_version": METRICS_VERSION,
-        "benchmark_version": BENCHMARK_VERSION,
-        "seeds": sorted({r.seed for r in ordered}),
-        "route_length": "dense route length [m]",
-        "infractions_per_km": "pooled: sum(count) / sum(RC/100 * route_length / 1000)",
-    }
+    meta = _meta(suite, agent, env_id, package_version, ordered, check_label(label), checkpoint)
     if plan is not None:
         meta["plan"] = dict(check_mapping("plan", plan))
     return {

@@ -11,6 +11,7 @@ import pytest
 
 from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.core.events import make_event
+from pcsg_bench.leaderboard.labels import CheckpointRef
 from pcsg_bench.leaderboard.report import (
     PAPER_COLUMNS,
     check_benchmark_versions,
@@ -223,3 +224,77 @@ def test_plot_route_map_with_and_without_background(tmp_path):
         plot_route_map(
             tmp_path / "x.png", None, None, route, [{"type": "x", "position": [0, 0]}], "t"
         )
+
+
+def write_run(folder, agent: str, runs, *, label=None, checkpoint=None):
+    """A results folder of ``agent`` with one RC-50 record per (route, seed) of ``runs``."""
+    records = [rec(i, agent, seed, rid, 50.0) for i, (rid, seed) in enumerate(runs)]
+    write_results(
+        folder / "results.json",
+        records,
+        suite="mini",
+        agent=agent,
+        env_id="e",
+        label=label,
+        checkpoint=checkpoint,
+    )
+    return folder
+
+
+def test_two_checkpoints_of_one_agent_rank_as_two_rows_and_one_label_names_one_model(tmp_path):
+    runs = [("r0", 0), ("r1", 0)]
+    best = CheckpointRef("run/best", "/abs/run/best", "sha256:aa")
+    last = CheckpointRef("run/last", "/abs/run/last", "sha256:bb")
+    a = write_run(tmp_path / "best", "pcsg", runs, checkpoint=best)
+    b = write_run(tmp_path / "last", "pcsg", runs, checkpoint=last)
+    docs = [load_results(a), load_results(b)]
+    assert [d.label for d in docs] == ["pcsg@best", "pcsg@last"]
+    assert docs[0].checkpoint == best
+    rows = leaderboard_table(docs)
+    assert [(r.label, r.agent) for r in rows] == [("pcsg@best", "pcsg"), ("pcsg@last", "pcsg")]
+    # One label on two checkpoints would merge two models into one row: refused.
+    c = write_run(
+        tmp_path / "c", "pcsg", [("r0", 1), ("r1", 1)], label="pcsg@best", checkpoint=last
+    )
+    with pytest.raises(ValueError) as info:
+        leaderboard_table([load_results(a), load_results(c)])
+    assert str(info.value) == (
+        f"label 'pcsg@best' names different models: {a} (agent 'pcsg', checkpoint sha256:aa) "
+        f"and {c} (agent 'pcsg', checkpoint sha256:bb); evaluate them with different --label names"
+    )
+    # The same model's seeds, evaluated into two folders, merge into one row.
+    d = write_run(tmp_path / "d", "pcsg", [("r0", 1), ("r1", 1)], checkpoint=best)
+    (row,) = leaderboard_table([load_results(a), load_results(d)])
+    assert (row.label, row.runs) == ("pcsg@best", "2 × 2")
+
+
+def test_runs_on_other_routes_or_seeds_are_refused_unless_allowed(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    write_run(tmp_path / "full", "A", [("r0", 0), ("r1", 0), ("r0", 1), ("r1", 1)])
+    write_run(tmp_path / "short", "B", [("r0", 0), ("r0", 1)])
+    write_run(tmp_path / "seed0", "C", [("r0", 0), ("r1", 0)])
+    with pytest.raises(ValueError) as info:
+        make_report(["full", "short", "seed0"], tmp_path / "report")
+    assert str(info.value) == (
+        "cannot rank runs on different routes or seeds: 'B' (short: 1 routes × seeds [0, 1]) "
+        "lacks routes r1; 'C' (seed0: 2 routes × seeds [0]) seeds [0] instead of [0, 1], "
+        "compared with 'A' (full: 2 routes × seeds [0, 1]); evaluate them on the same routes "
+        "and seeds, or pass --allow-mixed (allow_mixed=True) to rank them anyway"
+    )
+    assert not (tmp_path / "report").exists()
+    files = make_report(["full", "short", "seed0"], tmp_path / "report", allow_mixed=True)
+    assert {r.label: r.runs for r in files.rows} == {"A": "2 × 2", "B": "1 × 2", "C": "2 × 1"}
+    md = files.markdown.read_text()
+    assert "| B | 1 × 2 |" in md and "| C | 2 × 1 | 50.00 ± — |" in md
+    csv_rows = {r["label"]: r for r in csv.DictReader(io.StringIO(files.csv.read_text()))}
+    assert csv_rows["B"]["runs"] == "1 × 2" and csv_rows["C"]["driving_score_std"] == ""
+
+
+def test_an_incomplete_grid_is_shown_and_is_not_the_same_runs(tmp_path):
+    write_run(tmp_path / "a", "A", [("r0", 0), ("r1", 0), ("r0", 1), ("r1", 1)])
+    write_run(tmp_path / "b", "B", [("r0", 0), ("r1", 0), ("r0", 1)])
+    docs = [load_results(tmp_path / "a"), load_results(tmp_path / "b")]
+    with pytest.raises(ValueError, match=r"'B' \(.*\) 3 route × seed runs instead of 4"):
+        leaderboard_table(docs)
+    rows = leaderboard_table(docs, allow_mixed=True)
+    assert {r.label: r.runs for r in rows} == {"A": "2 × 2", "B": "2 × 2 (3 runs)"}

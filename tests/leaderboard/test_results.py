@@ -12,6 +12,7 @@ from pcsg_bench.core.atomic import write_json_atomic
 from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.core.events import make_event
 from pcsg_bench.leaderboard import metrics as m
+from pcsg_bench.leaderboard.labels import CheckpointRef
 from pcsg_bench.leaderboard.results import (
     LB_LABELS,
     InconsistentScoresError,
@@ -113,6 +114,8 @@ def test_per_seed_and_aggregated_blocks():
     assert doc["meta"] == {
         "suite": "mini",
         "agent": "agent_a",
+        "label": "agent_a",
+        "checkpoint": None,
         "env_id": "PCSGUrban-v0",
         "package_version": "9.9.9",
         "metrics_version": m.METRICS_VERSION,
@@ -367,3 +370,29 @@ def test_the_record_names_are_still_importable_from_results():
     assert results.RouteRecord is RouteRecord
     for name in results.__all__:
         assert hasattr(results, name)
+
+
+def test_label_and_checkpoint_are_written_and_older_files_get_the_default(tmp_path):
+    recs = [record(0)]
+    ckpt = CheckpointRef("runs/pcsg/best", "/abs/runs/pcsg/best", "sha256:ab")
+    kw = {"suite": "mini", "agent": "agent_a", "env_id": "e"}
+    doc = load_results(write_results(tmp_path / "a.json", recs, **kw, checkpoint=ckpt))
+    assert doc.data["meta"]["label"] == doc.label == "agent_a@best"
+    assert doc.data["meta"]["checkpoint"] == ckpt.to_json() and doc.checkpoint == ckpt
+    doc = load_results(write_results(tmp_path / "b.json", recs, **kw, label="mine"))
+    assert (doc.label, doc.checkpoint, doc.data["meta"]["checkpoint"]) == ("mine", None, None)
+    # Written before labels existed: the agent, plus the checkpoint's name from meta.plan.
+    plan = {"agent": "agent_a", "checkpoint": "/abs/run/last", "checkpoint_hash": "sha256:cd"}
+    for name, extra, label in (("c", {}, "agent_a"), ("d", {"plan": plan}, "agent_a@last")):
+        data = build_results(recs, **kw)
+        del data["meta"]["label"], data["meta"]["checkpoint"]
+        data["meta"].update(extra)
+        doc = load_results(write_json_atomic(tmp_path / f"{name}.json", data))
+        assert doc.label == label
+    assert doc.checkpoint == CheckpointRef("/abs/run/last", "/abs/run/last", "sha256:cd")
+    data["meta"]["label"] = "two\nlines"
+    with pytest.raises(ValueError, match=r"e\.json: label must be one line"):
+        load_results(write_json_atomic(tmp_path / "e.json", data))
+    data["meta"]["label"], data["meta"]["checkpoint"] = "ok", {"path": "p"}
+    with pytest.raises(ValueError, match=r"f\.json: meta\.checkpoint\.resolved must be a string"):
+        load_results(write_json_atomic(tmp_path / "f.json", data))
