@@ -20,11 +20,12 @@ given, resolved and hashed (``meta.checkpoint``, :mod:`pcsg_bench.leaderboard.la
 
 Resuming cannot lose or mix records. ``meta.plan`` of ``results.json`` records the full plan
 (:func:`eval_plan`: suite, route ids, seed count, agent, label, checkpoint path and content
-hash, benchmark version). A resume may *extend* the plan (more seeds, more routes of the same suite)
-and keeps every earlier record; any other difference is refused with a one-line ``ValueError``
+hash, benchmark version). A resume may *extend* the plan (more seeds, more routes of the same
+suite) and keeps every earlier record; any other difference is refused with a one-line ``ValueError``
 naming it, and so is a plan that would leave out records already in the file (fewer seeds, a
 subset of the routes): they are never dropped. Files written before ``meta.plan`` existed resume
-as before, with the same rule that none of their records may fall outside the new plan.
+as before, with the same rule that none of their records may fall outside the new plan; a plan
+written before labels existed resumes under any label (it takes the new one).
 
 While it runs, an evaluation holds the exclusive lock of its output folder
 (:func:`~pcsg_bench.core.locks.output_lock`): a second evaluation into the same folder fails at
@@ -71,7 +72,7 @@ class EvalConfig:
         video: Write an mp4 per route × seed.
         route_ids: Only these routes of the suite (``None``: all).
         agent_kwargs: Extra keyword arguments for the agent's constructor.
-        label: Leaderboard label of the run; None = the agent's name, plus ``@`` and the
+        label: Leaderboard label of the run; by default (None) the agent's name, plus ``@`` and the
             checkpoint's folder name when there is one (``pcsg@best``).
     """
 
@@ -176,12 +177,11 @@ def run_label(config: EvalConfig) -> str:
     return default_label(name, config.checkpoint)
 
 
-def eval_plan(config: EvalConfig, label: str | None = None) -> dict[str, Any]:
+def eval_plan(config: EvalConfig) -> dict[str, Any]:
     """The plan of an evaluation as recorded in ``results.json`` ``meta.plan``.
 
     Keys: ``suite``, ``route_ids`` (evaluated, suite order), ``seeds`` (count), ``agent``,
-    ``label`` (``label``, or :func:`run_label` when ``None``), ``checkpoint`` (resolved path or
-    ``None``), ``checkpoint_hash`` (:func:`~pcsg_bench.core.content_hash.content_hash` of its
+    ``label`` (:func:`run_label`), ``checkpoint`` (resolved path or ``None``), ``checkpoint_hash`` (:func:`~pcsg_bench.core.content_hash.content_hash` of its
     files, or ``None``) and ``benchmark_version``.
     """
     from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
@@ -193,7 +193,7 @@ def eval_plan(config: EvalConfig, label: str | None = None) -> dict[str, Any]:
         "route_ids": _chosen_routes(config)[1],
         "seeds": config.seeds,
         "agent": config.agent,
-        "label": run_label(config) if label is None else label,
+        "label": run_label(config),
         "checkpoint": None if ckpt is None else str(Path(ckpt).resolve()),
         "checkpoint_hash": None if ckpt is None else content_hash(ckpt),
         "benchmark_version": BENCHMARK_VERSION,

@@ -28,8 +28,9 @@ Over the routes of one evaluation (one seed)
       spent outside the route lanes, ``100 × Σ_i offroad_m_i / Σ_i driven_m_i``.
 
 Across evaluation seeds
-    * Compute the globals per seed, then report mean ± N−1 std over seeds (std 0 for one seed),
-      as the paper does over 3 evaluation seeds.
+    * Compute the globals per seed, then report mean ± N−1 std over seeds, as the paper does
+      over 3 evaluation seeds. With one seed the std is undefined: :class:`MeanStd` holds 0 with
+      ``n = 1`` (JSON has no NaN), and the leaderboard tables show "—" (an empty CSV cell).
 """
 
 from __future__ import annotations

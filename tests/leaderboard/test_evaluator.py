@@ -1,13 +1,14 @@
 """The evaluator: reproducible records, resume after a kill, agent failures, LB1.0 fields."""
 
 import json
+from dataclasses import replace
 
 import pytest
 
 from pcsg_bench.core.atomic import write_json_atomic
 from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.core.content_hash import content_hash
-from pcsg_bench.leaderboard.evaluator import ENV_ID, EvalConfig, evaluate, plan_runs
+from pcsg_bench.leaderboard.evaluator import ENV_ID, EvalConfig, eval_plan, evaluate, plan_runs
 from pcsg_bench.leaderboard.report import leaderboard_table
 from pcsg_bench.leaderboard.results import build_results, load_results, make_route_record
 from tests.leaderboard.checkpoint_agent import make_checkpoint
@@ -23,6 +24,26 @@ def strip(records):
             d["meta"].pop(key)
         out.append(d)
     return out
+
+
+def completed_record(route_id: str):
+    """A completed, clean expert record of a smoke route (written, not driven)."""
+    return make_route_record(
+        index=0,
+        route_id=route_id,
+        seed=0,
+        suite="smoke",
+        agent="expert",
+        route_length_m=200.0,
+        route_completion_pct=100.0,
+        route_completion_m=200.0,
+        completed=True,
+        outside_route_lanes_pct=0.0,
+        outside_route_lanes_m=0.0,
+        events=[],
+        duration_game=30.0,
+        duration_system=1.0,
+    )
 
 
 def test_same_seeds_same_records(tmp_path):
@@ -85,22 +106,7 @@ def test_existing_results_need_resume_and_bad_names_fail(tmp_path):
 
 
 def test_resume_refuses_results_of_another_benchmark_version(tmp_path):
-    old = make_route_record(
-        index=0,
-        route_id="smoke/signal-left",
-        seed=0,
-        suite="smoke",
-        agent="expert",
-        route_length_m=200.0,
-        route_completion_pct=100.0,
-        route_completion_m=200.0,
-        completed=True,
-        outside_route_lanes_pct=0.0,
-        outside_route_lanes_m=0.0,
-        events=[],
-        duration_game=30.0,
-        duration_system=1.0,
-    )
+    old = completed_record("smoke/signal-left")
     data = build_results([old], suite="smoke", agent="expert", env_id=ENV_ID, total=2)
     del data["meta"]["benchmark_version"]  # written before the field existed: version 1
     path = write_json_atomic(tmp_path / "old" / "results.json", data)
@@ -199,3 +205,19 @@ def test_bad_labels_are_refused():
     for bad, says in (("", "must not be empty"), ("a\nb", "one line"), ("x" * 201, "at most")):
         with pytest.raises(ValueError, match=says):
             EvalConfig(routes="smoke", agent="expert", out="x", label=bad)
+
+
+def test_a_plan_written_before_labels_resumes_and_gets_the_label(tmp_path):
+    cfg = EvalConfig(
+        routes="smoke", agent="expert", out=str(tmp_path), route_ids=SIGNAL, resume=True
+    )
+    old = completed_record(SIGNAL[0])
+    plan = eval_plan(cfg)
+    del plan["label"]
+    data = build_results([old], suite="smoke", agent="expert", env_id=ENV_ID, plan=plan)
+    del data["meta"]["label"], data["meta"]["checkpoint"]
+    path = write_json_atomic(tmp_path / "results.json", data)
+    evaluate(replace(cfg, label="expert v2"), progress=False)  # nothing left to drive
+    doc = load_results(path)
+    assert doc.records[0].to_json() == old.to_json()
+    assert doc.label == doc.data["meta"]["plan"]["label"] == "expert v2"
