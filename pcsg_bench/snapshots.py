@@ -1,7 +1,8 @@
 """Videos and still frames of a route with its sensors (the library behind ``pcsg-bench render``).
 
 * :func:`render_route_video` drives a route and writes the env's debug view (top-down map with
-  route and actors | front camera | LiDAR BEV) as an mp4 with OpenCV.
+  route and actors | front camera | LiDAR BEV) as a browser-playable H.264 mp4
+  (:class:`~pcsg_bench.envs.video.VideoWriter`).
 * :func:`render_route_frame` drives a route to frame ``K`` and writes PNGs of what the sensors and
   labels show at that instant: the camera, the LiDAR BEV, both segmentations, the debug view, and
   the scalar labels as JSON.
@@ -76,17 +77,22 @@ def render_route_video(
     if max_steps is not None and int(max_steps) < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps}")
     agent = make_agent(agent_name)
-    writer = VideoWriter(out_mp4, fps=fps)
-    env = _make_env(suite, route, sensors, max_steps)
-    try:
-        result = run_episode(
-            env, agent, seed=seed, route=route, on_step=lambda e, _o, _i: writer.add(e.render())
-        )
-    finally:
-        env.close()
-    if result.error is not None:
-        raise ValueError(f"the agent failed on route {route!r}: {result.error}")
-    return writer.close()
+    # On any failure the writer removes its partial file: no half video is left at out_mp4.
+    with VideoWriter(out_mp4, fps=fps) as writer:
+        env = _make_env(suite, route, sensors, max_steps)
+        try:
+            result = run_episode(
+                env,
+                agent,
+                seed=seed,
+                route=route,
+                on_step=lambda e, _o, _i: writer.add(e.render()),
+            )
+        finally:
+            env.close()
+        if result.error is not None:
+            raise ValueError(f"the agent failed on route {route!r}: {result.error}")
+    return writer.path
 
 
 def render_route_frame(

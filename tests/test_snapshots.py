@@ -8,27 +8,38 @@ import pytest
 
 from pcsg_bench.envs.sensors.suite import SEG_COLORS
 from pcsg_bench.snapshots import render_route_frame, render_route_video
+from tests.envs.test_video import probe
 
 
-def test_video_is_playable_with_one_frame_per_step(tmp_path):
+def test_video_is_h264_with_one_frame_per_step(tmp_path):
     path = render_route_video(
         "smoke", "smoke/signal-left", tmp_path / "run.mp4", seed=0, sensors="small", max_steps=12
     )
     assert path == tmp_path / "run.mp4" and path.exists()
-    cap = cv2.VideoCapture(str(path))
-    assert cap.isOpened()
-    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 13  # the reset frame and one per step
-    assert int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)) == 1600
-    frames = []
-    while True:
-        ok, frame = cap.read()
-        if not ok:
-            break
-        frames.append(frame)
-    cap.release()
-    assert len(frames) == 13
-    assert all(f.shape == (480, 1600, 3) for f in frames)
+    meta, frames = probe(path)
+    assert meta["codec"] == "h264" and meta["pix_fmt"].split("(")[0] == "yuv420p"
+    assert meta["size"] == (1600, 480)
+    assert len(frames) == 13  # the reset frame and one per step
     assert frames[0].mean() > 20  # real pictures, not black frames
+    # OpenCV (what users of the old mp4v files read them with) decodes it too.
+    cap = cv2.VideoCapture(str(path))
+    assert cap.isOpened() and int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 13
+    cap.release()
+
+
+def test_a_failed_episode_leaves_no_video(tmp_path):
+    (tmp_path / "run.mp4").write_bytes(b"old")
+    with pytest.raises(ValueError, match="agent failed"):
+        render_route_video(
+            "smoke",
+            0,
+            tmp_path / "run.mp4",
+            sensors="small",
+            agent_name="tests.leaderboard.crashing_agent:CrashingAgent",
+        )
+    # The partial video is removed; the previous file at the path is kept.
+    assert [p.name for p in tmp_path.iterdir()] == ["run.mp4"]
+    assert (tmp_path / "run.mp4").read_bytes() == b"old"
 
 
 def test_frame_writes_camera_bev_and_both_segmentations(tmp_path):
