@@ -26,8 +26,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "COLORS",
+    "LabelStyle",
     "MapRasterizer",
     "MarkingGeometry",
+    "draw_label",
+    "draw_route_map",
     "get_map",
     "marking_geometry",
     "render_topdown",
@@ -387,10 +390,116 @@ def render_debug(world: World, route: Route | None = None, sensors=None) -> np.n
     return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
 
 
-def _label(img: np.ndarray, text: str, org: tuple[int, int], scale: float = 0.6) -> None:
-    """White text with a dark outline, readable on any map colour."""
-    for color, thick in (((0, 0, 0), 3), ((255, 255, 255), 1)):
-        cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, thick, cv2.LINE_AA)
+@dataclass(frozen=True)
+class LabelStyle:
+    """How :func:`draw_label` draws text: a fill with an outline, readable on any map colour.
+
+    Attributes:
+        scale: Font scale (``cv2.FONT_HERSHEY_SIMPLEX``) when the text fits [1].
+        color: Text colour (BGR).
+        outline_color: Outline colour (BGR).
+        outline: Outline width around the glyphs [px].
+        margin: Space kept free between the text and the image's right edge [px].
+    """
+
+    scale: float = 0.6
+    color: tuple[int, int, int] = (255, 255, 255)
+    outline_color: tuple[int, int, int] = (0, 0, 0)
+    outline: int = 1
+    margin: int = 4
+
+
+LABEL_FONT = cv2.FONT_HERSHEY_SIMPLEX
+LABEL_FIT_TRIES = 3  # re-measure after shrinking: a font engine's ink may differ from its metrics
+LABEL_FIT_SLACK = 0.97  # shrink a little more than the width ratio, so one try usually fits
+# Antialiased 1 px strokes rarely cover a pixel fully: coverage above 1/LABEL_CONTRAST counts as
+# full, so the glyphs' cores are the text colour itself (crisp, not grey) and edges stay smooth.
+LABEL_CONTRAST = 1.5
+
+
+@dataclass(frozen=True)
+class _Ink:
+    """A text's antialiased coverage, drawn on its own with room for the outline.
+
+    Attributes:
+        coverage: uint8 (H, W), 255 where the glyphs cover a pixel fully.
+        baseline: Row of the baseline in ``coverage``.
+        right: One past the last column with ink (the text starts at column ``pad``).
+    """
+
+    coverage: np.ndarray
+    baseline: int
+    right: int
+
+
+def _ink(text: str, scale: float, pad: int) -> _Ink:
+    """The coverage of ``text`` at ``scale``, with ``pad`` px free on every side."""
+    (w, h), descent = cv2.getTextSize(text, LABEL_FONT, scale, 1)
+    # Twice the metrics' room and more: what a font engine inks may exceed what it reports.
+    coverage = np.zeros((2 * (h + descent) + 2 * pad, 2 * w + 2 * pad), np.uint8)
+    cv2.putText(coverage, text, (pad, pad + h), LABEL_FONT, scale, 255, 1, cv2.LINE_AA)
+    coverage = cv2.convertScaleAbs(coverage, alpha=LABEL_CONTRAST)  # saturates at 255
+    cols = np.flatnonzero(coverage.any(axis=0))
+    return _Ink(coverage, pad + h, int(cols[-1]) + 1 if cols.size else pad)
+
+
+def _fitted_ink(text: str, style: LabelStyle, width: int, pad: int) -> _Ink:
+    """The text's ink at the largest scale <= ``style.scale`` that is <= ``width`` px wide."""
+    scale = style.scale
+    for _ in range(LABEL_FIT_TRIES):
+        ink = _ink(text, scale, pad)
+        used = ink.right - pad + style.outline
+        if used <= width:
+            break
+        # Ink width is close to proportional to the scale; a little less for the rounding.
+        scale *= max(width, 1) / used * LABEL_FIT_SLACK
+    return ink
+
+
+def _disk(radius: int) -> np.ndarray:
+    """A round dilation kernel reaching ``radius`` px, diagonals included (1: the full 3x3)."""
+    yy, xx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
+    return (xx**2 + yy**2 <= (radius + 0.5) ** 2).astype(np.uint8)
+
+
+def _paste(img: np.ndarray, alpha: np.ndarray, at: tuple[int, int], color) -> None:
+    """Blend ``color`` into ``img`` with coverage ``alpha`` (uint8) placed at ``at`` (x, y)."""
+    x, y = at
+    h, w = alpha.shape
+    x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, img.shape[1]), min(y + h, img.shape[0])
+    if x0 >= x1 or y0 >= y1:
+        return
+    a = alpha[y0 - y : y1 - y, x0 - x : x1 - x, None].astype(np.float32) / 255.0
+    region = img[y0:y1, x0:x1]
+    region[:] = np.round(region * (1.0 - a) + np.asarray(color, np.float32) * a).astype(np.uint8)
+
+
+def draw_label(
+    img: np.ndarray, text: str, org: tuple[int, int], style: LabelStyle | None = None
+) -> None:
+    """Draw ``text`` with its baseline starting at ``org`` (x, y), filled and outlined, in place.
+
+    The outline is the text's own coverage dilated by ``style.outline`` px and blended under the
+    fill, so it surrounds the glyphs exactly whatever the font engine: OpenCV 5 widens a thick
+    ``putText`` (an outline drawn that way is wider than the text, and titles looked ghosted).
+    A text wider than the image (less ``style.margin`` at each end) is shrunk to fit; a text
+    that fits but would pass the right edge from ``org`` is moved left: none of it is cut off.
+
+    Args:
+        img: BGR uint8 image, drawn on in place.
+        text: One line of text.
+        org: Left end of the baseline [px], as for ``cv2.putText``.
+        style: Colours and sizes (default :class:`LabelStyle`).
+    """
+    style = style or LabelStyle()
+    pad = style.outline + 1
+    x, y = int(org[0]), int(org[1])
+    ink = _fitted_ink(text, style, img.shape[1] - min(x, style.margin) - style.margin, pad)
+    # Column `pad` of the coverage lands on x; move left where the ink would pass the margin.
+    left = min(x - pad, img.shape[1] - style.margin - style.outline - ink.right)
+    at = (max(left, -pad), y - ink.baseline)
+    _paste(img, cv2.dilate(ink.coverage, _disk(style.outline)), at, style.outline_color)
+    _paste(img, ink.coverage, at, style.color)
 
 
 def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
@@ -424,14 +533,14 @@ def draw_route_map(
     for spec in route.scenarios:
         c = m.world_to_pixel(np.array(scenario_anchor(route, spec))).astype(int)
         cv2.circle(img, (int(c[0]), int(c[1])), 7, (0, 140, 255), 2, cv2.LINE_AA)
-        _label(img, spec["type"], (int(c[0]) + 8, int(c[1]) - 6))
+        draw_label(img, spec["type"], (int(c[0]) + 8, int(c[1]) - 6))
     lo = m.world_to_pixel(route.dense.min(axis=0) - margin)
     hi = m.world_to_pixel(route.dense.max(axis=0) + margin)
     x0, x1 = int(max(lo[0], 0)), int(min(hi[0], img.shape[1]))
     y0, y1 = int(max(hi[1], 0)), int(min(lo[1], img.shape[0]))
     crop = img[y0:y1, x0:x1]
     title = f"{route.route_id}  {route.length:.0f} m, {len(route.junctions)} junctions"
-    _label(crop, title, (8, 22))
+    draw_label(crop, title, (8, 22))
     from pathlib import Path
 
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)
