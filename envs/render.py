@@ -9,13 +9,16 @@ the route, signal states and actors on top, so a frame costs a few milliseconds.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
+from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.envs.road.frame import world_to_pixel
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Town
@@ -33,7 +36,10 @@ __all__ = [
     "draw_route_map",
     "get_map",
     "marking_geometry",
+    "render_debug",
+    "render_debug_topdown",
     "render_topdown",
+    "write_png",
 ]
 
 # BGR colours.
@@ -79,6 +85,11 @@ STOP_LINE_WIDTH = 0.4
 STOP_LINE_VIEW_RADIUS = 50.0  # stop lines drawn around the ego
 STOP_LINE_VIEW_WIDTH = 0.5
 PEDESTRIAN_DOT_RADIUS = 0.4
+# The env's debug view (``render()``): its top-down panel.
+DEBUG_VIEW_SIZE = (480, 480)  # (height, width) [px]
+DEBUG_VIEW_PX_PER_M = 5.0
+# PNG files: zlib's best compression (smaller files, still fast for pictures of this size).
+PNG_COMPRESSION = 9
 
 
 def _pts(points: np.ndarray, origin: tuple[float, float], ppm: float, height: int) -> np.ndarray:
@@ -375,6 +386,13 @@ def _draw_actors(img: np.ndarray, view: _View, world: World, px_per_m: float) ->
     )
 
 
+def render_debug_topdown(world: World, route: Route | None = None) -> np.ndarray:
+    """The top-down panel of the env's debug view (BGR uint8): heading-up, ego-centred."""
+    return render_topdown(
+        world, route, size=DEBUG_VIEW_SIZE, px_per_m=DEBUG_VIEW_PX_PER_M, heading_up=True
+    )
+
+
 def render_debug(world: World, route: Route | None = None, sensors=None) -> np.ndarray:
     """The env's ``rgb_array`` frame (RGB uint8): top-down view, plus the sensors when present.
 
@@ -383,7 +401,7 @@ def render_debug(world: World, route: Route | None = None, sensors=None) -> np.n
         route: The route to draw.
         sensors: The env's sensor suite (camera and BEV panels are added when given).
     """
-    top = render_topdown(world, route, size=(480, 480), px_per_m=5.0, heading_up=True)
+    top = render_debug_topdown(world, route)
     frame = top
     if sensors is not None:
         frame = sensors.debug_panels(world, top)
@@ -512,7 +530,7 @@ def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
 
 
 def draw_route_map(
-    route: Route, out_png: str, px_per_m: float = 2.0, margin: float = 40.0
+    route: Route, out_png: str | os.PathLike[str], px_per_m: float = 2.0, margin: float = 40.0
 ) -> np.ndarray:
     """Draw a route, its sparse goals and its scenarios on its town's map; writes a PNG.
 
@@ -541,9 +559,17 @@ def draw_route_map(
     crop = img[y0:y1, x0:x1]
     title = f"{route.route_id}  {route.length:.0f} m, {len(route.junctions)} junctions"
     draw_label(crop, title, (8, 22))
-    from pathlib import Path
-
-    Path(out_png).parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(out_png), crop):
-        raise OSError(f"could not write {out_png}")
+    write_png(out_png, crop)
     return crop
+
+
+def write_png(path: str | os.PathLike[str], image_bgr: np.ndarray) -> Path:
+    """Write a BGR (or grey) uint8 image as a PNG, atomically (parent folders are created).
+
+    Raises:
+        OSError: The image cannot be encoded or the file written.
+    """
+    ok, data = cv2.imencode(".png", image_bgr, [cv2.IMWRITE_PNG_COMPRESSION, PNG_COMPRESSION])
+    if not ok:
+        raise OSError(f"could not encode {path} as a PNG")
+    return atomic_write_bytes(path, data.tobytes())

@@ -5,7 +5,8 @@
   (:class:`~pcsg_bench.envs.video.VideoWriter`).
 * :func:`render_route_frame` drives a route to frame ``K`` and writes PNGs of what the sensors and
   labels show at that instant: the camera, the LiDAR BEV, both segmentations, the debug view, and
-  the scalar labels as JSON.
+  the scalar labels as JSON. :func:`capture_frame` returns those pictures (a :class:`Snapshot`)
+  instead, e.g. for the README's pictures (``scripts/make_readme_pictures.py``).
 
 Both drive with a registered agent (default ``route_follower``: follows the route and ignores
 traffic rules, so it also runs red lights) through :func:`pcsg_bench.rollout.run_episode`, so the
@@ -17,20 +18,25 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import cv2
 import gymnasium as gym
 import numpy as np
 
 import pcsg_bench  # noqa: F401  (registers PCSGUrban-v0)
 from pcsg_bench.agents.registry import make_agent
 from pcsg_bench.core.atomic import atomic_write
+from pcsg_bench.envs.render import render_debug_topdown, write_png
 from pcsg_bench.envs.sensors.suite import colorize_bev, colorize_segmentation
 from pcsg_bench.envs.video import VideoWriter
 from pcsg_bench.rollout import run_episode
 
-__all__ = ["render_route_frame", "render_route_video"]
+if TYPE_CHECKING:
+    from pcsg_bench.envs.road.routes import Route
+
+__all__ = ["Snapshot", "capture_frame", "render_route_frame", "render_route_video"]
 
 
 def _make_env(suite: str, route: int | str, sensors: str, max_steps: int | None):
@@ -128,20 +134,24 @@ def render_route_frame(
     Raises:
         ValueError: Bad arguments, the agent failed, or the route ended before ``frame_k``.
     """
-    if int(frame_k) < 0:
-        raise ValueError(f"frame_k must be >= 0, got {frame_k}")
-    frame_k = int(frame_k)
-    captured = _capture_frame(suite, route, frame_k, seed, sensors, agent_name)
+    snap = capture_frame(suite, route, frame_k, seed, sensors, agent_name)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = _write_images(out, captured)
-    labels = captured["labels"]
+    images = {
+        "camera": snap.camera,
+        "lidar_bev": snap.lidar_bev,
+        "seg_front": colorize_segmentation(snap.labels["seg_front"]),
+        "seg_topdown": colorize_segmentation(snap.labels["seg_topdown"]),
+        "debug": snap.debug,
+    }
+    paths = {name: write_png(out / f"{name}.png", rgb[..., ::-1]) for name, rgb in images.items()}
+    labels = snap.labels
     line = labels["stop_line"]
     info = {
         "suite": suite,
-        "route": captured["route_id"],
+        "route": snap.route.route_id,
         "seed": int(seed),
-        "frame": frame_k,
+        "frame": snap.frame,
         "sensors": sensors,
         "agent": agent_name,
         "traffic_light": int(labels["traffic_light"]),
@@ -155,19 +165,74 @@ def render_route_frame(
     return paths
 
 
-def _capture_frame(
-    suite: str, route: int | str, frame_k: int, seed: int, sensors: str, agent_name: str
-) -> dict:
-    """Drive to frame ``frame_k``: its observation, labels, debug view and route id."""
+@dataclass(frozen=True)
+class Snapshot:
+    """What the sensors, labels and debug views show at one frame of a route (RGB uint8 images).
+
+    Attributes:
+        frame: The frame (env steps after the reset).
+        route: The route driven.
+        obs: The observation at that frame.
+        labels: The env's labels there (:meth:`PCSGUrbanEnv.labels`).
+        camera: The front camera (the ``rgb`` observation).
+        lidar_bev: The LiDAR BEV pseudo-image, both channels coloured (:func:`colorize_bev`).
+        topdown: The top-down panel of the debug view (heading-up, ego-centred).
+        debug: The env's whole debug view (``render()``: top-down | camera | LiDAR BEV).
+    """
+
+    frame: int
+    route: Route
+    obs: dict
+    labels: dict
+    camera: np.ndarray
+    lidar_bev: np.ndarray
+    topdown: np.ndarray
+    debug: np.ndarray
+
+
+def capture_frame(
+    suite: str,
+    route: int | str,
+    frame_k: int,
+    seed: int = 0,
+    sensors: str = "paper",
+    agent_name: str = "route_follower",
+) -> Snapshot:
+    """Drive a route to frame ``frame_k`` (an evaluation's frame) and capture what it shows.
+
+    Args:
+        suite: Route suite name.
+        route: Route id or index in the suite.
+        frame_k: Frame to capture (observation after ``frame_k`` env steps; 0 = after reset).
+        seed: Reset seed.
+        sensors: Sensor preset (``paper`` or ``small``).
+        agent_name: Registered agent name or ``module:Class`` driving the route.
+
+    Raises:
+        ValueError: Bad arguments, the agent failed, or the route ended before ``frame_k``.
+    """
+    if int(frame_k) < 0:
+        raise ValueError(f"frame_k must be >= 0, got {frame_k}")
+    frame_k = int(frame_k)
     agent = make_agent(agent_name)
-    captured: dict = {}
+    captured: list[Snapshot] = []
     calls = [0]
 
     def on_step(env, obs, _info) -> None:
         if calls[0] == frame_k:
             base = env.unwrapped
-            captured.update(
-                obs=obs, labels=base.labels(), debug=env.render(), route_id=base.route.route_id
+            top = render_debug_topdown(base.world, base.route)
+            captured.append(
+                Snapshot(
+                    frame=frame_k,
+                    route=base.route,
+                    obs=obs,
+                    labels=base.labels(),
+                    camera=obs["rgb"],
+                    lidar_bev=colorize_bev(obs["lidar_bev"]),
+                    topdown=np.ascontiguousarray(top[..., ::-1]),
+                    debug=env.render(),
+                )
             )
         calls[0] += 1
 
@@ -182,23 +247,4 @@ def _capture_frame(
         raise ValueError(
             f"route {route!r} ended after {result.steps} steps, before frame {frame_k}"
         )
-    return captured
-
-
-def _write_images(out: Path, captured: dict) -> dict[str, Path]:
-    """The PNGs of a captured frame: sensors, segmentations (colourised) and debug view."""
-    obs, labels = captured["obs"], captured["labels"]
-    images = {
-        "camera": obs["rgb"],
-        "lidar_bev": colorize_bev(obs["lidar_bev"]),
-        "seg_front": colorize_segmentation(labels["seg_front"]),
-        "seg_topdown": colorize_segmentation(labels["seg_topdown"]),
-        "debug": captured["debug"],
-    }
-    paths: dict[str, Path] = {}
-    for name, rgb in images.items():
-        path = out / f"{name}.png"
-        if not cv2.imwrite(str(path), np.ascontiguousarray(rgb[..., ::-1])):
-            raise OSError(f"could not write {path}")
-        paths[name] = path
-    return paths
+    return captured[0]
