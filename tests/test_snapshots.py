@@ -21,7 +21,7 @@ def test_video_is_h264_with_one_frame_per_step(tmp_path):
     assert meta["size"] == (1600, 480)
     assert len(frames) == 13  # the reset frame and one per step
     assert frames[0].mean() > 20  # real pictures, not black frames
-    # OpenCV (what users of the old mp4v files read them with) decodes it too.
+    # OpenCV decodes it too (the CLI tests count frames with it).
     cap = cv2.VideoCapture(str(path))
     assert cap.isOpened() and int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 13
     cap.release()

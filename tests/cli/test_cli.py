@@ -4,6 +4,7 @@ import cv2
 import pytest
 
 from pcsg_bench.cli import main
+from tests.envs.test_video import probe
 
 
 def test_help_has_examples(capsys):
@@ -217,6 +218,7 @@ def test_render_video_and_frames(tmp_path):
     )
     cap = cv2.VideoCapture(str(video))
     assert cap.get(cv2.CAP_PROP_FRAME_COUNT) == 31
+    assert probe(video)[0]["codec"] == "h264"  # plays in a browser
     frames = tmp_path / "frames"
     assert (
         main(

@@ -31,7 +31,7 @@ def _check_picture(path: Path) -> np.ndarray:
 
 def _check_bev(path: Path) -> None:
     """Both LiDAR channels are coloured: ground points blue, points above yellow (BGR here)."""
-    b, g, r = (c.astype(int) for c in cv2.split(cv2.imread(str(path))))
+    b, _g, r = (c.astype(int) for c in cv2.split(cv2.imread(str(path))))
     assert ((b > 100) & (r < 50)).sum() > 100  # blue: ground
     assert ((r > 100) & (b < 50)).sum() > 10  # yellow: above the height split
 
