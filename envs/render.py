@@ -9,13 +9,16 @@ the route, signal states and actors on top, so a frame costs a few milliseconds.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 
+from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.envs.road.frame import world_to_pixel
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW
 from pcsg_bench.envs.road.town_model import ARM_DIRECTIONS, Town
@@ -26,11 +29,17 @@ if TYPE_CHECKING:
 
 __all__ = [
     "COLORS",
+    "LabelStyle",
     "MapRasterizer",
     "MarkingGeometry",
+    "draw_label",
+    "draw_route_map",
     "get_map",
     "marking_geometry",
+    "render_debug",
+    "render_debug_topdown",
     "render_topdown",
+    "write_png",
 ]
 
 # BGR colours.
@@ -76,6 +85,11 @@ STOP_LINE_WIDTH = 0.4
 STOP_LINE_VIEW_RADIUS = 50.0  # stop lines drawn around the ego
 STOP_LINE_VIEW_WIDTH = 0.5
 PEDESTRIAN_DOT_RADIUS = 0.4
+# The env's debug view (``render()``): its top-down panel.
+DEBUG_VIEW_SIZE = (480, 480)  # (height, width) [px]
+DEBUG_VIEW_PX_PER_M = 5.0
+# PNG files: zlib's best compression (smaller files, still fast for pictures of this size).
+PNG_COMPRESSION = 9
 
 
 def _pts(points: np.ndarray, origin: tuple[float, float], ppm: float, height: int) -> np.ndarray:
@@ -372,6 +386,13 @@ def _draw_actors(img: np.ndarray, view: _View, world: World, px_per_m: float) ->
     )
 
 
+def render_debug_topdown(world: World, route: Route | None = None) -> np.ndarray:
+    """The top-down panel of the env's debug view (BGR uint8): heading-up, ego-centred."""
+    return render_topdown(
+        world, route, size=DEBUG_VIEW_SIZE, px_per_m=DEBUG_VIEW_PX_PER_M, heading_up=True
+    )
+
+
 def render_debug(world: World, route: Route | None = None, sensors=None) -> np.ndarray:
     """The env's ``rgb_array`` frame (RGB uint8): top-down view, plus the sensors when present.
 
@@ -380,17 +401,123 @@ def render_debug(world: World, route: Route | None = None, sensors=None) -> np.n
         route: The route to draw.
         sensors: The env's sensor suite (camera and BEV panels are added when given).
     """
-    top = render_topdown(world, route, size=(480, 480), px_per_m=5.0, heading_up=True)
+    top = render_debug_topdown(world, route)
     frame = top
     if sensors is not None:
         frame = sensors.debug_panels(world, top)
     return cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
 
 
-def _label(img: np.ndarray, text: str, org: tuple[int, int], scale: float = 0.6) -> None:
-    """White text with a dark outline, readable on any map colour."""
-    for color, thick in (((0, 0, 0), 3), ((255, 255, 255), 1)):
-        cv2.putText(img, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale, color, thick, cv2.LINE_AA)
+@dataclass(frozen=True)
+class LabelStyle:
+    """How :func:`draw_label` draws text: a fill with an outline, readable on any map colour.
+
+    Attributes:
+        scale: Font scale (``cv2.FONT_HERSHEY_SIMPLEX``) when the text fits [1].
+        color: Text colour (BGR).
+        outline_color: Outline colour (BGR).
+        outline: Outline width around the glyphs [px].
+        margin: Space kept free between the text and the image's right edge [px].
+    """
+
+    scale: float = 0.6
+    color: tuple[int, int, int] = (255, 255, 255)
+    outline_color: tuple[int, int, int] = (0, 0, 0)
+    outline: int = 1
+    margin: int = 4
+
+
+LABEL_FONT = cv2.FONT_HERSHEY_SIMPLEX
+LABEL_FIT_TRIES = 3  # re-measure after shrinking: a font engine's ink may differ from its metrics
+LABEL_FIT_SLACK = 0.97  # shrink a little more than the width ratio, so one try usually fits
+# Antialiased 1 px strokes rarely cover a pixel fully: coverage above 1/LABEL_CONTRAST counts as
+# full, so the glyphs' cores are the text colour itself (crisp, not grey) and edges stay smooth.
+LABEL_CONTRAST = 1.5
+
+
+@dataclass(frozen=True)
+class _Ink:
+    """A text's antialiased coverage, drawn on its own with room for the outline.
+
+    Attributes:
+        coverage: uint8 (H, W), 255 where the glyphs cover a pixel fully.
+        baseline: Row of the baseline in ``coverage``.
+        right: One past the last column with ink (the text starts at column ``pad``).
+    """
+
+    coverage: np.ndarray
+    baseline: int
+    right: int
+
+
+def _ink(text: str, scale: float, pad: int) -> _Ink:
+    """The coverage of ``text`` at ``scale``, with ``pad`` px free on every side."""
+    (w, h), descent = cv2.getTextSize(text, LABEL_FONT, scale, 1)
+    # Twice the metrics' room and more: what a font engine inks may exceed what it reports.
+    coverage = np.zeros((2 * (h + descent) + 2 * pad, 2 * w + 2 * pad), np.uint8)
+    cv2.putText(coverage, text, (pad, pad + h), LABEL_FONT, scale, 255, 1, cv2.LINE_AA)
+    coverage = cv2.convertScaleAbs(coverage, alpha=LABEL_CONTRAST)  # saturates at 255
+    cols = np.flatnonzero(coverage.any(axis=0))
+    return _Ink(coverage, pad + h, int(cols[-1]) + 1 if cols.size else pad)
+
+
+def _fitted_ink(text: str, style: LabelStyle, width: int, pad: int) -> _Ink:
+    """The text's ink at the largest scale <= ``style.scale`` that is <= ``width`` px wide."""
+    scale = style.scale
+    for _ in range(LABEL_FIT_TRIES):
+        ink = _ink(text, scale, pad)
+        used = ink.right - pad + style.outline
+        if used <= width:
+            break
+        # Ink width is close to proportional to the scale; a little less for the rounding.
+        scale *= max(width, 1) / used * LABEL_FIT_SLACK
+    return ink
+
+
+def _disk(radius: int) -> np.ndarray:
+    """A round dilation kernel reaching ``radius`` px, diagonals included (1: the full 3x3)."""
+    yy, xx = np.mgrid[-radius : radius + 1, -radius : radius + 1]
+    return (xx**2 + yy**2 <= (radius + 0.5) ** 2).astype(np.uint8)
+
+
+def _paste(img: np.ndarray, alpha: np.ndarray, at: tuple[int, int], color) -> None:
+    """Blend ``color`` into ``img`` with coverage ``alpha`` (uint8) placed at ``at`` (x, y)."""
+    x, y = at
+    h, w = alpha.shape
+    x0, y0, x1, y1 = max(x, 0), max(y, 0), min(x + w, img.shape[1]), min(y + h, img.shape[0])
+    if x0 >= x1 or y0 >= y1:
+        return
+    a = alpha[y0 - y : y1 - y, x0 - x : x1 - x, None].astype(np.float32) / 255.0
+    region = img[y0:y1, x0:x1]
+    region[:] = np.round(region * (1.0 - a) + np.asarray(color, np.float32) * a).astype(np.uint8)
+
+
+def draw_label(
+    img: np.ndarray, text: str, org: tuple[int, int], style: LabelStyle | None = None
+) -> None:
+    """Draw ``text`` with its baseline starting at ``org`` (x, y), filled and outlined, in place.
+
+    The outline is the text's own coverage dilated by ``style.outline`` px and blended under the
+    fill, so it surrounds the glyphs exactly whatever the font engine: OpenCV 5 widens a thick
+    ``putText`` (an outline drawn that way is wider than the text, and titles looked ghosted).
+    A text wider than the image (less ``style.margin`` at each end) is shrunk to fit; a text
+    that fits but would pass the right edge from ``org`` is moved left: none of it is cut off.
+
+    Args:
+        img: BGR uint8 image, drawn on in place.
+        text: One line of text.
+        org: Left end of the baseline [px], as for ``cv2.putText``.
+        style: Colours and sizes (default :class:`LabelStyle`).
+    """
+    style = style or LabelStyle()
+    pad = style.outline + 1
+    x, y = int(org[0]), int(org[1])
+    ink = _fitted_ink(text, style, img.shape[1] - min(x, style.margin) - style.margin, pad)
+    # Column `pad` of the coverage lands on x; move left where the ink would pass the margin.
+    left = min(x - pad, img.shape[1] - style.margin - style.outline - ink.right)
+    at = (max(left, -pad), y - ink.baseline)
+    _paste(img, cv2.dilate(ink.coverage, _disk(style.outline)), at, style.outline_color)
+    _paste(img, ink.coverage, at, style.color)
 
 
 def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
@@ -403,7 +530,7 @@ def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
 
 
 def draw_route_map(
-    route: Route, out_png: str, px_per_m: float = 2.0, margin: float = 40.0
+    route: Route, out_png: str | os.PathLike[str], px_per_m: float = 2.0, margin: float = 40.0
 ) -> np.ndarray:
     """Draw a route, its sparse goals and its scenarios on its town's map; writes a PNG.
 
@@ -424,17 +551,25 @@ def draw_route_map(
     for spec in route.scenarios:
         c = m.world_to_pixel(np.array(scenario_anchor(route, spec))).astype(int)
         cv2.circle(img, (int(c[0]), int(c[1])), 7, (0, 140, 255), 2, cv2.LINE_AA)
-        _label(img, spec["type"], (int(c[0]) + 8, int(c[1]) - 6))
+        draw_label(img, spec["type"], (int(c[0]) + 8, int(c[1]) - 6))
     lo = m.world_to_pixel(route.dense.min(axis=0) - margin)
     hi = m.world_to_pixel(route.dense.max(axis=0) + margin)
     x0, x1 = int(max(lo[0], 0)), int(min(hi[0], img.shape[1]))
     y0, y1 = int(max(hi[1], 0)), int(min(lo[1], img.shape[0]))
     crop = img[y0:y1, x0:x1]
     title = f"{route.route_id}  {route.length:.0f} m, {len(route.junctions)} junctions"
-    _label(crop, title, (8, 22))
-    from pathlib import Path
-
-    Path(out_png).parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(out_png), crop):
-        raise OSError(f"could not write {out_png}")
+    draw_label(crop, title, (8, 22))
+    write_png(out_png, crop)
     return crop
+
+
+def write_png(path: str | os.PathLike[str], image_bgr: np.ndarray) -> Path:
+    """Write a BGR (or grey) uint8 image as a PNG, atomically (parent folders are created).
+
+    Raises:
+        OSError: The image cannot be encoded or the file written.
+    """
+    ok, data = cv2.imencode(".png", image_bgr, [cv2.IMWRITE_PNG_COMPRESSION, PNG_COMPRESSION])
+    if not ok:
+        raise OSError(f"could not encode {path} as a PNG")
+    return atomic_write_bytes(path, data.tobytes())
