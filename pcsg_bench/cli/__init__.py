@@ -7,7 +7,7 @@ exit with status 2 (:mod:`~pcsg_bench.cli.errors`); ``--debug`` shows the traceb
 One module per command group adds its sub-commands (``register``) and holds their handlers:
 :mod:`~pcsg_bench.cli.routes`, :mod:`~pcsg_bench.cli.drive`, :mod:`~pcsg_bench.cli.suite`,
 :mod:`~pcsg_bench.cli.evaluate` (with ``leaderboard``), :mod:`~pcsg_bench.cli.collect`,
-:mod:`~pcsg_bench.cli.train`, :mod:`~pcsg_bench.cli.render`, :mod:`~pcsg_bench.cli.dataset`.
+:mod:`~pcsg_bench.cli.train`, :mod:`~pcsg_bench.cli.rl`, :mod:`~pcsg_bench.cli.render`, :mod:`~pcsg_bench.cli.dataset`.
 Commands with a config dataclass (``collect``, ``evaluate``, ``train``) take their flags from it
 (:mod:`~pcsg_bench.cli.config_flags`), so every default lives in the dataclass.
 """
@@ -27,6 +27,7 @@ from pcsg_bench.cli import (
     drive,
     evaluate,
     render,
+    rl,
     routes,
     suite,
     train,
@@ -38,7 +39,7 @@ from pcsg_bench.cli.paths import new_folders, remove_empty
 __all__ = ["CLIError", "build_parser", "command_name", "main"]
 
 #: The command groups, in the order ``pcsg-bench --help`` lists them.
-COMMAND_GROUPS = (routes, drive, suite, evaluate, collect, train, render, dataset)
+COMMAND_GROUPS = (routes, drive, suite, evaluate, collect, train, rl, render, dataset)
 #: Flags that name outputs: a folder they create is removed again if the command fails early.
 OUTPUT_FLAGS = ("out", "video")
 
