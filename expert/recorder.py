@@ -7,7 +7,9 @@ light state, stop sign, stop line; with ``extra_labels`` also depth, object boxe
 density map and the junction flag), the expert's *clean* control and hazard flags, and the ego
 pose (rear axle, world frame). ``waypoints`` of frame t are the recorded poses of frames
 t+1 … t+4 (+0.5 … +2.0 s) in frame t's ego frame, so the last four frames of an episode (which
-have no complete future) are not stored. Sensors are rendered only on recorded frames.
+have no complete future) are not stored. Sensors are rendered only on recorded frames. For
+offline RL each frame also holds the ``action`` executed at its step and the ``reward`` the env
+paid over the steps from it to the next recorded frame (dataset format version 3).
 
 Options the field uses: DART-style noise on the *executed* controls (``noise``) while the labels
 stay the clean expert's, and an imperfect expert that occasionally runs a light or a stop sign
@@ -176,11 +178,13 @@ def _ego_pose(world) -> np.ndarray:
 
 
 class _FrameRecorder:
-    """The action hook of one recorded episode (:func:`pcsg_bench.rollout.run_episode`).
+    """The action and step hooks of one recorded episode (:func:`pcsg_bench.rollout.run_episode`).
 
     Before every step it records the frame the expert saw (every ``RECORD_EVERY``-th step) with
     the expert's clean control and hazard flags, then returns the control to execute: the clean
-    one plus DART noise when ``config.noise`` > 0.
+    one plus DART noise when ``config.noise`` > 0 (recorded as the frame's ``action``). After
+    every step it adds the reward the env paid to the last recorded frame, so a frame's
+    ``reward`` is what the simulation paid from it to the next frame.
 
     Args:
         config: The collection (noise, sensor preset).
@@ -201,16 +205,25 @@ class _FrameRecorder:
 
     def on_action(self, env, obs: dict, clean: np.ndarray) -> np.ndarray:
         """Record the frame if it is due; return the executed (noisy, clipped) control."""
-        if self._step % RECORD_EVERY == 0:
-            self._record(env.unwrapped, obs, clean)
-        self._step += 1
         executed = clean.astype(np.float64)
         if self.config.noise > 0:
             executed[0] += self.noise_rng.normal(0.0, self.config.noise)
             executed[1] += self.noise_rng.normal(0.0, self.config.noise)
-        return np.clip(executed, [-1, 0, 0], [1, 1, 1])
+        executed = np.clip(executed, [-1, 0, 0], [1, 1, 1])
+        if self._step % RECORD_EVERY == 0:
+            self._record(env.unwrapped, obs, clean, executed)
+        self._step += 1
+        return executed
 
-    def _record(self, base, obs: dict, clean: np.ndarray) -> None:
+    def on_step(self, env, obs: dict, info: dict) -> None:
+        """Add the reward the step paid to the frame it follows (``info["rewards"]`` sums to it).
+
+        Called after the reset too, before any frame: that info pays nothing.
+        """
+        if self.frames:
+            self.frames[-1]["reward"] += sum(info["rewards"].values())
+
+    def _record(self, base, obs: dict, clean: np.ndarray, executed: np.ndarray) -> None:
         frame = dict(obs)
         frame.update(self.sensors.observe(base.world))
         frame.update(self.sensors.labels(base.world, base.criteria, extra=self.config.extra_labels))
@@ -218,6 +231,8 @@ class _FrameRecorder:
         frame["hazards"] = self.expert.hazards.copy()
         pose = _ego_pose(base.world)
         frame["pose"] = pose.astype(np.float32)
+        frame["action"] = executed.astype(np.float32)
+        frame["reward"] = 0.0  # the rewards of this and the next steps, until the next frame
         self.frames.append(frame)
         self.poses.append(pose)
 
@@ -259,10 +274,17 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
     expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
     recorder = _FrameRecorder(config, expert, plan.seed)
     try:
-        result = run_episode(env, expert, plan.seed, on_action=recorder.on_action, reraise=True)
+        result = run_episode(
+            env,
+            expert,
+            plan.seed,
+            on_step=recorder.on_step,
+            on_action=recorder.on_action,
+            reraise=True,
+        )
     finally:
         env.close()
-    features = dataset_features(config.sensors, extra_labels=config.extra_labels)
+    features = dataset_features(config.sensors, extra_labels=config.extra_labels, rewards=True)
     frames = stack_frames(recorder.kept_frames(), features)
     summary = result.summary
     meta = {
@@ -335,6 +357,7 @@ def _collect_locked(config: CollectConfig, out: Path, progress: bool) -> dict:
         config=config.data_config(),
         drop_infractions=config.drop_infractions,
         extra_labels=config.extra_labels,
+        rewards=True,
     )
     done = writer.completed_episodes()
     frames_done = _frames_done(out, done)

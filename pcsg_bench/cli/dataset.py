@@ -1,5 +1,5 @@
-"""``pcsg-bench dataset info`` and ``dataset verify``: the schema and totals of a dataset, and a
-check of every file in it."""
+"""``pcsg-bench dataset info``, ``dataset verify`` and ``dataset export``: the schema and totals of
+a dataset, a check of every file in it, and its export for offline RL (Minari)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,16 @@ __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dataset info`` and ``dataset verify``."""
+    """Add ``dataset info``, ``dataset verify`` and ``dataset export``."""
     dsub = add_group(
         sub,
         "dataset",
-        "inspect and check datasets",
-        ["pcsg-bench dataset info data/small", "pcsg-bench dataset verify data/small"],
+        "inspect, check and export datasets",
+        [
+            "pcsg-bench dataset info data/small",
+            "pcsg-bench dataset verify data/small",
+            "pcsg-bench dataset export data/small --format minari --out pcsg/training-small-v0",
+        ],
     )
     dinfo = add_command(
         dsub,
@@ -37,6 +41,39 @@ def register(sub: argparse._SubParsersAction) -> None:
         _cmd_dataset_verify,
     )
     dverify.add_argument("dir", help="dataset directory")
+    _register_export(dsub)
+
+
+def _register_export(dsub: argparse._SubParsersAction) -> None:
+    dexport = add_command(
+        dsub,
+        "export",
+        "write a dataset recorded with rewards as a Minari dataset (offline RL)",
+        [
+            "pcsg-bench dataset export data/small --format minari --out pcsg/training-small-v0",
+            "MINARI_DATASETS_PATH=minari pcsg-bench dataset export data/small --format minari "
+            "--out pcsg/training-small-v1",
+            "python -c \"import minari; print(minari.load_dataset('pcsg/training-small-v0'))\"",
+        ],
+        _cmd_dataset_export,
+        description=(
+            "Write a dataset as a Minari dataset: 2 Hz transitions of the recorded observations, "
+            "the executed actions, the env rewards summed between frames, the end flags and the "
+            "labels as infos. The dataset must be recorded with rewards (pcsg-bench collect, "
+            'dataset format 3). Needs minari: pip install "pcsg-bench[minari]".'
+        ),
+    )
+    dexport.add_argument("dir", help="dataset directory")
+    dexport.add_argument(
+        "--format", choices=["minari"], required=True, help="export format (minari)"
+    )
+    dexport.add_argument(
+        "--out",
+        required=True,
+        metavar="ID",
+        help="Minari dataset id namespace/name-vN (e.g. pcsg/training-small-v0), created under "
+        "MINARI_DATASETS_PATH (default ~/.minari/datasets); an existing id is refused",
+    )
 
 
 def _cmd_dataset_info(args: argparse.Namespace) -> None:
@@ -56,3 +93,18 @@ def _cmd_dataset_verify(args: argparse.Namespace) -> None:
     if not report.ok:
         raise CLIError(report.summary())
     print(report.summary())
+
+
+def _cmd_dataset_export(args: argparse.Namespace) -> None:
+    from pcsg_bench.dataset.minari_export import MINARI_INSTALL, export_minari
+
+    try:
+        import minari  # noqa: F401
+    except ImportError as exc:
+        raise CLIError(MINARI_INSTALL) from exc
+    done = export_minari(args.dir, args.out)
+    skipped = f", {done.skipped} episode(s) of one frame skipped" if done.skipped else ""
+    print(
+        f"wrote Minari dataset {done.dataset_id} ({done.episodes} episodes, {done.steps} "
+        f"transitions{skipped}) to {done.path}; read it with minari.load_dataset({done.dataset_id!r})"
+    )

@@ -13,7 +13,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from pcsg_bench.core.atomic import atomic_write
-from pcsg_bench.dataset.schema import EXTRA_LABELS, FeatureSpec, dataset_features
+from pcsg_bench.dataset.schema import EXTRA_LABELS, REWARD_FEATURES, FeatureSpec, dataset_features
 from pcsg_bench.dataset.stats import aggregate_stats
 from pcsg_bench.dataset.storage import (
     COLLECTION_FILE,
@@ -173,6 +173,7 @@ def build_info(collection: dict, recorded: dict[str, dict], dropped: dict[str, d
         "expert_version": collection["expert_version"],
         "drop_infractions": collection.get("drop_infractions", False),
         "extra_labels": collection.get("extra_labels", False),
+        "rewards": collection.get("rewards", False),
         "config": collection["config"],
         "features": collection["features"],
         "towns": sorted(per_town),
@@ -236,7 +237,9 @@ def write_index(root: Path, token: str) -> dict:
     # another schema version is still indexed, but its stats.json then holds no statistics.
     try:
         schema = dataset_features(
-            collection["sensor_preset"]["name"], collection.get("extra_labels", False)
+            collection["sensor_preset"]["name"],
+            collection.get("extra_labels", False),
+            collection.get("rewards", False),
         )
     except ValueError:
         schema = {}
@@ -393,8 +396,8 @@ def dataset_info(root: str | os.PathLike) -> str:
         root: The dataset directory.
 
     Returns:
-        Multi-line text: header (env id, preset, fps, expert, whether the extra labels were
-        recorded), the feature schema (name, dtype,
+        Multi-line text: header (env id, preset, fps, expert, whether the extra labels and
+        the rewards were recorded), the feature schema (name, dtype,
         shape, meaning), totals (episodes, frames, duration, flagged and dropped episodes,
         infractions, size on disk) and per-town counts.
 
@@ -406,10 +409,15 @@ def dataset_info(root: str | os.PathLike) -> str:
     preset = info["sensor_preset"]
     totals = info["totals"]
     try:
-        docs = {n: s.doc for n, s in dataset_features(preset["name"], True).items()}
+        docs = {n: s.doc for n, s in dataset_features(preset["name"], True, True).items()}
     except ValueError:  # a preset this version does not know
         docs = {}
     extra = f"recorded ({', '.join(EXTRA_LABELS)})" if info.get("extra_labels") else "not recorded"
+    rewards = (
+        f"recorded ({', '.join(REWARD_FEATURES)})"
+        if info.get("rewards")
+        else "not recorded (collected before format version 3)"
+    )
     lines = [
         f"pcsg-bench dataset {root}",
         f"  format {info['format']} v{info['format_version']}, env {info['env_id']}, "
@@ -418,6 +426,7 @@ def dataset_info(root: str | os.PathLike) -> str:
         f"(FOV {preset['fov_deg']} deg), bev {preset['bev_size']}x{preset['bev_size']} at "
         f"{preset['bev_px_per_m']} px/m",
         f"  extra labels {extra}",
+        f"  rewards {rewards}",
         "",
         "features (per frame):",
     ]

@@ -48,6 +48,9 @@ COMMANDS: tuple[str, ...] = (
 HAZARDS: tuple[str, ...] = ("vehicle", "pedestrian", "red_light", "stop_sign")
 #: The optional labels a collection records only when asked (``CollectConfig.extra_labels``).
 EXTRA_LABELS: tuple[str, ...] = ("depth", "boxes", "density_map", "is_junction")
+#: What the simulation did between recorded frames (format version 3, ``rewards``): the control
+#: executed at the frame and the reward paid until the next frame, for offline RL.
+REWARD_FEATURES: tuple[str, ...] = ("action", "reward")
 
 #: Statistic kinds a feature can contribute to ``stats.json``.
 STAT_KINDS: tuple[str, ...] = ("moments", "histogram", "rate", "presence")
@@ -170,7 +173,7 @@ class FeatureSpec:
 
 
 def dataset_features(
-    preset: str | SensorPreset, extra_labels: bool = False
+    preset: str | SensorPreset, extra_labels: bool = False, rewards: bool = False
 ) -> dict[str, FeatureSpec]:
     """The feature schema of a dataset recorded with a sensor preset.
 
@@ -178,11 +181,14 @@ def dataset_features(
         preset: A sensor preset or its name (``"paper"``, ``"small"``).
         extra_labels: Include the optional labels :data:`EXTRA_LABELS` (``depth``, ``boxes``,
             ``density_map``, ``is_junction``), recorded only when a collection asks for them.
+        rewards: Include :data:`REWARD_FEATURES` (``action``, ``reward``), which ``collect``
+            records since dataset format version 3.
 
     Returns:
         Feature name -> spec: the observation keys ``rgb``, ``lidar_bev``, ``measurements``,
         ``target_point``, ``command`` and the labels of ``docs/contracts.md`` §Labels (the
-        extra ones last, with ``extra_labels``).
+        extra ones after them, with ``extra_labels``; the reward features last, with
+        ``rewards``).
 
     Raises:
         ValueError: If the preset name is unknown.
@@ -191,7 +197,31 @@ def dataset_features(
     features = _base_features(p)
     if extra_labels:
         features.update(_extra_features(p))
+    if rewards:
+        features.update(_reward_features())
     return features
+
+
+def _reward_features() -> dict[str, FeatureSpec]:
+    """The transition features (:data:`REWARD_FEATURES`)."""
+    return {
+        "action": FeatureSpec(
+            "float32",
+            (3,),
+            "[steer, throttle, brake] executed at this frame's env step (control plus DART "
+            "noise, clipped)",
+            components=("steer", "throttle", "brake"),
+            low=(-1.0, 0.0, 0.0),
+            high=(1.0, 1.0, 1.0),
+            stat="moments",
+        ),
+        "reward": FeatureSpec(
+            "float32",
+            (),
+            "env reward summed over the env steps from this frame to the next recorded one",
+            stat="moments",
+        ),
+    }
 
 
 def _extra_features(p: SensorPreset) -> dict[str, FeatureSpec]:

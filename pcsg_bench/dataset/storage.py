@@ -1,6 +1,6 @@
 """On-disk layout of a dataset directory, writer locks, and the episode ``.npz`` encoding.
 
-Layout (format version 2; version 1 had no ``extra_labels`` setting)::
+Layout (format version 3; version 2 had no ``rewards`` setting, version 1 no ``extra_labels``)::
 
     DIR/collection.json              fixed parameters of the collection (env id, sensor preset,
                                      fps, feature schema, expert version, config); written once,
@@ -61,8 +61,9 @@ except ImportError:  # pragma: no cover - Windows: stale temporaries are removed
 
 FORMAT_NAME = "pcsg-bench-dataset"
 #: Version 2 added the optional extra labels (``collection.json``/``info.json`` ``extra_labels``)
-#: and the ``nan_rows`` feature option; version-1 datasets (without them) are still read.
-FORMAT_VERSION = 2
+#: and the ``nan_rows`` feature option; version 3 the reward features ``action`` and ``reward``
+#: (``rewards``). Datasets of versions 1 and 2 (without them) are still read.
+FORMAT_VERSION = 3
 
 COLLECTION_FILE = "collection.json"
 INFO_FILE = "info.json"

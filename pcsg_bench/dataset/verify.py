@@ -43,6 +43,7 @@ SETTING_KEYS = {
     "config": None,
     "drop_infractions": False,
     "extra_labels": False,
+    "rewards": False,
 }
 
 

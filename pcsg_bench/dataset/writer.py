@@ -129,6 +129,9 @@ class DatasetWriter:
         extra_labels: The episodes also hold the optional labels
             (:data:`~pcsg_bench.dataset.schema.EXTRA_LABELS`); recorded in ``collection.json``
             and ``info.json`` as ``extra_labels``.
+        rewards: The episodes also hold the reward features ``action`` and ``reward``
+            (:data:`~pcsg_bench.dataset.schema.REWARD_FEATURES`, what offline RL needs);
+            recorded in ``collection.json`` and ``info.json`` as ``rewards``.
 
     Raises:
         ValueError: On invalid arguments.
@@ -147,6 +150,7 @@ class DatasetWriter:
         config: dict | None = None,
         drop_infractions: bool = False,
         extra_labels: bool = False,
+        rewards: bool = False,
     ) -> None:
         if not isinstance(env_id, str) or not env_id:
             raise ValueError("env_id must be a non-empty string, e.g. 'PCSGUrban-v0'")
@@ -157,7 +161,10 @@ class DatasetWriter:
         self.root = Path(root)
         self.preset = get_sensor_preset(sensor_preset)
         self.extra_labels = bool(extra_labels)
-        self.features: dict[str, FeatureSpec] = dataset_features(self.preset, self.extra_labels)
+        self.rewards = bool(rewards)
+        self.features: dict[str, FeatureSpec] = dataset_features(
+            self.preset, self.extra_labels, self.rewards
+        )
         self.drop_infractions = bool(drop_infractions)
         collection = to_jsonable(
             {
@@ -171,6 +178,7 @@ class DatasetWriter:
                 "config": {} if config is None else config,
                 "drop_infractions": self.drop_infractions,
                 "extra_labels": self.extra_labels,
+                "rewards": self.rewards,
             },
             "DatasetWriter config",
         )
@@ -199,6 +207,7 @@ class DatasetWriter:
             config=c["config"],
             drop_infractions=c.get("drop_infractions", False),
             extra_labels=c.get("extra_labels", False),
+            rewards=c.get("rewards", False),
         )
 
     def _create_or_check(self, collection: dict) -> None:

@@ -135,7 +135,7 @@ def write_extra_dataset(root: Path) -> Path:
 def test_writer_index_stats_verify_and_dataset_with_extra_labels(tmp_path):
     root = write_extra_dataset(tmp_path / "ds")
     info = load_dataset_info(root)
-    assert info["format_version"] == FORMAT_VERSION == 2
+    assert info["format_version"] == FORMAT_VERSION == 3
     assert info["extra_labels"] is True
     assert set(EXTRA_LABELS) <= set(info["features"])
     assert info["features"]["boxes"]["nan_rows"] is True

@@ -90,3 +90,32 @@ def test_bad_config():
         CollectConfig(out="x")
     with pytest.raises(ValueError, match="its towns"):
         CollectConfig(out="x", episodes=1, towns=("town05-like",))
+
+
+def test_a_frame_holds_the_executed_action_and_the_rewards_paid_until_the_next_frame():
+    import gymnasium as gym
+
+    from pcsg_bench.expert.autopilot import Expert
+    from pcsg_bench.expert.recorder import RECORD_EVERY
+    from pcsg_bench.rollout import run_episode
+
+    cfg = CollectConfig(out="unused", suite="smoke", episodes=1, sensors="small")
+    plan = plan_episodes(cfg, 1)[0]
+    frames, _meta = record_episode(cfg, plan)
+    # The same episode driven again, the reward of every step kept.
+    paid, actions = [], []
+    env = gym.make("PCSGUrban-v0", suite="smoke", route=plan.route_id)
+    run_episode(
+        env,
+        Expert(seed=plan.seed),
+        plan.seed,
+        on_step=lambda _env, _obs, info: paid.append(sum(info["rewards"].values())),
+        on_action=lambda _env, _obs, action: actions.append(action) or action,
+    )
+    paid = paid[1:]  # the reset's info pays nothing
+    n = len(frames["reward"])
+    expected = [sum(paid[i * RECORD_EVERY : (i + 1) * RECORD_EVERY]) for i in range(n)]
+    np.testing.assert_array_equal(frames["reward"], np.float32(expected))
+    np.testing.assert_array_equal(frames["action"], np.array(actions[::RECORD_EVERY][:n]))
+    np.testing.assert_array_equal(frames["action"], frames["control"])  # no noise: the same
+    assert frames["reward"].sum() > 0
