@@ -52,6 +52,12 @@ EXTRA_LABELS: tuple[str, ...] = ("depth", "boxes", "density_map", "is_junction")
 #: executed at the frame and the reward paid until the next frame, for offline RL.
 REWARD_FEATURES: tuple[str, ...] = ("action", "reward")
 
+#: The components of a control (``control``, ``action``) and their bounds: CARLA's
+#: ``VehicleControl`` (``docs/contracts.md`` §Action).
+CONTROL_COMPONENTS: tuple[str, ...] = ("steer", "throttle", "brake")
+CONTROL_LOW: tuple[float, ...] = (-1.0, 0.0, 0.0)
+CONTROL_HIGH: tuple[float, ...] = (1.0, 1.0, 1.0)
+
 #: Statistic kinds a feature can contribute to ``stats.json``.
 STAT_KINDS: tuple[str, ...] = ("moments", "histogram", "rate", "presence")
 
@@ -210,9 +216,9 @@ def _reward_features() -> dict[str, FeatureSpec]:
             (3,),
             "[steer, throttle, brake] executed at this frame's env step (control plus DART "
             "noise, clipped)",
-            components=("steer", "throttle", "brake"),
-            low=(-1.0, 0.0, 0.0),
-            high=(1.0, 1.0, 1.0),
+            components=CONTROL_COMPONENTS,
+            low=CONTROL_LOW,
+            high=CONTROL_HIGH,
             stat="moments",
         ),
         "reward": FeatureSpec(
@@ -345,9 +351,9 @@ def _base_features(p: SensorPreset) -> dict[str, FeatureSpec]:
             "float32",
             (3,),
             "expert [steer, throttle, brake] (CARLA semantics, steer > 0 = right)",
-            components=("steer", "throttle", "brake"),
-            low=(-1.0, 0.0, 0.0),
-            high=(1.0, 1.0, 1.0),
+            components=CONTROL_COMPONENTS,
+            low=CONTROL_LOW,
+            high=CONTROL_HIGH,
             stat="moments",
         ),
         "hazards": FeatureSpec(

@@ -26,7 +26,9 @@ DATASET_ID = "pcsg/smoke-small-v0"
 @pytest.fixture(scope="module")
 def collected(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("collect") / "ds"
-    collect(CollectConfig(out=str(root), suite="smoke", episodes=2, sensors="small"), progress=False)
+    collect(
+        CollectConfig(out=str(root), suite="smoke", episodes=2, sensors="small"), progress=False
+    )
     return root
 
 
@@ -36,9 +38,7 @@ def minari_home(tmp_path, monkeypatch) -> Path:
     return tmp_path / "minari"
 
 
-def test_load_dataset_reads_back_the_observations_actions_rewards_and_flags(
-    collected, minari_home
-):
+def test_load_dataset_reads_back_the_observations_actions_rewards_and_flags(collected, minari_home):
     done = export_minari(collected, DATASET_ID)
     assert done.path == minari_home / DATASET_ID and done.episodes == 2 and done.skipped == 0
     info = load_dataset_info(collected)
@@ -66,9 +66,7 @@ def test_load_dataset_reads_back_the_observations_actions_rewards_and_flags(
     env.close()
 
 
-def test_an_existing_or_malformed_id_is_refused_and_nothing_is_overwritten(
-    collected, minari_home
-):
+def test_an_existing_or_malformed_id_is_refused_and_nothing_is_overwritten(collected, minari_home):
     export_minari(collected, DATASET_ID)
     before = sorted(p.name for p in (minari_home / DATASET_ID).rglob("*"))
     with pytest.raises(FileExistsError, match="already exists"):
@@ -83,7 +81,7 @@ def test_a_dataset_recorded_without_rewards_says_to_re_collect(tmp_path, minari_
     writer = DatasetWriter(root, env_id="PCSGUrban-v0", sensor_preset="small", expert_version="x")
     writer.finalize()
     writer.close()
-    with pytest.raises(DatasetError, match="recorded without rewards.*re-collect it"):
+    with pytest.raises(DatasetError, match=r"recorded without rewards.*re-collect it"):
         export_minari(root, DATASET_ID)
     assert not (minari_home / DATASET_ID).exists()
 

@@ -12,7 +12,9 @@ def test_export_writes_a_minari_dataset_that_loads(tmp_path, monkeypatch, capsys
     minari = pytest.importorskip("minari")
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "minari"))
     data = tmp_path / "ds"
-    collect(CollectConfig(out=str(data), suite="smoke", episodes=1, sensors="small"), progress=False)
+    collect(
+        CollectConfig(out=str(data), suite="smoke", episodes=1, sensors="small"), progress=False
+    )
     argv = ["dataset", "export", str(data), "--format", "minari", "--out", "pcsg/smoke-v0"]
     assert main(argv) == 0
     out = capsys.readouterr().out
