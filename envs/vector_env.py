@@ -8,19 +8,23 @@ exactly as ``"sync"`` and ``"async"`` wrap them, stepped in this process
 seed gives the same observations in all three modes: ``reset(seed=s)`` seeds copy ``i`` with
 ``s + i``, as Gymnasium's vector envs do.
 
-Measured (``benchmarks/vector_speed.py``, 2 copies, random actions on the ``training`` suite,
-best of 3 blocks, env steps/s summed over the copies, a 2-core machine):
+Measured (``benchmarks/vector_speed.py``: 2 copies, the same seeded random actions in every
+mode, the ``training`` suite, best of 3 interleaved blocks of 400 vector steps; env steps/s
+summed over the copies; a 2-core machine shared with other jobs, three runs):
 
-=================  ==========  ===========  ======================
-sensors            sync        async        async / sync
-=================  ==========  ===========  ======================
-``None``           {none_sync}  {none_async}  {none_ratio}
-``"small"``        {small_sync}  {small_async}  {small_ratio}
-=================  ==========  ===========  ======================
+=================  ======  =======  ==============================
+sensors            sync    async    async / sync (three runs)
+=================  ======  =======  ==============================
+``None``           930     766      0.83, 0.82, 0.94
+``"small"``        283     263      0.92, 0.93, 0.82
+=================  ======  =======  ==============================
 
-A step without sensors is cheaper than the pipe round trip to a worker process, so the rule
-(:func:`faster_backend`) picks ``"sync"`` without sensors, for a single copy or on a single core,
-and ``"async"`` when the copies render sensors and there are at least two cores to render on.
+A step is cheaper than handing it to a worker process and back, and with two cores the workers
+share them with the stepping process. So the rule (:func:`faster_backend`) picks ``"async"``
+only for copies that render sensors (the costly part, which workers do in parallel) when there
+is a core for every copy and one for the main process (``cores >= num_envs + 1``); everything
+else, this 2-core machine included, steps ``"sync"``. The async side of the rule is reasoning,
+not a measurement (no machine with more cores was measured); pass ``backend=`` to override it.
 """
 
 from __future__ import annotations
@@ -38,8 +42,8 @@ __all__ = ["BACKENDS", "PCSGUrbanVectorEnv", "VectorChoice", "faster_backend"]
 
 ENV_ID = "PCSGUrban-v0"
 BACKENDS = ("auto", "sync", "async")
-# Worker processes only pay off when each has a core of its own to render sensors on.
-MIN_CORES_FOR_ASYNC = 2
+# Worker processes only pay off when each has a core of its own, beside the stepping process.
+MAIN_PROCESS_CORES = 1
 
 
 @dataclass(frozen=True)
@@ -71,8 +75,10 @@ def faster_backend(num_envs: int, sensors: str | None, cores: int | None = None)
         return VectorChoice("sync", "one copy: nothing to run in parallel")
     if sensors is None:
         return VectorChoice("sync", "no sensors: a step is cheaper than a round trip to a worker")
-    if cores < MIN_CORES_FOR_ASYNC:
-        return VectorChoice("sync", f"{cores} core: worker processes would share it")
+    if cores < num_envs + MAIN_PROCESS_CORES:
+        return VectorChoice(
+            "sync", f"{cores} cores for {num_envs} workers and the main process: they would share"
+        )
     return VectorChoice("async", f"sensors {sensors!r} on {cores} cores: render in parallel")
 
 

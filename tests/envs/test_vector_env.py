@@ -119,11 +119,12 @@ def test_the_async_backend_with_sensors_batches_the_images():
         env.close()
 
 
-def test_the_rule_picks_async_only_for_sensors_on_several_cores():
-    assert faster_backend(2, None, cores=2).backend == "sync"
-    assert faster_backend(2, "small", cores=2).backend == "async"
-    assert faster_backend(1, "small", cores=2).backend == "sync"
-    assert faster_backend(2, "small", cores=1).backend == "sync"
+def test_the_rule_picks_async_only_for_sensors_with_a_core_per_worker_and_one_more():
+    assert faster_backend(2, None, cores=16).backend == "sync"
+    assert faster_backend(2, "small", cores=2).backend == "sync"  # measured: sync is faster
+    assert faster_backend(2, "small", cores=3).backend == "async"
+    assert faster_backend(4, "small", cores=4).backend == "sync"
+    assert faster_backend(1, "small", cores=16).backend == "sync"
 
 
 def test_bad_arguments_are_refused_in_one_line():
