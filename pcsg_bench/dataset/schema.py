@@ -48,6 +48,15 @@ COMMANDS: tuple[str, ...] = (
 HAZARDS: tuple[str, ...] = ("vehicle", "pedestrian", "red_light", "stop_sign")
 #: The optional labels a collection records only when asked (``CollectConfig.extra_labels``).
 EXTRA_LABELS: tuple[str, ...] = ("depth", "boxes", "density_map", "is_junction")
+#: What the simulation did between recorded frames (format version 3, ``rewards``): the control
+#: executed at the frame and the reward paid until the next frame, for offline RL.
+REWARD_FEATURES: tuple[str, ...] = ("action", "reward")
+
+#: The components of a control (``control``, ``action``) and their bounds: CARLA's
+#: ``VehicleControl`` (``docs/contracts.md`` §Action).
+CONTROL_COMPONENTS: tuple[str, ...] = ("steer", "throttle", "brake")
+CONTROL_LOW: tuple[float, ...] = (-1.0, 0.0, 0.0)
+CONTROL_HIGH: tuple[float, ...] = (1.0, 1.0, 1.0)
 
 #: Statistic kinds a feature can contribute to ``stats.json``.
 STAT_KINDS: tuple[str, ...] = ("moments", "histogram", "rate", "presence")
@@ -170,7 +179,7 @@ class FeatureSpec:
 
 
 def dataset_features(
-    preset: str | SensorPreset, extra_labels: bool = False
+    preset: str | SensorPreset, extra_labels: bool = False, rewards: bool = False
 ) -> dict[str, FeatureSpec]:
     """The feature schema of a dataset recorded with a sensor preset.
 
@@ -178,11 +187,14 @@ def dataset_features(
         preset: A sensor preset or its name (``"paper"``, ``"small"``).
         extra_labels: Include the optional labels :data:`EXTRA_LABELS` (``depth``, ``boxes``,
             ``density_map``, ``is_junction``), recorded only when a collection asks for them.
+        rewards: Include :data:`REWARD_FEATURES` (``action``, ``reward``), which ``collect``
+            records since dataset format version 3.
 
     Returns:
         Feature name -> spec: the observation keys ``rgb``, ``lidar_bev``, ``measurements``,
         ``target_point``, ``command`` and the labels of ``docs/contracts.md`` §Labels (the
-        extra ones last, with ``extra_labels``).
+        extra ones after them, with ``extra_labels``; the reward features last, with
+        ``rewards``).
 
     Raises:
         ValueError: If the preset name is unknown.
@@ -191,7 +203,31 @@ def dataset_features(
     features = _base_features(p)
     if extra_labels:
         features.update(_extra_features(p))
+    if rewards:
+        features.update(_reward_features())
     return features
+
+
+def _reward_features() -> dict[str, FeatureSpec]:
+    """The transition features (:data:`REWARD_FEATURES`)."""
+    return {
+        "action": FeatureSpec(
+            "float32",
+            (3,),
+            "[steer, throttle, brake] executed at this frame's env step (control plus DART "
+            "noise, clipped)",
+            components=CONTROL_COMPONENTS,
+            low=CONTROL_LOW,
+            high=CONTROL_HIGH,
+            stat="moments",
+        ),
+        "reward": FeatureSpec(
+            "float32",
+            (),
+            "env reward summed over the env steps from this frame to the next recorded one",
+            stat="moments",
+        ),
+    }
 
 
 def _extra_features(p: SensorPreset) -> dict[str, FeatureSpec]:
@@ -315,9 +351,9 @@ def _base_features(p: SensorPreset) -> dict[str, FeatureSpec]:
             "float32",
             (3,),
             "expert [steer, throttle, brake] (CARLA semantics, steer > 0 = right)",
-            components=("steer", "throttle", "brake"),
-            low=(-1.0, 0.0, 0.0),
-            high=(1.0, 1.0, 1.0),
+            components=CONTROL_COMPONENTS,
+            low=CONTROL_LOW,
+            high=CONTROL_HIGH,
             stat="moments",
         ),
         "hazards": FeatureSpec(
