@@ -17,6 +17,7 @@ Run directory ``out``::
 
     train_config.json   the TrainConfig, the split (towns, episode ids) and the model config
     metrics.jsonl       one JSON object per finished epoch (keys: :data:`METRIC_KEYS`)
+    tb/                 the same per epoch as TensorBoard scalars (``tensorboard --logdir RUN/tb``)
     loss_curve.png      training/validation loss and validation waypoint L1 per epoch
     best/               checkpoint of the epoch with the lowest ``best_metric`` (config.json + model.pt)
     last/               checkpoint of the last finished epoch
@@ -50,6 +51,7 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import math
 import random
 import time
@@ -68,6 +70,7 @@ from pcsg_bench.agents.checkpoint import save_checkpoint
 from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
 from pcsg_bench.agents.train_config import TrainConfig, build_model_config  # also re-exported
+from pcsg_bench.agents.training_log import TensorBoardLog
 from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.core.locks import output_lock
 from pcsg_bench.dataset import load_dataset_info, split_by_town
@@ -85,6 +88,7 @@ __all__ = [
 ]
 
 TRAIN_CONFIG_FILE = "train_config.json"
+log = logging.getLogger(__name__)
 METRICS_FILE = "metrics.jsonl"
 CURVE_FILE = "loss_curve.png"
 STATE_FILE = "training_state.pt"
@@ -405,26 +409,33 @@ def _train(config: TrainConfig) -> Path:
     val_loader = _make_loader(val_set, config, None, config.seed) if val_set is not None else None
     meta_base = _checkpoint_metadata(config, data)
     # -- 4. epochs --------------------------------------------------------------------------
-    for epoch in range(run.start_epoch, config.epochs + 1):
-        sampler.set_epoch(epoch)
-        torch.manual_seed(_epoch_seed(config.seed, epoch))
-        record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
-        record.update(_train_epoch(run, train_loader, epoch, config))
-        record.update(_validate(run, val_loader, kind.has_heads, config.progress))
-        source = "val" if val_loader is not None else "train"
-        record = run.add_record(record, record[f"{source}_{config.best_metric}"])
-        # Outputs of the epoch; the training state goes last, so after a crash anywhere in
-        # here the resume redoes this epoch and rewrites every file identically.
-        metadata = {**meta_base, "epoch": epoch, "metrics": record, "best_epoch": run.best_epoch}
-        if record["is_best"]:
-            save_checkpoint(out / BEST_DIR, run.model, data.model_config, metadata)
-        save_checkpoint(out / LAST_DIR, run.model, data.model_config, metadata)
-        _write_metrics(out / METRICS_FILE, run.history)
-        _plot_curves(run.history, out / CURVE_FILE)
-        _save_state(out / STATE_FILE, run, epoch, config, data.split)
-        run.model.train()
-        if config.progress:
-            _print_epoch(record, config.epochs)
+    with TensorBoardLog(out) as tb:
+        for epoch in range(run.start_epoch, config.epochs + 1):
+            sampler.set_epoch(epoch)
+            torch.manual_seed(_epoch_seed(config.seed, epoch))
+            record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
+            record.update(_train_epoch(run, train_loader, epoch, config))
+            record.update(_validate(run, val_loader, kind.has_heads, config.progress))
+            source = "val" if val_loader is not None else "train"
+            record = run.add_record(record, record[f"{source}_{config.best_metric}"])
+            # Outputs of the epoch; the training state goes last, so after a crash anywhere in
+            # here the resume redoes this epoch and rewrites every file identically.
+            metadata = {
+                **meta_base,
+                "epoch": epoch,
+                "metrics": record,
+                "best_epoch": run.best_epoch,
+            }
+            if record["is_best"]:
+                save_checkpoint(out / BEST_DIR, run.model, data.model_config, metadata)
+            save_checkpoint(out / LAST_DIR, run.model, data.model_config, metadata)
+            _write_metrics(out / METRICS_FILE, run.history)
+            tb.add(record)
+            _plot_curves(run.history, out / CURVE_FILE)
+            _save_state(out / STATE_FILE, run, epoch, config, data.split)
+            run.model.train()
+            if config.progress:
+                _log_epoch(record, config.epochs)
     if not (out / BEST_DIR / "config.json").is_file():
         # Only possible when every epoch's metric was non-finite or the run was already done.
         raise ValueError(f"run {out} has no best checkpoint (no epoch gave a finite metric)")
@@ -696,14 +707,14 @@ def _save_state(path: Path, run: _Run, epoch: int, config: TrainConfig, split: d
     atomic_write_bytes(path, buf.getvalue())
 
 
-def _print_epoch(record: dict[str, Any], epochs: int) -> None:
-    """The one-line summary of a finished epoch (below the progress bars)."""
+def _log_epoch(record: dict[str, Any], epochs: int) -> None:
+    """Log the one-line summary of a finished epoch (the CLI prints it above the progress bars)."""
     val_txt = (
         f"val loss {record['val_loss']:.4f}, val L1 {record['val_waypoint_l1']:.3f} m"
         if record["val_loss"] is not None
         else "no validation"
     )
-    tqdm.write(
+    log.info(
         f"epoch {record['epoch']}/{epochs}: train loss {record['train_loss']:.4f}, "
         f"{val_txt}, {record['train_samples_per_s'] or 0:.0f} samples/s"
         + (" (best)" if record["is_best"] else "")

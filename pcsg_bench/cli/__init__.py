@@ -15,11 +15,14 @@ Commands with a config dataclass (``collect``, ``evaluate``, ``train``) take the
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 from collections.abc import Callable, Sequence
 
 # Before the command modules: one of their imports may load pygame, which greets on import.
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from pcsg_bench.cli import (
     collect,
@@ -34,6 +37,13 @@ from pcsg_bench.cli import (
 )
 from pcsg_bench.cli.common import CLIError, examples, formatter
 from pcsg_bench.cli.errors import OneLineParser, run_handler
+from pcsg_bench.cli.logs import (
+    ROOT_LOGGER,
+    add_verbosity_flags,
+    configure_logging,
+    is_quiet,
+    log_level,
+)
 from pcsg_bench.cli.paths import new_folders, remove_empty
 
 __all__ = ["CLIError", "build_parser", "command_name", "main"]
@@ -64,6 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=argparse.SUPPRESS,
         help="show the traceback of an error (also: PCSG_BENCH_DEBUG=1)",
     )
+    add_verbosity_flags(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for group in COMMAND_GROUPS:
         group.register(sub)
@@ -80,7 +91,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     func: Callable[[argparse.Namespace], None] = args.func
     outputs = [v for name in OUTPUT_FLAGS if isinstance(v := getattr(args, name, None), str) and v]
     created = new_folders(outputs)
-    status = run_handler(func, args, command_name(args))
+    configure_logging(log_level(args))
+    if is_quiet(args) and hasattr(args, "progress"):
+        args.progress = False  # train / rl train: --quiet implies --no-progress
+    with logging_redirect_tqdm(loggers=[logging.getLogger(ROOT_LOGGER)]):
+        status = run_handler(func, args, command_name(args))
     if status:
         remove_empty(created)
     return status

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 
 from pcsg_bench.cli.common import add_command, positive_int, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
+from pcsg_bench.cli.logs import is_quiet
 from pcsg_bench.cli.paths import check_output
 from pcsg_bench.envs.sensors.presets import SENSOR_PRESETS
 from pcsg_bench.expert.recorder import CollectConfig
 
 __all__ = ["register"]
+
+log = logging.getLogger(__name__)
 
 #: How the CollectConfig fields differ on the command line.
 COLLECT_FLAGS = {
@@ -47,7 +51,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         exclude=COLLECT_LIBRARY_ONLY,
         one_of=[("episodes", "frames")],
     )
-    col.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _cmd_collect(args: argparse.Namespace) -> None:
@@ -56,7 +59,7 @@ def _cmd_collect(args: argparse.Namespace) -> None:
     config = config_from_args(CollectConfig, args)
     check_output(config.out, folder=True)
     t0 = time.perf_counter()
-    info = collect(config, progress=not args.quiet)
+    info = collect(config, progress=not is_quiet(args))
     wall = time.perf_counter() - t0
     totals = info.get("totals", {})
     print(

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 
+from pcsg_bench.cli.logs import add_verbosity_flags
+
 __all__ = [
     "MAX_SEED",
     "CLIError",
@@ -60,6 +62,7 @@ def add_command(
             default=argparse.SUPPRESS,
             help="show the traceback of an error (also: PCSG_BENCH_DEBUG=1)",
         )
+        add_verbosity_flags(parser)
     return parser
 
 

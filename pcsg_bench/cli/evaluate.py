@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 
 from pcsg_bench.cli.agent_checks import check_agent
 from pcsg_bench.cli.common import add_command, positive_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
+from pcsg_bench.cli.logs import is_quiet
 from pcsg_bench.cli.paths import check_output
 from pcsg_bench.leaderboard.evaluator import EvalConfig
 
 __all__ = ["register"]
+
+log = logging.getLogger(__name__)
 
 #: How the EvalConfig fields differ on the command line.
 EVAL_FLAGS = {
@@ -38,7 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         _cmd_evaluate,
     )
     add_config_arguments(ev, EvalConfig, flags=EVAL_FLAGS, exclude=("agent_kwargs",))
-    ev.add_argument("--quiet", action="store_true", help="no progress bar")
     lb = add_command(
         sub,
         "leaderboard",
@@ -72,13 +75,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
     check_output(config.out, folder=True)
     check_agent(config.agent, config.checkpoint)
     t0 = time.perf_counter()
-    path = evaluate(config, progress=not args.quiet)
+    path = evaluate(config, progress=not is_quiet(args))
     wall = time.perf_counter() - t0
     doc = load_results(path)
     print(format_table(leaderboard_table([doc])))
     failed = [r for r in doc.records if r.error]
     for r in failed:
-        print(f"agent error on {r.route_id} seed {r.seed}: {r.error}")
+        log.warning(f"agent error on {r.route_id} seed {r.seed}: {r.error}")
     print(f"results: {path}  ({len(doc.records)} route runs, {wall:.0f} s wall)")
 
 

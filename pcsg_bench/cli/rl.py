@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import logging
 
 from pcsg_bench.cli.common import add_command, add_group, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
 from pcsg_bench.cli.paths import check_output
 
 __all__ = ["register"]
+
+log = logging.getLogger(__name__)
 
 #: ``--sensors`` values: the presets, or "none" for the measurement vector only.
 NO_SENSORS = "none"
@@ -73,7 +76,7 @@ def _cmd_rl_train(args: argparse.Namespace) -> None:
     check_output(config.out, folder=True)
     model = train_rl(config)
     print(f"model: {model}")
-    print(
+    log.info(
         "evaluate it with: pcsg-bench evaluate --routes town05-long-like --agent sb3 "
         f"--checkpoint {model} --out runs/{config.algo}-eval"
     )

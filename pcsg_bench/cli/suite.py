@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 
 from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int, seed_int
 from pcsg_bench.cli.paths import check_output
 
 __all__ = ["register"]
+
+log = logging.getLogger(__name__)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -112,4 +115,6 @@ def _print_generated(generated, out, wall: float) -> None:
     for r in routes:
         kinds = ",".join(sc["type"] for sc in r.scenarios) or "-"
         print(f"{r.route_id:32s} {r.length:9.1f} {len(r.junctions):9d} {kinds}")
-    print(f"evaluate on it: pcsg-bench evaluate --routes {out} --agent expert --out runs/heldout")
+    log.info(
+        f"evaluate on it: pcsg-bench evaluate --routes {out} --agent expert --out runs/heldout"
+    )

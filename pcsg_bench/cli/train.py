@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +12,8 @@ from pcsg_bench.agents.train_config import BEST_METRICS, MODEL_PRESETS, TrainCon
 from pcsg_bench.cli.common import CLIError, add_command, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
 from pcsg_bench.cli.paths import check_output
+
+log = logging.getLogger(__name__)
 
 __all__ = ["add_train_arguments", "register", "train_config_from_args"]
 
@@ -85,7 +88,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
         )
     best = train(config)
     print(f"best checkpoint: {best}")
-    print(
+    log.info(
         f"evaluate it with: pcsg-bench evaluate --routes town05-long-like --agent {config.agent} "
         f"--checkpoint {best} --out runs/{config.agent}"
     )

@@ -106,7 +106,14 @@ class SB3Agent(Agent):
             if checkpoint is None:
                 raise ValueError("SB3Agent needs a checkpoint (an SB3 model.zip or its run folder)")
             env_config, algo = read_rl_metadata(checkpoint)
-            model = algorithm_class(algo).load(_model_path(checkpoint), device=device)
+            try:
+                model = algorithm_class(algo).load(_model_path(checkpoint), device=device)
+            except RuntimeError as exc:  # torch: the saved weights do not fit the policy
+                first = str(exc).strip().splitlines()[0]
+                raise ValueError(
+                    f"cannot load {checkpoint}: its weights do not fit this version's policy "
+                    f"network (trained with another pcsg_bench.rl.features?): {first}"
+                ) from exc
         elif env_config is None:
             raise ValueError("SB3Agent(model=...) needs the env_config it was trained with")
         self.model = model

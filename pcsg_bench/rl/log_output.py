@@ -1,17 +1,21 @@
-"""An SB3 logger output that writes one ``logging`` line per dump (``--quiet`` silences it).
+"""SB3 logger outputs of ``rl train``: one ``logging`` line per dump, and an appending JSON-lines file.
 
 SB3's ``HumanOutputFormat`` prints a box table to stdout on every rollout, which fights the
-progress bar and ignores the project's ``--quiet/--verbose`` switch.
+progress bar and ignores the project's ``--quiet/--verbose`` switch; its ``JSONOutputFormat`` and
+``CSVOutputFormat`` truncate their file when opened, which would erase a resumed run's history.
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import math
+from pathlib import Path
 from typing import Any
 
 from stable_baselines3.common.logger import KVWriter
 
-__all__ = ["LoggingOutputFormat"]
+__all__ = ["JsonLinesOutputFormat", "LoggingOutputFormat"]
 
 #: The keys the line shows, in order, when present.
 SHOWN = (
@@ -45,3 +49,32 @@ class LoggingOutputFormat(KVWriter):
 
     def close(self) -> None:
         """Nothing to release (the logging handlers belong to the application)."""
+
+
+class JsonLinesOutputFormat(KVWriter):
+    """Append one JSON object per dump to ``path`` (``metrics.jsonl``), flushed at once.
+
+    Non-finite numbers become ``null`` (JSON has no NaN); values that are not numbers or strings
+    (SB3 logs a few videos or figures when asked) are left out.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.file = open(path, "a")  # kept open for the run; close() closes it
+
+    def write(
+        self, key_values: dict[str, Any], key_excluded: dict[str, Any], step: int = 0
+    ) -> None:
+        record: dict[str, Any] = {}
+        for key, value in key_values.items():
+            if hasattr(value, "item"):  # numpy / torch scalars
+                value = value.item()
+            if isinstance(value, float) and not math.isfinite(value):
+                value = None
+            if value is None or isinstance(value, int | float | str):
+                record[key] = value
+        self.file.write(json.dumps(record, sort_keys=True) + "\n")
+        self.file.flush()
+
+    def close(self) -> None:
+        """Close the file."""
+        self.file.close()

@@ -3,7 +3,8 @@
 A run folder holds ``config.json`` (the :class:`~pcsg_bench.rl.train_config.RLTrainConfig`),
 ``model.zip`` (the final model) with ``rl_env.json`` beside it, ``best/model.zip`` (best
 evaluation driving score), ``checkpoints/step_N.zip``, ``evaluations.jsonl``, ``metrics.jsonl``
-and ``progress.csv`` (SB3's logger), and ``tb/`` (TensorBoard: ``tensorboard --logdir RUN/tb``).
+(SB3's logged values, one line per rollout) and ``tb/`` (TensorBoard:
+``tensorboard --logdir RUN/tb``).
 
 ``resume`` continues from the newest checkpoint with the stored config (only ``steps`` may grow);
 the environments start fresh episodes, so a resumed run is not step-for-step the uninterrupted one.
@@ -32,6 +33,7 @@ from pcsg_bench.rl.wrappers import make_rl_env
 __all__ = ["CONFIG_FILE", "make_training_envs", "train_rl"]
 
 CONFIG_FILE = "config.json"
+METRICS_FILE = "metrics.jsonl"
 TENSORBOARD_DIR = "tb"
 log = logging.getLogger(__name__)
 
@@ -171,19 +173,13 @@ def _load_replay_buffer(model: Any, folder: Path) -> None:
 
 
 def _run_logger(out: Path) -> Any:
-    """SB3's logger writing metrics.jsonl, progress.csv, TensorBoard and the log lines."""
-    from stable_baselines3.common.logger import (
-        CSVOutputFormat,
-        JSONOutputFormat,
-        Logger,
-        TensorBoardOutputFormat,
-    )
+    """SB3's logger writing metrics.jsonl, TensorBoard and the log lines (all appending)."""
+    from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 
-    from pcsg_bench.rl.log_output import LoggingOutputFormat
+    from pcsg_bench.rl.log_output import JsonLinesOutputFormat, LoggingOutputFormat
 
     formats = [
-        JSONOutputFormat(str(out / "metrics.jsonl")),
-        CSVOutputFormat(str(out / "progress.csv")),
+        JsonLinesOutputFormat(out / METRICS_FILE),
         TensorBoardOutputFormat(str(out / TENSORBOARD_DIR)),
         LoggingOutputFormat(log),
     ]

@@ -23,7 +23,7 @@ __all__ = ["RLWrapper", "make_rl_env"]
 ENV_ID = "PCSGUrban-v0"
 
 
-class RLWrapper(gym.Wrapper):
+class RLWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Channel-first uint8 images + one vector in, ``[steer, accel]`` (or the raw action) out.
 
     Args:
@@ -36,7 +36,9 @@ class RLWrapper(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, config: RLEnvConfig, training: bool = True) -> None:
-        super().__init__(env)
+        # Recorded in ``env.spec``, so Gymnasium can rebuild the wrapped env (``gym.make(spec)``).
+        gym.utils.RecordConstructorArgs.__init__(self, config=config, training=training)
+        gym.Wrapper.__init__(self, env)
         sensors = env.unwrapped.config.sensors
         if sensors != config.sensors:
             raise ValueError(
