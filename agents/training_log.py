@@ -23,16 +23,22 @@ _NOT_SCALARS = ("epoch", "is_best")
 
 
 def scalar_tags(record: Mapping[str, Any]) -> dict[str, float]:
-    """The TensorBoard tag → value of every finite number in an epoch record."""
+    """The TensorBoard tag → value of every finite number in an epoch record.
+
+    A dict of numbers (``val_terms``: the loss terms) becomes one tag per entry
+    (``val/terms/seg_front``).
+    """
     tags = {}
     for key, value in record.items():
-        if key in _NOT_SCALARS or isinstance(value, bool) or not isinstance(value, int | float):
-            continue
-        if not math.isfinite(value):
+        if key in _NOT_SCALARS:
             continue
         prefix, _, rest = key.partition("_")
         tag = f"{prefix}/{rest}" if prefix in ("train", "val") and rest else f"epoch/{key}"
-        tags[tag] = float(value)
+        items = value.items() if isinstance(value, Mapping) else [(None, value)]
+        for sub, v in items:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                continue
+            tags[tag if sub is None else f"{tag}/{sub}"] = float(v)
     return tags
 
 

@@ -34,9 +34,10 @@ class RLEnvConfig(DictConfig):
         action: "accel": a 2-D action [steer, a] with a > 0 throttle and a < 0 brake, so the policy
             cannot press both (the usual choice for CARLA RL, e.g. Roach); "raw": the env's
             [steer, throttle, brake].
-        stall_timeout: Training only: truncate an episode after this long without route progress,
-            instead of the env's 180 s blocked rule, so a stuck policy does not fill the rollout
-            buffer with standing still [s]; 0 = off. Evaluation never uses it.
+        stall_timeout: Training only: end an episode after this long without route progress,
+            as the env's 180 s blocked rule would (truncated, with the ``route_failure`` reward),
+            so a stuck policy does not fill the rollout buffer with standing still [s]; 0 = off.
+            Evaluation never uses it.
         min_progress: Route progress that counts as moving for ``stall_timeout`` [m].
         speed_scale: The speed measurement is divided by this [m/s].
         target_scale: The target point is divided by this and clipped to ±``target_clip`` [m].

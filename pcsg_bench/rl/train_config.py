@@ -41,6 +41,9 @@ class RLTrainConfig(DictConfig):
         action: "accel" ([steer, acceleration]) or "raw" ([steer, throttle, brake]).
         stall_timeout: Truncate a training episode after this long without progress [s]; 0 = off.
         learning_rate: Adam learning rate.
+        log_std_init: PPO: initial log standard deviation of the Gaussian actions; -0.5 (σ ≈ 0.6
+            instead of SB3's 1) keeps early steering noise from ending most episodes in a
+            deviation before any progress is made.
         n_steps: PPO: steps per env per rollout [steps].
         n_epochs: PPO: passes over each rollout (4, as SB3's and CleanRL's Atari settings; the
             image networks' backward pass dominates a CPU step).
@@ -72,6 +75,7 @@ class RLTrainConfig(DictConfig):
     action: str = "accel"
     stall_timeout: float = 20.0
     learning_rate: float = 3e-4
+    log_std_init: float = -0.5
     n_steps: int = 512
     n_epochs: int = 4
     batch_size: int = 256
@@ -107,6 +111,8 @@ class RLTrainConfig(DictConfig):
             _check_int("threads", self.threads, 1)
         if not (math.isfinite(self.learning_rate) and self.learning_rate > 0):
             raise ValueError(f"RLTrainConfig.learning_rate must be > 0, got {self.learning_rate}")
+        if not math.isfinite(self.log_std_init):
+            raise ValueError(f"RLTrainConfig.log_std_init must be finite, got {self.log_std_init}")
         if not (0.0 < self.gamma <= 1.0):
             raise ValueError(f"RLTrainConfig.gamma must be in (0, 1], got {self.gamma}")
         from pcsg_bench.envs.suites import get_suite

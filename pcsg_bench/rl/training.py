@@ -139,6 +139,7 @@ def _new_model(config: RLTrainConfig, venv: Any) -> Any:
     }
     if config.algo == "ppo":
         extra = {"n_steps": config.n_steps, "n_epochs": config.n_epochs}
+        policy_kwargs["log_std_init"] = config.log_std_init
     else:
         extra = {"buffer_size": config.buffer_size, "learning_starts": config.learning_starts}
     return algorithm_class(config.algo)("MultiInputPolicy", venv, **common, **extra)

@@ -4,7 +4,8 @@ The wrapper changes the observation (:mod:`pcsg_bench.rl.observation`) and the a
 (:mod:`pcsg_bench.rl.actions`); rewards, termination and ``info`` are the env's (reward terms:
 :class:`pcsg_bench.envs.urban_env.RewardConfig`, guide: ``docs/rl.md``). In training mode it
 also truncates an episode whose route progress stalled for ``RLEnvConfig.stall_timeout``
-(``info["stalled"] = True``).
+(``info["stalled"] = True``), paying the env's ``route_failure`` reward as the env's own blocked
+rule would: a truncation for free would make standing still the safest policy.
 """
 
 from __future__ import annotations
@@ -66,7 +67,13 @@ class RLWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, reward, terminated, truncated, info = self.env.step(self.actions(action))
         if self.training and self._stalled(info) and not (terminated or truncated):
             truncated = True
-            info = {**info, "stalled": True}
+            failure = self.env.unwrapped.config.reward.route_failure
+            reward += failure
+            rewards = {
+                **info["rewards"],
+                "route_failure": info["rewards"]["route_failure"] + failure,
+            }
+            info = {**info, "stalled": True, "rewards": rewards}
         return self.observations.step(obs), reward, terminated, truncated, info
 
     def _stalled(self, info: dict[str, Any]) -> bool:

@@ -101,6 +101,7 @@ def test_smoke_run_writes_checkpoints_metrics_and_plot(tiny_data: Path, tmp_path
     assert rec["val_waypoint_l1"] > 0 and rec["is_best"] and rec["best_value"] == rec["val_loss"]
     assert set(rec["val_terms"]) >= {"seg_front", "seg_topdown", "align", "traffic_light"}
     assert (run / "loss_curve.png").read_bytes()[:8] == PNG_MAGIC
+    assert list((run / "tb").glob("events.out.tfevents.*"))  # TensorBoard beside metrics.jsonl
     saved = json.loads((run / "train_config.json").read_text())
     assert saved["split"]["val_episodes"] == ["town02-like-000", "town02-like-001"]
     assert not list(run.rglob("*.tmp"))  # atomic writes leave no temporaries

@@ -29,6 +29,7 @@ def test_an_env_with_other_sensors_is_refused():
 
 
 def _drive_standing(env: gym.Env, steps: int) -> tuple[int, dict]:
+    """Brake for up to ``steps`` steps: the number of steps until the episode ended, its info."""
     env.reset(seed=0)
     for i in range(1, steps + 1):
         _, _, terminated, truncated, info = env.step(np.array([0.0, -1.0], dtype=np.float32))
@@ -39,8 +40,15 @@ def _drive_standing(env: gym.Env, steps: int) -> tuple[int, dict]:
 
 def test_standing_still_is_truncated_after_the_stall_timeout_when_training():
     config = RLEnvConfig(sensors=None, stall_timeout=2.0)
-    steps, info = _drive_standing(make_rl_env(config, suite="smoke", training=True), 100)
-    assert steps == 20 and info["stalled"] is True  # 2 s at 10 Hz
+    env = make_rl_env(config, suite="smoke", training=True)
+    env.reset(seed=0)
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated) and steps < 100:
+        _, reward, terminated, truncated, info = env.step(np.array([0.0, -1.0], dtype=np.float32))
+        steps += 1
+    assert steps == 20 and truncated and info["stalled"] is True  # 2 s at 10 Hz
+    # It ends like the env's blocked rule: the route_failure reward is paid.
+    assert info["rewards"]["route_failure"] == reward == env.unwrapped.config.reward.route_failure
     steps, info = _drive_standing(make_rl_env(config, suite="smoke", training=False), 100)
     assert steps == 100 and "stalled" not in info
 
