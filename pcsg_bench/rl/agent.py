@@ -86,36 +86,35 @@ class SB3Agent(Agent):
     """A stable-baselines3 policy driving through the RL view.
 
     Args:
-        checkpoint: An SB3 ``.zip`` or a run folder holding ``model.zip``.
+        checkpoint: An SB3 ``.zip`` or a run folder holding ``model.zip`` (required, so
+            ``evaluate --agent sb3`` without ``--checkpoint`` is refused before any work).
         device: Torch device of the policy.
-        model: Library use: an SB3 model in memory instead of ``checkpoint`` (with ``env_config``).
-        env_config: The RL view of ``model``.
+
+    :meth:`from_model` wraps a model in memory instead (the evaluation during training).
     """
 
     name = "sb3"
 
-    def __init__(
-        self,
-        checkpoint: str | os.PathLike | None = None,
-        device: str = "cpu",
-        *,
-        model: Any = None,
-        env_config: RLEnvConfig | None = None,
-    ) -> None:
-        if model is None:
-            if checkpoint is None:
-                raise ValueError("SB3Agent needs a checkpoint (an SB3 model.zip or its run folder)")
-            env_config, algo = read_rl_metadata(checkpoint)
-            try:
-                model = algorithm_class(algo).load(_model_path(checkpoint), device=device)
-            except RuntimeError as exc:  # torch: the saved weights do not fit the policy
-                first = str(exc).strip().splitlines()[0]
-                raise ValueError(
-                    f"cannot load {checkpoint}: its weights do not fit this version's policy "
-                    f"network (trained with another pcsg_bench.rl.features?): {first}"
-                ) from exc
-        elif env_config is None:
-            raise ValueError("SB3Agent(model=...) needs the env_config it was trained with")
+    def __init__(self, checkpoint: str | os.PathLike, device: str = "cpu") -> None:
+        env_config, algo = read_rl_metadata(checkpoint)
+        try:
+            model = algorithm_class(algo).load(_model_path(checkpoint), device=device)
+        except RuntimeError as exc:  # torch: the saved weights do not fit the policy
+            first = str(exc).strip().splitlines()[0]
+            raise ValueError(
+                f"cannot load {checkpoint}: its weights do not fit this version's policy "
+                f"network (trained with another pcsg_bench.rl.features?): {first}"
+            ) from exc
+        self._setup(model, env_config)
+
+    @classmethod
+    def from_model(cls, model: Any, env_config: RLEnvConfig) -> SB3Agent:
+        """An agent driving ``model`` (in memory) through the RL view it was trained on."""
+        agent = cls.__new__(cls)
+        agent._setup(model, env_config)
+        return agent
+
+    def _setup(self, model: Any, env_config: RLEnvConfig) -> None:
         self.model = model
         self.env_config = env_config
         self.sensors = env_config.sensors

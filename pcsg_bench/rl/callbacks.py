@@ -151,7 +151,7 @@ class DrivingEvalCallback(BaseCallback):
 
         if self._env is None:
             self._env = gym.make("PCSGUrban-v0", suite=self.suite, sensors=self.env_config.sensors)
-        agent = SB3Agent(model=self.model, env_config=self.env_config)
+        agent = SB3Agent.from_model(self.model, self.env_config)
         routes = self._env.unwrapped.suite.routes
         scores = [
             episode_scores(

@@ -47,13 +47,20 @@ def train_rl(config: RLTrainConfig) -> Path:
             or with nothing to resume.
         OutputLockedError: Another process is writing into ``out``.
     """
+    import torch
+
     from pcsg_bench.core.locks import output_lock
 
-    with output_lock(config.out, "RL training") as out:
-        return _train_locked(config, out)
+    threads = torch.get_num_threads()
+    try:
+        with output_lock(config.out, "RL training") as out:
+            return _train_locked(config, out)
+    finally:
+        torch.set_num_threads(threads)
 
 
 def _train_locked(config: RLTrainConfig, out: Path) -> Path:
+    """The body of :func:`train_rl`, top to bottom (the caller restores the thread count)."""
     import torch
 
     start = _check_run_folder(config, out)
@@ -64,6 +71,20 @@ def _train_locked(config: RLTrainConfig, out: Path) -> Path:
 
     # 1. The training envs: env i resets first with seed + i, then draws routes on.
     venv = make_training_envs(config, env_config)
+    try:
+        model = _learn(config, env_config, venv, start, out)
+    finally:
+        venv.close()
+    # 5. The final model.
+    path = save_model(model, env_config, config.algo, out / MODEL_FILE)
+    log.info("trained %d steps: %s", model.num_timesteps, path)
+    return path
+
+
+def _learn(
+    config: RLTrainConfig, env_config: RLEnvConfig, venv: Any, start: Path | None, out: Path
+) -> Any:
+    """Steps 2-4 of a run: build or load the model, attach logs and callbacks, learn."""
     # 2. The model: new, or the newest checkpoint with its step count.
     algo = algorithm_class(config.algo)
     if start is None:
@@ -100,11 +121,8 @@ def _train_locked(config: RLTrainConfig, out: Path) -> Path:
             reset_num_timesteps=start is None,
             progress_bar=config.progress,
         )
-    venv.close()
-    # 5. The final model.
-    path = save_model(model, env_config, config.algo, out / MODEL_FILE)
-    log.info("trained %d steps: %s", model.num_timesteps, path)
-    return path
+    model.logger.close()  # flush the TensorBoard and metrics files
+    return model
 
 
 def make_training_envs(config: RLTrainConfig, env_config: RLEnvConfig) -> Any:

@@ -47,3 +47,10 @@ def test_help_has_examples(command, capsys):
         main(command)
     assert exc.value.code == 0
     assert "examples:" in capsys.readouterr().out
+
+
+def test_evaluate_sb3_without_a_checkpoint_is_refused_before_any_work(tmp_path, capsys):
+    out = tmp_path / "ev"
+    assert main(["evaluate", "--routes", "smoke", "--agent", "sb3", "--out", str(out)]) == 2
+    assert "needs --checkpoint" in capsys.readouterr().err
+    assert not out.exists()

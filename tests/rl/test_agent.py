@@ -66,5 +66,5 @@ def test_bad_checkpoints_are_one_line_errors(tmp_path):
     (tmp_path / "model.zip").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a stable-baselines3 model"):
         SB3Agent(tmp_path)
-    with pytest.raises(ValueError, match="needs a checkpoint"):
-        SB3Agent()
+    with pytest.raises(TypeError):
+        SB3Agent()  # the checkpoint is required
