@@ -20,6 +20,7 @@ from gymnasium import spaces
 
 from pcsg_bench.envs.road.routes import RouteOption
 from pcsg_bench.envs.sensors import get_sensor_preset
+from pcsg_bench.envs.urban_env import MAX_SPEED_OBS
 from pcsg_bench.rl.env_config import RLEnvConfig
 
 __all__ = ["IMAGE_KEYS", "VECTOR_SIZE", "ObservationAdapter"]
@@ -51,7 +52,8 @@ class ObservationAdapter:
         space = {
             key: spaces.Box(0, 255, shape=shape, dtype=np.uint8) for key, shape in shapes.items()
         }
-        bound = max(config.target_clip, 40.0 / config.speed_scale, 1.0)
+        # Every vector entry lies within ±bound: the clipped target, the scaled speed, the rest in [-1, 1].
+        bound = max(config.target_clip, MAX_SPEED_OBS / config.speed_scale, 1.0)
         space["vector"] = spaces.Box(-bound, bound, shape=(VECTOR_SIZE * k,), dtype=np.float32)
         self.observation_space = spaces.Dict(space)
         self._frames: deque[dict[str, np.ndarray]] = deque(maxlen=k)
