@@ -260,8 +260,7 @@ def _agent_and_env(config: EvalConfig):
 
 def _run_one(run: Run) -> dict:
     """Drive one route × seed; returns the record's JSON (and the video path)."""
-    from pcsg_bench.core.events import Event, RouteStatus
-    from pcsg_bench.leaderboard.records import make_route_record
+    from pcsg_bench.leaderboard.records import record_from_episode
     from pcsg_bench.rollout import run_episode
 
     config: EvalConfig = _STATE["config"]
@@ -269,38 +268,19 @@ def _run_one(run: Run) -> dict:
     writer = None
     video_path = None
     if config.video:
-        from pcsg_bench.core.file_names import safe_file_name
+        from pcsg_bench.core.file_names import safe_id_file_name
         from pcsg_bench.envs.video import VideoWriter
 
         # Route ids may come from a user's suite file: a safe name (built-in ids are unchanged).
-        safe = safe_file_name(run.route_id.replace("/", "_"))
+        safe = safe_id_file_name(run.route_id)
         video_path = Path(config.out) / "videos" / f"{safe}_seed{run.seed_index}.mp4"
         writer = VideoWriter(video_path, fps=10)
     on_step = (lambda e, _o, _i: writer.add(e.render())) if writer is not None else None
     result = run_episode(env, agent, seed=run.reset_seed, route=run.route_id, on_step=on_step)
     if writer is not None and writer.frames:
         writer.close()
-    s = result.summary
-    record = make_route_record(
-        index=run.index,
-        route_id=run.route_id,
-        seed=run.seed_index,
-        suite=config.routes,
-        agent=config.agent,
-        route_length_m=s["route_length"],
-        route_completion_pct=s["route_completion"],
-        route_completion_m=s["route_completion_m"],
-        completed=s["status"] == RouteStatus.COMPLETED and result.error is None,
-        outside_route_lanes_pct=s["outside_route_lanes_pct"]
-        if s["outside_route_lanes_m"] > 0
-        else 0.0,
-        outside_route_lanes_m=s["outside_route_lanes_m"]
-        if s["outside_route_lanes_pct"] > 0
-        else 0.0,
-        events=[Event.from_json(e) for e in result.events],
-        duration_game=result.duration_game,
-        duration_system=result.duration_system,
-        error=result.error,
+    record = record_from_episode(
+        result, index=run.index, seed=run.seed_index, suite=config.routes, agent=config.agent
     )
     return {
         "record": record.to_json(),

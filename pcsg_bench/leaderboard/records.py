@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pcsg_bench.core.events import (
     INFRACTION_KEYS,
@@ -34,11 +34,15 @@ from pcsg_bench.core.events import (
     STATUS_FAILED,
     STATUS_TIMED_OUT,
     Event,
+    RouteStatus,
     outside_lanes_message,
     parse_outside_lanes_message,
 )
 from pcsg_bench.core.json_checks import check_finite, check_int, check_mapping, check_str
 from pcsg_bench.leaderboard.metrics import RouteOutcome, infraction_penalty, route_scores
+
+if TYPE_CHECKING:
+    from pcsg_bench.rollout import EpisodeResult
 
 SCORE_REL_TOL = 1e-6
 """Relative tolerance of the recomputed penalty and DS (files hold full-precision floats)."""
@@ -494,4 +498,40 @@ def make_route_record(
         outside_route_lanes_pct=offroad_pct,
         events=tuple(events),
         error=error,
+    )
+
+
+def record_from_episode(
+    result: EpisodeResult, *, index: int, seed: int, suite: str, agent: str
+) -> RouteRecord:
+    """The scored :class:`RouteRecord` of one driven episode (:func:`pcsg_bench.rollout.run_episode`).
+
+    An agent error fails the route; the off-road share and distance count only when both are
+    positive (the env reports them from one measurement, so this only drops rounding dust).
+
+    Args:
+        result: The episode, as ``run_episode`` returns it.
+        index: Position of this run in the evaluation.
+        seed: Evaluation seed index.
+        suite: Route suite name.
+        agent: Agent name.
+    """
+    s = result.summary
+    offroad = s["outside_route_lanes_m"] > 0 and s["outside_route_lanes_pct"] > 0
+    return make_route_record(
+        index=index,
+        route_id=result.route_id,
+        seed=seed,
+        suite=suite,
+        agent=agent,
+        route_length_m=s["route_length"],
+        route_completion_pct=s["route_completion"],
+        route_completion_m=s["route_completion_m"],
+        completed=s["status"] == RouteStatus.COMPLETED and result.error is None,
+        outside_route_lanes_pct=s["outside_route_lanes_pct"] if offroad else 0.0,
+        outside_route_lanes_m=s["outside_route_lanes_m"] if offroad else 0.0,
+        events=[Event.from_json(e) for e in result.events],
+        duration_game=result.duration_game,
+        duration_system=result.duration_system,
+        error=result.error,
     )

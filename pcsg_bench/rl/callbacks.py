@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+from abc import abstractmethod
 from pathlib import Path
 from typing import Any
 
@@ -58,12 +59,12 @@ def latest_checkpoint(run: Path) -> tuple[int, Path] | None:
     return max(found) if found else None
 
 
-class AtomicCheckpointCallback(BaseCallback):
-    """Save ``checkpoints/step_N.zip`` every ``every`` steps (and SAC's replay buffer)."""
+class _EveryNSteps(BaseCallback):
+    """Calls :meth:`fire` each time the step count passes a multiple of ``every`` (resumes too)."""
 
-    def __init__(self, run: Path, every: int, env_config: RLEnvConfig, algo: str) -> None:
+    def __init__(self, every: int) -> None:
         super().__init__()
-        self.run, self.every, self.env_config, self.algo = run, every, env_config, algo
+        self.every = every
         self._next = 0
 
     def _on_training_start(self) -> None:
@@ -71,9 +72,24 @@ class AtomicCheckpointCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
-            self.save()
+            self.fire()
             self._next += self.every
         return True
+
+    @abstractmethod
+    def fire(self) -> None:
+        """The periodic work."""
+
+
+class AtomicCheckpointCallback(_EveryNSteps):
+    """Save ``checkpoints/step_N.zip`` every ``every`` steps (and SAC's replay buffer)."""
+
+    def __init__(self, run: Path, every: int, env_config: RLEnvConfig, algo: str) -> None:
+        super().__init__(every)
+        self.run, self.env_config, self.algo = run, env_config, algo
+
+    def fire(self) -> None:
+        self.save()
 
     def save(self) -> Path:
         """Write the checkpoint of the current step now."""
@@ -98,7 +114,7 @@ class EpisodeStatsCallback(BaseCallback):
             self.logger.record("rollout/ep_route_completion_mean", float(np.mean(done)))
 
 
-class DrivingEvalCallback(BaseCallback):
+class DrivingEvalCallback(_EveryNSteps):
     """Drive ``episodes`` routes of ``suite`` every ``every`` steps; keep the best model by DS.
 
     Route ``i`` of the suite (cyclically) is driven with reset seed ``seed + i``, the same
@@ -116,27 +132,14 @@ class DrivingEvalCallback(BaseCallback):
         env_config: RLEnvConfig,
         algo: str,
     ) -> None:
-        super().__init__()
-        self.run, self.suite, self.every, self.episodes, self.seed = (
-            run,
-            suite,
-            every,
-            episodes,
-            seed,
-        )
+        super().__init__(every)
+        self.run, self.suite, self.episodes, self.seed = run, suite, episodes, seed
         self.env_config, self.algo = env_config, algo
         self.best = _best_score(run / EVALUATIONS_FILE)
         self._env = None
-        self._next = 0
 
-    def _on_training_start(self) -> None:
-        self._next = (self.num_timesteps // self.every + 1) * self.every
-
-    def _on_step(self) -> bool:
-        if self.num_timesteps >= self._next:
-            self.evaluate()
-            self._next += self.every
-        return True
+    def fire(self) -> None:
+        self.evaluate()
 
     def _on_training_end(self) -> None:
         if self._env is not None:
@@ -155,7 +158,10 @@ class DrivingEvalCallback(BaseCallback):
         routes = self._env.unwrapped.suite.routes
         scores = [
             episode_scores(
-                run_episode(self._env, agent, self.seed + i, route=routes[i % len(routes)].route_id)
+                run_episode(
+                    self._env, agent, self.seed + i, route=routes[i % len(routes)].route_id
+                ),
+                self.suite,
             )
             for i in range(self.episodes)
         ]

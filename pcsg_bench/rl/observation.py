@@ -95,5 +95,5 @@ class ObservationAdapter:
 
     def _stacked(self) -> dict[str, np.ndarray]:
         if self.config.frame_stack == 1:
-            return {key: value.copy() for key, value in self._frames[0].items()}
+            return dict(self._frames[0])  # fresh arrays each step: nothing to copy
         return {key: np.concatenate([f[key] for f in self._frames]) for key in self._frames[0]}

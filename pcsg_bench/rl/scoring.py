@@ -2,25 +2,20 @@
 
 from __future__ import annotations
 
-from pcsg_bench.core.events import RouteStatus
-from pcsg_bench.leaderboard.metrics import route_scores
+from pcsg_bench.leaderboard.records import record_from_episode
 from pcsg_bench.rollout import EpisodeResult
 
 __all__ = ["episode_scores"]
 
 
-def episode_scores(result: EpisodeResult) -> dict[str, float]:
+def episode_scores(result: EpisodeResult, suite: str) -> dict[str, float]:
     """``driving_score``, ``route_completion`` [%] and ``infraction_penalty`` of one episode.
 
-    The same rules as the evaluator's route records (:func:`~pcsg_bench.leaderboard.metrics.route_scores`):
-    an agent error fails the route; the off-road share counts only when off-road metres exist.
+    Scored as the evaluator scores a route (:func:`~pcsg_bench.leaderboard.records.record_from_episode`).
     """
-    s = result.summary
-    offroad = s["outside_route_lanes_pct"] if s["outside_route_lanes_m"] > 0 else 0.0
-    completed = s["status"] == RouteStatus.COMPLETED and result.error is None
-    scores = route_scores(s["route_completion"], s["infractions"], offroad, completed)
+    scores = record_from_episode(result, index=0, seed=0, suite=suite, agent="sb3").scores
     return {
-        "driving_score": scores["score_composed"],
-        "route_completion": scores["score_route"],
-        "infraction_penalty": scores["score_penalty"],
+        "driving_score": scores.score_composed,
+        "route_completion": scores.score_route,
+        "infraction_penalty": scores.score_penalty,
     }
