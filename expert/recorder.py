@@ -16,10 +16,12 @@ stay the clean expert's, and an imperfect expert that occasionally runs a light 
 (``rule_violation_rate``).
 
 Episodes are planned deterministically from the seed (episode k: the suite's k-th route of the
-chosen towns, cycling, with seed ``seed * 1_000_003 + k``); workers record disjoint episodes and
-write them atomically through :class:`pcsg_bench.dataset.DatasetWriter`, so a collection killed
-at any point resumes (``resume=True``) without losing or duplicating an episode and ends equal
-to an uninterrupted one.
+chosen towns, cycling, with seed ``seed * 1_000_003 + k``). Workers (local processes, or Ray
+tasks with ``backend="ray"``, :mod:`pcsg_bench.core.parallel`) record and encode disjoint
+episodes; the collection's process stores each atomically through
+:class:`pcsg_bench.dataset.DatasetWriter` as it arrives, so a collection killed at any point
+resumes (``resume=True``) without losing or duplicating an episode and ends equal to an
+uninterrupted one, whatever the backend and the number of workers.
 
 A resume may extend a collection (more ``episodes`` or ``frames``) but never shrink it: when the
 dataset already holds episodes that a smaller ``episodes``/``frames`` would leave out, it is
@@ -31,7 +33,6 @@ runs, a collection holds the exclusive lock of its folder
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import re
 import sys
@@ -39,8 +40,14 @@ from collections.abc import Iterator
 from dataclasses import asdict, dataclass
 from itertools import count, islice
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
+
+if TYPE_CHECKING:
+    from pcsg_bench.dataset import DatasetWriter, EncodedEpisode
 
 __all__ = [
     "CollectConfig",
@@ -72,7 +79,11 @@ class CollectConfig:
         frames: Stop once this many frames are recorded (the dataset keeps the first episodes,
             in plan order, that reach it).
         sensors: Sensor preset name (a key of ``pcsg_bench.envs.sensors.SENSOR_PRESETS``).
-        workers: Parallel worker processes.
+        workers: Episodes recorded at once [-]: local worker processes, or Ray tasks in flight.
+        backend: Where the episodes are driven: ``local`` (processes on this machine) or
+            ``ray`` (one Ray task per episode; ``pip install "pcsg-bench[ray]"``).
+        ray_address: Ray cluster to connect to (``auto``, ``HOST:PORT``); unset: ``RAY_ADDRESS``
+            if set, else a local Ray instance for the collection (ray backend only).
         seed: Collection seed (episode seeds derive from it).
         noise: DART noise: standard deviation of the Gaussian added to the executed steer and
             throttle [action units]; 0 disables it.
@@ -92,6 +103,8 @@ class CollectConfig:
     frames: int | None = None
     sensors: str = "small"
     workers: int = 1
+    backend: str = "local"
+    ray_address: str | None = None
     seed: int = 0
     noise: float = 0.0
     rule_violation_rate: float = 0.0
@@ -111,8 +124,7 @@ class CollectConfig:
             raise ValueError(f"episodes must be positive, got {self.episodes}")
         if self.frames is not None and self.frames <= 0:
             raise ValueError(f"frames must be positive, got {self.frames}")
-        if self.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        self.parallel()  # checks workers, backend and ray_address
         if not 0.0 <= self.noise <= 1.0:
             raise ValueError(f"noise must be in [0, 1] (action units), got {self.noise}")
         if not 0.0 <= self.rule_violation_rate <= 1.0:
@@ -128,10 +140,20 @@ class CollectConfig:
                     f"suite {self.suite!r} has no routes in {unknown}; its towns: {suite.towns}"
                 )
 
+    def parallel(self) -> ParallelConfig:
+        """Where and how many episodes are recorded at once."""
+        return ParallelConfig(
+            backend=self.backend,
+            workers=self.workers,
+            ray_address=self.ray_address,
+            task_name="pcsg-bench collect",
+        )
+
     def data_config(self) -> dict:
-        """The settings that determine the data (stored in the dataset; workers/resume excluded)."""
+        """The settings that determine the data (stored in the dataset; where and how many
+        episodes run at once, resume and the size excluded)."""
         d = asdict(self)
-        for key in ("out", "workers", "resume", "episodes", "frames"):
+        for key in ("out", "workers", "backend", "ray_address", "resume", "episodes", "frames"):
             d.pop(key)
         d["towns"] = list(self.towns) if self.towns is not None else None
         return d
@@ -304,17 +326,32 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
     return frames, meta
 
 
-def _worker(args: tuple[CollectConfig, EpisodePlan]) -> tuple[int, str, int]:
-    config, plan = args
-    from pcsg_bench.dataset import DatasetWriter
+@dataclass(frozen=True)
+class RecordedEpisode:
+    """A recorded episode as a worker returns it, ready for :meth:`DatasetWriter.store`.
 
+    Attributes:
+        index: Its position in the plan.
+        encoded: Its validated, encoded file.
+    """
+
+    index: int
+    encoded: EncodedEpisode
+
+
+def _record_task(args: tuple[CollectConfig, EpisodePlan]) -> RecordedEpisode:
+    """Record and encode one episode (in a worker); the collection's process stores it.
+
+    Nothing is written here, so a worker that dies mid-episode leaves nothing behind, and Ray
+    workers need no access to the dataset folder.
+    """
+    from pcsg_bench.dataset import dataset_features, encode_episode
+
+    config, plan = args
     frames, meta = record_episode(config, plan)
-    writer = DatasetWriter.open(config.out)
-    try:
-        writer.write_episode(plan.episode_id, frames, meta, overwrite=True)
-    finally:
-        writer.close()
-    return plan.index, plan.episode_id, len(frames["pose"])
+    features = dataset_features(config.sensors, extra_labels=config.extra_labels, rewards=True)
+    encoded = encode_episode(plan.episode_id, frames, meta, features, config.drop_infractions)
+    return RecordedEpisode(plan.index, encoded)
 
 
 def _init_worker() -> None:
@@ -362,19 +399,16 @@ def _collect_locked(config: CollectConfig, out: Path, progress: bool) -> dict:
     done = writer.completed_episodes()
     frames_done = _frames_done(out, done)
     _check_not_shrinking(config, out, frames_done)
-    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-    pool = ctx.Pool(config.workers, initializer=_init_worker) if config.workers > 1 else None
+    recorder = _Recorder(config, writer, TaskRunner(config.parallel(), _init_worker))
     bar = tqdm(desc="episodes", unit="ep", disable=not progress, file=sys.stderr)
     try:
-        if config.episodes is not None:
-            _collect_episodes(config, pool, done, frames_done, bar)
-        else:
-            _collect_frames(config, pool, done, frames_done, bar)
+        with recorder.runner:
+            if config.episodes is not None:
+                _collect_episodes(config, recorder, done, frames_done, bar)
+            else:
+                _collect_frames(config, recorder, done, frames_done, bar)
     finally:
         bar.close()
-        if pool is not None:
-            pool.terminate()
-            pool.join()
     info = writer.finalize()
     writer.close()
     return info
@@ -431,14 +465,24 @@ def _check_not_shrinking(config: CollectConfig, out: Path, frames_done: dict[str
         )
 
 
-def _record(config: CollectConfig, pool, todo: list[EpisodePlan]):
-    """Record ``todo`` in the worker pool (or here): ``(index, episode id, frames)`` as they end."""
-    jobs = [(config, p) for p in todo]
-    return pool.imap_unordered(_worker, jobs) if pool else map(_worker, jobs)
+@dataclass(frozen=True)
+class _Recorder:
+    """Records planned episodes on the runner's workers and stores each as it arrives."""
+
+    config: CollectConfig
+    writer: DatasetWriter
+    runner: TaskRunner
+
+    def record(self, todo: list[EpisodePlan]) -> Iterator[tuple[int, str, int]]:
+        """Record ``todo``: ``(plan index, episode id, frames)`` of each, as they are stored."""
+        jobs = [(self.config, p) for p in todo]
+        for done in self.runner.map_unordered(_record_task, jobs):
+            self.writer.store(done.encoded, overwrite=True)
+            yield done.index, done.encoded.episode_id, done.encoded.n_frames
 
 
 def _collect_episodes(
-    config: CollectConfig, pool, done: set[str], frames_done: dict[str, int], bar
+    config: CollectConfig, recorder: _Recorder, done: set[str], frames_done: dict[str, int], bar
 ) -> None:
     """Record the plan's first ``episodes`` episodes (those not ``done`` yet), chunk by chunk.
 
@@ -452,14 +496,14 @@ def _collect_episodes(
     while batch := list(islice(plans, chunk)):
         todo = [p for p in batch if p.episode_id not in done]
         bar.update(len(batch) - len(todo))
-        for _index, eid, n in _record(config, pool, todo):
+        for _index, eid, n in recorder.record(todo):
             frames_done[eid] = n
             bar.update(1)
             bar.set_postfix(frames=sum(frames_done.values()))
 
 
 def _collect_frames(
-    config: CollectConfig, pool, done: set[str], frames_done: dict[str, int], bar
+    config: CollectConfig, recorder: _Recorder, done: set[str], frames_done: dict[str, int], bar
 ) -> None:
     """Record episodes in plan order until the plan's first episodes hold ``frames`` frames."""
     target = config.frames
@@ -474,7 +518,7 @@ def _collect_frames(
             if p.episode_id in done:
                 by_index[p.index] = frames_done[p.episode_id]
         todo = [p for p in plans if p.episode_id not in done]
-        for index, eid, n in _record(config, pool, todo):
+        for index, eid, n in recorder.record(todo):
             frames_done[eid] = n
             by_index[index] = n
             bar.update(1)

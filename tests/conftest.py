@@ -13,6 +13,7 @@ from pcsg_bench.envs.actors.traffic_config import TrafficConfig
 from pcsg_bench.envs.road.town import TownSpec
 from pcsg_bench.envs.road.towns import get_town
 from pcsg_bench.envs.world import World, WorldConfig
+from tests.ray_cluster import ray_address  # noqa: F401  (the session's Ray cluster fixture)
 
 CONTROL_ONLY = {
     "signal": (1, 0, 0, 0, 0),

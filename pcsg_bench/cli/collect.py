@@ -6,6 +6,7 @@ import argparse
 import logging
 import time
 
+from pcsg_bench.cli.backend_flags import BACKEND_FLAGS, check_backend
 from pcsg_bench.cli.common import add_command, positive_int, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
 from pcsg_bench.cli.logs import is_quiet
@@ -23,6 +24,7 @@ COLLECT_FLAGS = {
     "frames": Flag(type=positive_int),
     "sensors": Flag(choices=sorted(SENSOR_PRESETS)),
     "workers": Flag(type=positive_int),
+    **BACKEND_FLAGS,
     "seed": Flag(type=seed_int),
 }
 #: Fields set from Python only (the env's traffic densities).
@@ -40,6 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench collect --suite training --frames 2000 --out data/small --workers 2",
             "pcsg-bench collect --suite training --towns town01-like town02-like --episodes 10 --out data/t12",
             "pcsg-bench collect --suite training --episodes 20 --out data/small --resume",
+            "pcsg-bench collect --suite training --frames 200000 --out /shared/data/big --backend ray --ray-address auto --workers 64",
             "pcsg-bench collect --suite training --episodes 20 --out data/extra --extra-labels",
         ],
         _cmd_collect,
@@ -58,6 +61,7 @@ def _cmd_collect(args: argparse.Namespace) -> None:
 
     config = config_from_args(CollectConfig, args)
     check_output(config.out, folder=True)
+    check_backend(config.backend)
     t0 = time.perf_counter()
     info = collect(config, progress=not is_quiet(args))
     wall = time.perf_counter() - t0

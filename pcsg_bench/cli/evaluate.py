@@ -7,6 +7,7 @@ import logging
 import time
 
 from pcsg_bench.cli.agent_checks import check_agent
+from pcsg_bench.cli.backend_flags import BACKEND_FLAGS, check_backend
 from pcsg_bench.cli.common import add_command, positive_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
 from pcsg_bench.cli.logs import is_quiet
@@ -21,6 +22,7 @@ log = logging.getLogger(__name__)
 EVAL_FLAGS = {
     "seeds": Flag(type=positive_int),
     "workers": Flag(type=positive_int),
+    **BACKEND_FLAGS,
     "route_ids": Flag(name="--route", action="append", help="only this route id (repeatable)"),
 }
 
@@ -37,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/last --seeds 3 --out runs/pcsg-last --label pcsg-last",
             "pcsg-bench evaluate --routes smoke --agent my_agent:MyAgent --out runs/mine --video  # my_agent.py in this folder",
             "pcsg-bench evaluate --routes town05-long-like --agent expert --out runs/expert --resume",
+            "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 3 --out runs/expert --backend ray --workers 8  # a local Ray instance",
+            "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/best --seeds 3 --out runs/pcsg --backend ray --ray-address auto --workers 64  # a running cluster",
             "pcsg-bench evaluate --routes heldout.json --agent expert --out runs/expert-heldout",
         ],
         _cmd_evaluate,
@@ -74,6 +78,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
     config = config_from_args(EvalConfig, args)
     check_output(config.out, folder=True)
     check_agent(config.agent, config.checkpoint)
+    check_backend(config.backend)
     t0 = time.perf_counter()
     path = evaluate(config, progress=not is_quiet(args))
     wall = time.perf_counter() - t0

@@ -59,7 +59,7 @@ from pcsg_bench.dataset.storage import (
     read_episode_record,
 )
 from pcsg_bench.dataset.verify import Problem, VerifyReport, verify_dataset
-from pcsg_bench.dataset.writer import DatasetWriter
+from pcsg_bench.dataset.writer import DatasetWriter, EncodedEpisode, encode_episode
 
 if TYPE_CHECKING:
     from pcsg_bench.dataset.torch_dataset import DrivingDataset, FrameInfo
@@ -75,12 +75,14 @@ __all__ = [
     "DatasetError",
     "DatasetWriter",
     "DrivingDataset",
+    "EncodedEpisode",
     "FeatureSpec",
     "FrameInfo",
     "Problem",
     "VerifyReport",
     "dataset_features",
     "dataset_info",
+    "encode_episode",
     "load_dataset_info",
     "load_dataset_stats",
     "read_episode",

@@ -1,27 +1,33 @@
-"""Writing a dataset: :class:`DatasetWriter`, used by the recorder's main process and its workers.
+"""Writing a dataset: :class:`DatasetWriter` (the process that owns the folder) and
+:func:`encode_episode` (any process).
 
 Protocol for a parallel collection::
 
     writer = DatasetWriter(out, env_id=..., sensor_preset="small", expert_version=..., config=cfg)
     todo = [e for e in planned_episode_ids if e not in writer.completed_episodes()]
-    # each worker process, for the episodes it was given (an episode belongs to one worker):
-    w = DatasetWriter.open(out)            # or the same constructor call; checks the parameters
-    w.write_episode(episode_id, frames, meta)
-    # main process, after every worker has finished:
+    # each worker (a local process or a Ray task on another node), for an episode of todo:
+    encoded = encode_episode(episode_id, frames, meta, features, drop_infractions)
+    # main process, as each worker's episode arrives:
+    writer.store(encoded)                  # or writer.write_episode(...) in one process
+    # main process, after every episode has arrived:
     writer.finalize()                      # info.json + stats.json
 
-An episode is written in one atomic rename (see :mod:`pcsg_bench.dataset.storage`), so it is
-complete or absent whatever instant the process dies at; ``completed_episodes`` after a crash
-returns exactly the episodes that need no re-recording. Writers in different processes never
-touch each other's files: they write different episodes, and their temporary files carry a
-per-process token.
+Workers never write into the dataset folder: an episode whose worker dies leaves nothing, and
+the folder need not be shared with the workers' machines. An episode is written in one atomic
+rename (see :mod:`pcsg_bench.dataset.storage`), so it is complete or absent whatever instant the
+process dies at; ``completed_episodes`` after a crash returns exactly the episodes that need no
+re-recording. Writers in different processes (``DatasetWriter.open`` of the same folder) never
+touch each other's files as long as they write different episodes: their temporary files carry
+a per-process token.
 """
 
 from __future__ import annotations
 
+import io
 import os
 import warnings
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -106,6 +112,57 @@ def _differences(expected: dict, found: dict) -> list[str]:
         else:
             out.append(f"{key} (dataset has {b!r}, requested {a!r})")
     return out
+
+
+@dataclass(frozen=True)
+class EncodedEpisode:
+    """One validated episode, encoded as the bytes of its file (:func:`encode_episode`).
+
+    Attributes:
+        episode_id: The episode's id (its file name).
+        n_frames: Frames it holds.
+        dropped: True: the bytes are a ``.dropped.json`` record (dropped for its infractions),
+            not an ``.npz``.
+        data: The file's bytes (deterministic: the same episode gives the same bytes).
+    """
+
+    episode_id: str
+    n_frames: int
+    dropped: bool
+    data: bytes
+
+
+def encode_episode(
+    episode_id: str,
+    frames: Mapping[str, np.ndarray],
+    meta: Mapping,
+    features: Mapping[str, FeatureSpec],
+    drop_infractions: bool,
+) -> EncodedEpisode:
+    """Validate an episode and encode its file, without touching any folder.
+
+    A collection's workers encode (the costly compression) and send the bytes to the process
+    that holds the dataset, which stores them (:meth:`DatasetWriter.store`); the arguments are
+    those of :meth:`DatasetWriter.write_episode` plus the dataset's features and drop rule.
+
+    Raises:
+        ValueError: If the id, frames (naming the feature) or meta are invalid.
+    """
+    check_episode_id(episode_id)
+    n_frames = validate_frames(frames, features)
+    meta_doc = _check_meta(meta, n_frames, episode_id)
+    if drop_infractions and any(v > 0 for v in meta_doc["infractions"].values()):
+        record = {"episode_id": episode_id, "meta": meta_doc, "reason": "infractions"}
+        return EncodedEpisode(episode_id, n_frames, True, json_bytes(record))
+    doc = {
+        "format_version": FORMAT_VERSION,
+        "episode_id": episode_id,
+        "meta": meta_doc,
+        "stats": episode_stats(frames, features),
+    }
+    buf = io.BytesIO()
+    write_episode_npz(buf, {name: frames[name] for name in features}, doc)
+    return EncodedEpisode(episode_id, n_frames, False, buf.getvalue())
 
 
 class DatasetWriter:
@@ -280,7 +337,7 @@ class DatasetWriter:
         *,
         overwrite: bool = False,
     ) -> Path:
-        """Validate and store one episode atomically.
+        """Validate and store one episode atomically (:func:`encode_episode`, then :meth:`store`).
 
         Args:
             episode_id: Unique id, used as the file name (letters, digits, ``_``, ``-``), e.g.
@@ -301,32 +358,31 @@ class DatasetWriter:
             ValueError: If the id, frames (naming the feature) or meta are invalid.
             FileExistsError: If the episode was already recorded and ``overwrite`` is False.
         """
-        check_episode_id(episode_id)
+        self._check_lock()
+        encoded = encode_episode(episode_id, frames, meta, self.features, self.drop_infractions)
+        return self.store(encoded, overwrite=overwrite)
+
+    def store(self, encoded: EncodedEpisode, *, overwrite: bool = False) -> Path:
+        """Store an episode encoded by :func:`encode_episode` (in any process) atomically.
+
+        The encoding must come from this dataset's features and ``drop_infractions`` (a
+        collection's workers encode with the collection's config, which made this writer).
+
+        Returns:
+            The written file (as :meth:`write_episode`).
+
+        Raises:
+            FileExistsError: If the episode was already recorded and ``overwrite`` is False.
+        """
         lock = self._check_lock()
-        n_frames = validate_frames(frames, self.features)
-        meta_doc = _check_meta(meta, n_frames, episode_id)
+        episode_id = encoded.episode_id
         npz, dropped = episode_path(self.root, episode_id), dropped_path(self.root, episode_id)
         if not overwrite and self._complete(episode_id):
             raise FileExistsError(
                 f"episode {episode_id} is already recorded in {self.root} (overwrite=True replaces)"
             )
-        flagged = any(v > 0 for v in meta_doc["infractions"].values())
-        if self.drop_infractions and flagged:
-            record = {"episode_id": episode_id, "meta": meta_doc, "reason": "infractions"}
-            atomic_write(dropped, lambda fh: fh.write(json_bytes(record)), token=lock.token)
-            stale = npz
-            out = dropped
-        else:
-            doc = {
-                "format_version": FORMAT_VERSION,
-                "episode_id": episode_id,
-                "meta": meta_doc,
-                "stats": episode_stats(frames, self.features),
-            }
-            arrays = {name: frames[name] for name in self.features}
-            atomic_write(npz, lambda fh: write_episode_npz(fh, arrays, doc), token=lock.token)
-            stale = dropped
-            out = npz
+        out, stale = (dropped, npz) if encoded.dropped else (npz, dropped)
+        atomic_write(out, lambda fh: fh.write(encoded.data), token=lock.token)
         if overwrite:  # an episode is either recorded or dropped, never both
             try:
                 stale.unlink()

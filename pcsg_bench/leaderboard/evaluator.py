@@ -34,15 +34,15 @@ once with :class:`~pcsg_bench.core.locks.OutputLockedError`.
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import sys
-from collections.abc import Iterator
-from contextlib import contextmanager
+import tempfile
+import uuid
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
 from pcsg_bench.leaderboard.records import RouteRecord
 
 __all__ = ["MAX_EVAL_SEEDS", "EvalConfig", "eval_plan", "evaluate", "plan_runs", "run_label"]
@@ -66,7 +66,11 @@ class EvalConfig:
         out: Output directory (``results.json``, ``videos/``).
         seeds: Number of evaluation seeds (0 … seeds-1), at most :data:`MAX_EVAL_SEEDS` (1000).
         checkpoint: Checkpoint directory for learned agents.
-        workers: Parallel worker processes.
+        workers: Route runs driven at once [-]: local worker processes, or Ray tasks in flight.
+        backend: Where the route runs are driven: ``local`` (processes on this machine) or
+            ``ray`` (one Ray task per route run; ``pip install "pcsg-bench[ray]"``).
+        ray_address: Ray cluster to connect to (``auto``, ``HOST:PORT``); unset: ``RAY_ADDRESS``
+            if set, else a local Ray instance for the evaluation (ray backend only).
         resume: Skip the route × seed runs already in ``out/results.json`` (the plan may only
             be extended: more seeds or routes).
         video: Write an mp4 per route × seed.
@@ -82,6 +86,8 @@ class EvalConfig:
     seeds: int = 1
     checkpoint: str | None = None
     workers: int = 1
+    backend: str = "local"
+    ray_address: str | None = None
     resume: bool = False
     video: bool = False
     route_ids: tuple[str, ...] | None = None
@@ -106,10 +112,18 @@ class EvalConfig:
                 f"seeds must be at most {MAX_EVAL_SEEDS} (one evaluation holds its plan and "
                 f"records in memory), got {self.seeds}; split it into several evaluations"
             )
-        if self.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        self.parallel()  # checks workers, backend and ray_address
         if self.checkpoint is not None and not Path(self.checkpoint).exists():
             raise FileNotFoundError(f"checkpoint {self.checkpoint} does not exist")
+
+    def parallel(self) -> ParallelConfig:
+        """Where and how many route runs are driven at once."""
+        return ParallelConfig(
+            backend=self.backend,
+            workers=self.workers,
+            ray_address=self.ray_address,
+            task_name="pcsg-bench evaluate",
+        )
 
     def agent_arguments(self) -> dict:
         """Constructor arguments of the agent."""
@@ -225,10 +239,19 @@ def _plan_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
 
 
 # ------------------------------------------------------------------------------ workers
+#: What a worker process keeps between the route runs of one evaluation: the config, the token
+#: of the evaluation it belongs to, and (once built) the agent and its env.
 _STATE: dict[str, Any] = {}
 
 
-def _worker_init(config: EvalConfig) -> None:
+def _worker_init(config: EvalConfig, token: str) -> None:
+    """Prepare a worker for the evaluation ``token`` (kept when called again for it).
+
+    Ray calls this before every task in a reused worker process: the agent and env built for
+    an earlier run of the same evaluation are kept, those of another evaluation are dropped.
+    """
+    if _STATE.get("token") == token:
+        return
     os.environ["OMP_NUM_THREADS"] = "1"
     try:
         import torch
@@ -237,7 +260,7 @@ def _worker_init(config: EvalConfig) -> None:
     except ImportError:  # pragma: no cover - torch is a dependency
         pass
     _STATE.clear()
-    _STATE["config"] = config
+    _STATE["config"], _STATE["token"] = config, token
 
 
 def _agent_and_env(config: EvalConfig):
@@ -259,34 +282,44 @@ def _agent_and_env(config: EvalConfig):
 
 
 def _run_one(run: Run) -> dict:
-    """Drive one route × seed; returns the record's JSON (and the video path)."""
+    """Drive one route × seed; returns the record's JSON (and the video's bytes).
+
+    It writes nothing into the output folder (the evaluation's process does), so a worker that
+    dies mid-run leaves nothing behind, and Ray workers need no access to that folder.
+    """
     from pcsg_bench.leaderboard.records import record_from_episode
     from pcsg_bench.rollout import run_episode
 
     config: EvalConfig = _STATE["config"]
     agent, env = _agent_and_env(config)
-    writer = None
-    video_path = None
-    if config.video:
-        from pcsg_bench.core.file_names import safe_id_file_name
-        from pcsg_bench.envs.video import VideoWriter
+    with tempfile.TemporaryDirectory(prefix="pcsg-bench-video-") as tmp:
+        writer = None
+        if config.video:
+            from pcsg_bench.envs.video import VideoWriter
 
-        # Route ids may come from a user's suite file: a safe name (built-in ids are unchanged).
-        safe = safe_id_file_name(run.route_id)
-        video_path = Path(config.out) / "videos" / f"{safe}_seed{run.seed_index}.mp4"
-        writer = VideoWriter(video_path, fps=10)
-    on_step = (lambda e, _o, _i: writer.add(e.render())) if writer is not None else None
-    result = run_episode(env, agent, seed=run.reset_seed, route=run.route_id, on_step=on_step)
-    if writer is not None and writer.frames:
-        writer.close()
+            writer = VideoWriter(Path(tmp) / "route.mp4", fps=10)
+        on_step = (lambda e, _o, _i: writer.add(e.render())) if writer is not None else None
+        result = run_episode(env, agent, seed=run.reset_seed, route=run.route_id, on_step=on_step)
+        video = None
+        if writer is not None and writer.frames:
+            writer.close()
+            video = writer.path.read_bytes()
     record = record_from_episode(
         result, index=run.index, seed=run.seed_index, suite=config.routes, agent=config.agent
     )
     return {
         "record": record.to_json(),
-        "video": str(video_path) if video_path else None,
+        "video": video,
         "sensors": getattr(agent, "sensors", None),
     }
+
+
+def _video_path(out: Path, record: RouteRecord) -> Path:
+    """Where the video of a route run goes: ``out/videos/<route>_seed<k>.mp4``."""
+    from pcsg_bench.core.file_names import safe_id_file_name
+
+    # Route ids may come from a user's suite file: a safe name (built-in ids are unchanged).
+    return out / "videos" / f"{safe_id_file_name(record.route_id)}_seed{record.seed}.mp4"
 
 
 # --------------------------------------------------------------------------------- main
@@ -347,25 +380,6 @@ def _resumed_records(
     return records
 
 
-@contextmanager
-def _driven(config: EvalConfig, todo: list[Run]) -> Iterator[Iterator[dict]]:
-    """The :func:`_run_one` results of ``todo`` as they finish (in a worker pool if asked).
-
-    The pool is terminated when the ``with`` block ends, whether it finished or raised.
-    """
-    if config.workers > 1 and len(todo) > 1:
-        ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-        pool = ctx.Pool(config.workers, initializer=_worker_init, initargs=(config,))
-        try:
-            yield pool.imap_unordered(_run_one, todo)
-        finally:
-            pool.terminate()
-            pool.join()
-    else:
-        _worker_init(config)
-        yield map(_run_one, todo)
-
-
 def evaluate(config: EvalConfig, progress: bool = True) -> Path:
     """Run (or resume) an evaluation; returns the path of ``results.json``.
 
@@ -387,6 +401,7 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
     from tqdm import tqdm
 
     import pcsg_bench
+    from pcsg_bench.core.atomic import atomic_write_bytes
     from pcsg_bench.leaderboard.labels import CheckpointRef
     from pcsg_bench.leaderboard.results import RESULTS_FILENAME, write_results
 
@@ -425,10 +440,13 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
             checkpoint=checkpoint,
         )
 
+    runner = TaskRunner(config.parallel(), _worker_init, (config, uuid.uuid4().hex))
     try:
-        with _driven(config, todo) as results:
-            for item in results:
+        with runner:
+            for item in runner.map_unordered(_run_one, todo):
                 rec = RouteRecord.from_json(item["record"])
+                if item["video"] is not None:
+                    atomic_write_bytes(_video_path(out, rec), item["video"])
                 if item["sensors"] and item["sensors"] not in sensors_used:
                     sensors_used.append(item["sensors"])
                 records[rec.index] = rec

@@ -26,11 +26,11 @@ def test_huge_seed_counts_are_refused_at_once():
 def test_a_huge_collection_plans_lazily(tmp_path, monkeypatch):
     seen = []
 
-    def first_chunk(config, pool, todo):
+    def first_chunk(self, todo):
         seen.append([p.index for p in todo])
         raise _FirstStep
 
-    monkeypatch.setattr(recorder, "_record", first_chunk)
+    monkeypatch.setattr(recorder._Recorder, "record", first_chunk)
     cfg = CollectConfig(out=str(tmp_path / "ds"), suite="smoke", episodes=100_000_000_000)
     tracemalloc.start()
     try:

@@ -1,0 +1,77 @@
+"""TaskRunner: every result once, on each backend; the config checks; Ray's absence explained."""
+
+import os
+import sys
+
+import pytest
+
+from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+from pcsg_bench.core.parallel import ParallelConfig, TaskRunner, _ray_task, import_ray
+
+_SEEN: list[int] = []
+
+
+def _square(x: int) -> tuple[int, int]:
+    return x * x, os.getpid()
+
+
+def _remember(x: int) -> None:
+    _SEEN.append(x)
+
+
+def test_one_local_worker_runs_here_after_the_initializer():
+    _SEEN.clear()
+    with TaskRunner(ParallelConfig(), _remember, (7,)) as runner:
+        out = list(runner.map_unordered(_square, [1, 2, 3]))
+    assert _SEEN == [7]
+    assert out == [(1, os.getpid()), (4, os.getpid()), (9, os.getpid())]
+
+
+def test_a_local_pool_gives_every_result_once_from_its_processes():
+    with TaskRunner(ParallelConfig(workers=2)) as runner:
+        first = list(runner.map_unordered(_square, list(range(8))))
+        second = list(runner.map_unordered(_square, [10]))  # the same pool, reused
+    assert sorted(v for v, _ in first) == [x * x for x in range(8)]
+    assert second[0][0] == 100
+    assert os.getpid() not in {pid for _, pid in first + second}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"backend": "dask"}, "backend must be one of"),
+        ({"workers": 0}, "workers must be >= 1"),
+        ({"max_retries": -1}, "max_retries must be >= 0"),
+        ({"ray_address": "auto"}, "needs the ray backend"),
+    ],
+)
+def test_bad_configs_are_refused_naming_the_field(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ParallelConfig(**kwargs)
+
+
+def test_without_ray_the_error_says_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    with pytest.raises(ImportError, match=r'pip install "pcsg-bench\[ray\]"'):
+        import_ray()
+    with pytest.raises(ImportError, match="pcsg-bench"):
+        TaskRunner(ParallelConfig(backend="ray")).__enter__()
+
+
+def test_a_worker_of_another_benchmark_version_refuses_the_task():
+    with pytest.raises(RuntimeError, match="install the same pcsg-bench on every node"):
+        _ray_task(_square, None, (), BENCHMARK_VERSION + 1, 3)
+    assert _ray_task(_square, _remember, (1,), BENCHMARK_VERSION, 3)[0] == 9
+
+
+def test_ray_runs_every_task_once_in_its_workers(ray_address):
+    ray = pytest.importorskip("ray")
+    # Ray's workers cannot import this test module by name: its functions travel by value.
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    config = ParallelConfig(backend="ray", workers=2, ray_address=ray_address)
+    with TaskRunner(config) as runner:
+        out = list(runner.map_unordered(_square, list(range(6))))
+        assert len(runner._pending) == 0
+    assert sorted(v for v, _ in out) == [x * x for x in range(6)]
+    assert os.getpid() not in {pid for _, pid in out}
+    assert not ray.is_initialized()  # the runner connected, so it disconnected
