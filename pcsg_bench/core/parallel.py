@@ -164,7 +164,13 @@ class TaskRunner:
                 if not self._pending:
                     return
                 done, self._pending = ray.wait(self._pending, num_returns=1)
-                yield ray.get(done[0])
+                try:
+                    result = ray.get(done[0])
+                except ray.exceptions.RayTaskError as e:
+                    # The task's own exception, as it would be raised locally (its remote
+                    # traceback stays attached as the cause).
+                    raise e.cause from e
+                yield result
         finally:
             self._cancel_pending()
 

@@ -244,11 +244,13 @@ def _plan_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
 _STATE: dict[str, Any] = {}
 
 
-def _worker_init(config: EvalConfig, token: str) -> None:
+def _worker_init(config: EvalConfig, token: str, checkpoint_hash: str | None = None) -> None:
     """Prepare a worker for the evaluation ``token`` (kept when called again for it).
 
     Ray calls this before every task in a reused worker process: the agent and env built for
     an earlier run of the same evaluation are kept, those of another evaluation are dropped.
+    ``checkpoint_hash`` is the content hash of the checkpoint the plan names; the worker's own
+    copy must match it (on a cluster, every node reads the checkpoint at its own path).
     """
     if _STATE.get("token") == token:
         return
@@ -261,6 +263,7 @@ def _worker_init(config: EvalConfig, token: str) -> None:
         pass
     _STATE.clear()
     _STATE["config"], _STATE["token"] = config, token
+    _STATE["checkpoint_hash"] = checkpoint_hash
 
 
 def _agent_and_env(config: EvalConfig):
@@ -270,6 +273,7 @@ def _agent_and_env(config: EvalConfig):
         import pcsg_bench  # noqa: F401  (registers the env)
         from pcsg_bench.agents.registry import make_agent
 
+        _check_checkpoint(config.checkpoint, _STATE.get("checkpoint_hash"))
         agent = make_agent(config.agent, **config.agent_arguments())
         env = gym.make(
             ENV_ID,
@@ -279,6 +283,32 @@ def _agent_and_env(config: EvalConfig):
         )
         _STATE["agent"], _STATE["env"] = agent, env
     return _STATE["agent"], _STATE["env"]
+
+
+def _check_checkpoint(path: str | None, expected: str | None) -> None:
+    """Refuse to drive a checkpoint other than the one the evaluation was planned with.
+
+    Raises:
+        FileNotFoundError: This machine has no checkpoint at ``path``.
+        ValueError: Its checkpoint at ``path`` has other content.
+    """
+    if path is None or expected is None:
+        return
+    import socket
+
+    from pcsg_bench.core.content_hash import content_hash
+
+    host = socket.gethostname()
+    if not Path(path).exists():
+        raise FileNotFoundError(
+            f"checkpoint {path} does not exist on {host}: every Ray node needs it at the same "
+            "path (a shared filesystem, or copy it there)"
+        )
+    if content_hash(path) != expected:
+        raise ValueError(
+            f"checkpoint {path} on {host} differs from the driver's (content hash): every node "
+            "must read the same checkpoint"
+        )
 
 
 def _run_one(run: Run) -> dict:
@@ -440,7 +470,8 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
             checkpoint=checkpoint,
         )
 
-    runner = TaskRunner(config.parallel(), _worker_init, (config, uuid.uuid4().hex))
+    token = uuid.uuid4().hex  # this evaluation, for the workers' caches
+    runner = TaskRunner(config.parallel(), _worker_init, (config, token, plan["checkpoint_hash"]))
     try:
         with runner:
             for item in runner.map_unordered(_run_one, todo):

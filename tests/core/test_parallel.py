@@ -15,6 +15,12 @@ def _square(x: int) -> tuple[int, int]:
     return x * x, os.getpid()
 
 
+def _fail_on_three(x: int) -> int:
+    if x == 3:
+        raise ValueError("three is refused")
+    return x
+
+
 def _remember(x: int) -> None:
     _SEEN.append(x)
 
@@ -75,3 +81,6 @@ def test_ray_runs_every_task_once_in_its_workers(ray_address):
     assert sorted(v for v, _ in out) == [x * x for x in range(6)]
     assert os.getpid() not in {pid for _, pid in out}
     assert not ray.is_initialized()  # the runner connected, so it disconnected
+    # A task's own exception is raised here as itself (not retried: it would fail again).
+    with TaskRunner(config) as runner, pytest.raises(ValueError, match="three is refused"):
+        list(runner.map_unordered(_fail_on_three, list(range(5))))

@@ -13,7 +13,8 @@ import time
 
 import pytest
 
-from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
+from pcsg_bench.core.content_hash import content_hash
+from pcsg_bench.leaderboard.evaluator import EvalConfig, _check_checkpoint, evaluate
 from pcsg_bench.leaderboard.results import load_results
 from tests.leaderboard.test_evaluator import strip
 from tests.ray_cluster import kill_a_task_worker
@@ -84,3 +85,16 @@ def test_a_killed_ray_driver_resumes_to_the_same_records(tmp_path, ray_address, 
     assert 2 <= partial < 6, f"expected a partial evaluation, found {partial} records"
     subprocess.run([*cmd, "--resume"], check=True, capture_output=True)
     assert _records(out) == local_smoke
+
+
+def test_a_worker_refuses_a_checkpoint_other_than_the_planned_one(tmp_path):
+    ckpt = tmp_path / "best"
+    ckpt.mkdir()
+    (ckpt / "model.pt").write_bytes(b"weights")
+    planned = content_hash(ckpt)
+    _check_checkpoint(str(ckpt), planned)  # the same files: fine
+    (ckpt / "model.pt").write_bytes(b"other weights")
+    with pytest.raises(ValueError, match="differs from the driver's"):
+        _check_checkpoint(str(ckpt), planned)
+    with pytest.raises(FileNotFoundError, match="every Ray node needs it at the same path"):
+        _check_checkpoint(str(tmp_path / "elsewhere"), planned)
