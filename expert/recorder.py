@@ -79,7 +79,8 @@ class CollectConfig:
         frames: Stop once this many frames are recorded (the dataset keeps the first episodes,
             in plan order, that reach it).
         sensors: Sensor preset name (a key of ``pcsg_bench.envs.sensors.SENSOR_PRESETS``).
-        workers: Episodes recorded at once [-]: local worker processes, or Ray tasks in flight.
+        workers: Episodes recorded at once [-]: local worker processes, or Ray tasks in flight;
+            unset: 1 locally, every CPU of the Ray cluster.
         backend: Where the episodes are driven: ``local`` (processes on this machine) or
             ``ray`` (one Ray task per episode; ``pip install "pcsg-bench[ray]"``).
         ray_address: Ray cluster to connect to (``auto``, ``HOST:PORT``); unset: ``RAY_ADDRESS``
@@ -102,7 +103,7 @@ class CollectConfig:
     episodes: int | None = None
     frames: int | None = None
     sensors: str = "small"
-    workers: int = 1
+    workers: int | None = None
     backend: str = "local"
     ray_address: str | None = None
     seed: int = 0
@@ -491,7 +492,7 @@ def _collect_episodes(
     not change the dataset.
     """
     bar.total = config.episodes
-    chunk = max(config.workers, 1) * PLAN_CHUNK_PER_WORKER
+    chunk = recorder.runner.workers * PLAN_CHUNK_PER_WORKER
     plans = islice(iter_episode_plans(config), config.episodes)
     while batch := list(islice(plans, chunk)):
         todo = [p for p in batch if p.episode_id not in done]
@@ -507,7 +508,7 @@ def _collect_frames(
 ) -> None:
     """Record episodes in plan order until the plan's first episodes hold ``frames`` frames."""
     target = config.frames
-    batch = max(config.workers, 1) * 2
+    batch = recorder.runner.workers * 2
     start = 0
     by_index: dict[int, int] = {}
     ids: dict[int, str] = {}

@@ -10,7 +10,8 @@ Backends (:class:`ParallelConfig`):
 
 * ``local``: a ``multiprocessing`` pool of ``workers`` processes (fork on Linux), or the calling
   process itself with one worker.
-* ``ray``: one Ray task per item, ``num_cpus=1``, at most ``workers`` in flight. ``ray_address``
+* ``ray``: one Ray task per item, ``num_cpus=1``, at most ``workers`` in flight (by default as
+  many as the cluster has CPUs). ``ray_address``
   (``auto``, ``HOST:PORT``, ``ray://HOST:10001``) connects to a running cluster; without it the
   ``RAY_ADDRESS`` environment variable is honoured, else a new local Ray instance with ``workers``
   CPUs starts for the run and stops after it (even where a ``ray start`` cluster runs: name it
@@ -55,7 +56,8 @@ class ParallelConfig:
 
     Attributes:
         backend: ``local`` (processes on this machine) or ``ray`` (tasks on a Ray cluster).
-        workers: Tasks run at once [-]: local pool processes, or Ray tasks in flight.
+        workers: Tasks run at once [-]: local pool processes, or Ray tasks in flight; None: 1
+            locally, every CPU of the Ray cluster (a local Ray instance: of this machine).
         ray_address: Ray cluster to connect to (``auto``, ``HOST:PORT``); None: ``RAY_ADDRESS``
             if set, else a local Ray instance for the call.
         max_retries: Times Ray runs a task again after its worker process died [-].
@@ -63,7 +65,7 @@ class ParallelConfig:
     """
 
     backend: str = "local"
-    workers: int = 1
+    workers: int | None = None
     ray_address: str | None = None
     max_retries: int = 3
     task_name: str = "pcsg-bench"
@@ -71,7 +73,7 @@ class ParallelConfig:
     def __post_init__(self) -> None:
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
-        if self.workers < 1:
+        if self.workers is not None and self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
         if self.max_retries < 0:
             raise ValueError(f"max_retries must be >= 0, got {self.max_retries}")
@@ -108,6 +110,8 @@ class TaskRunner:
         self._pool: Any = None
         self._ray: Any = None
         self._pending: list[Any] = []
+        #: Tasks run at once: ``config.workers``, or its default (known once entered).
+        self.workers = config.workers or 1
 
     def __enter__(self) -> TaskRunner:
         config = self.config
@@ -115,9 +119,11 @@ class TaskRunner:
             if config.backend == "ray":
                 self._ray = stack.enter_context(_ray_session(config))
                 stack.callback(self._cancel_pending)
-            elif config.workers > 1:
+                cpus = int(self._ray.cluster_resources().get("CPU", 1))
+                self.workers = config.workers or max(cpus, 1)
+            elif self.workers > 1:
                 ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-                self._pool = ctx.Pool(config.workers, self.initializer, self.initargs)
+                self._pool = ctx.Pool(self.workers, self.initializer, self.initargs)
                 stack.callback(self._pool.join)
                 stack.callback(self._pool.terminate)
             elif self.initializer is not None:
@@ -156,7 +162,7 @@ class TaskRunner:
         queue = iter(items)
         try:
             while True:
-                while len(self._pending) < config.workers:
+                while len(self._pending) < self.workers:
                     item = next(queue, _END)
                     if item is _END:
                         break
@@ -207,7 +213,7 @@ def _ray_session(config: ParallelConfig) -> Iterator[Any]:
         options["address"] = config.ray_address
     elif not os.environ.get("RAY_ADDRESS"):
         # "local": a new instance even where a `ray start` cluster runs (Ray would join that
-        # one without an address), with one CPU per worker.
+        # one without an address), with one CPU per worker (Ray's default: every CPU here).
         options.update(address="local", num_cpus=config.workers)
     ray.init(**options)
     try:

@@ -66,7 +66,8 @@ class EvalConfig:
         out: Output directory (``results.json``, ``videos/``).
         seeds: Number of evaluation seeds (0 … seeds-1), at most :data:`MAX_EVAL_SEEDS` (1000).
         checkpoint: Checkpoint directory for learned agents.
-        workers: Route runs driven at once [-]: local worker processes, or Ray tasks in flight.
+        workers: Route runs driven at once [-]: local worker processes, or Ray tasks in flight;
+            unset: 1 locally, every CPU of the Ray cluster.
         backend: Where the route runs are driven: ``local`` (processes on this machine) or
             ``ray`` (one Ray task per route run; ``pip install "pcsg-bench[ray]"``).
         ray_address: Ray cluster to connect to (``auto``, ``HOST:PORT``); unset: ``RAY_ADDRESS``
@@ -85,7 +86,7 @@ class EvalConfig:
     out: str
     seeds: int = 1
     checkpoint: str | None = None
-    workers: int = 1
+    workers: int | None = None
     backend: str = "local"
     ray_address: str | None = None
     resume: bool = False

@@ -28,6 +28,7 @@ def _remember(x: int) -> None:
 def test_one_local_worker_runs_here_after_the_initializer():
     _SEEN.clear()
     with TaskRunner(ParallelConfig(), _remember, (7,)) as runner:
+        assert runner.workers == 1
         out = list(runner.map_unordered(_square, [1, 2, 3]))
     assert _SEEN == [7]
     assert out == [(1, os.getpid()), (4, os.getpid()), (9, os.getpid())]
@@ -74,8 +75,9 @@ def test_ray_runs_every_task_once_in_its_workers(ray_address):
     ray = pytest.importorskip("ray")
     # Ray's workers cannot import this test module by name: its functions travel by value.
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
-    config = ParallelConfig(backend="ray", workers=2, ray_address=ray_address)
+    config = ParallelConfig(backend="ray", ray_address=ray_address)
     with TaskRunner(config) as runner:
+        assert runner.workers == 2  # by default, as many tasks at once as the cluster has CPUs
         out = list(runner.map_unordered(_square, list(range(6))))
         assert len(runner._pending) == 0
     assert sorted(v for v, _ in out) == [x * x for x in range(6)]
