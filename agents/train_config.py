@@ -17,7 +17,14 @@ from pcsg_bench.agents.config_dict import DictConfig
 from pcsg_bench.agents.model_config import MODEL_PRESETS, ModelConfig
 from pcsg_bench.agents.model_kinds import MODEL_KINDS, get_model_kind
 
-__all__ = ["AGENT_KINDS", "BEST_METRICS", "MODEL_PRESETS", "TrainConfig", "build_model_config"]
+__all__ = [
+    "AGENT_KINDS",
+    "BEST_METRICS",
+    "DEVICES",
+    "MODEL_PRESETS",
+    "TrainConfig",
+    "build_model_config",
+]
 
 #: The model kinds a run can train (``TrainConfig.agent``).
 AGENT_KINDS = tuple(MODEL_KINDS)
@@ -25,6 +32,8 @@ AGENT_KINDS = tuple(MODEL_KINDS)
 BEST_METRICS = ("loss", "waypoint_l1")
 #: The penalty weights a run may override (``TrainConfig.lambda_*``).
 LAMBDAS = ("lambda_red", "lambda_speed", "lambda_stop")
+#: Devices a run can train on (``TrainConfig.device``).
+DEVICES = ("cpu", "cuda")
 #: Ablation switches of a run, applied in this order to the model preset.
 ABLATION_SWITCHES = ("no_csg", "no_penalty")
 
@@ -40,7 +49,8 @@ class TrainConfig(DictConfig):
             "geometric_fusion", "transfuser_plus" or "interfuser".
         preset: Model preset "small" or "paper"; the dataset must use the same sensor preset.
         epochs: Total epochs of the run [-] (on resume: train until this many are done).
-        batch_size: Frames per optimiser step [-]; release 32.
+        batch_size: Frames per optimiser step, over all DDP processes (the effective batch;
+            each of N processes takes batch_size / N) [-]; release 32.
         lr: AdamW learning rate [-]; release 1e-4.
         weight_decay: AdamW decoupled weight decay [-] (torch default 0.01).
         no_csg: P-CSG "No CSG" ablation: no cross-generation decoders, no alignment [bool].
@@ -61,7 +71,13 @@ class TrainConfig(DictConfig):
             on the 2-core reference machine: workers compete with the two compute threads).
         shuffle_pool: Episodes whose frames are shuffled together (see
             :class:`EpisodePoolSampler`); also the size of the decoded-episode cache [-].
-        threads: torch intra-op threads during the run [-]; None = leave torch's setting.
+        threads: torch intra-op threads during the run, per process [-]; None = leave torch's
+            setting (under ddp: the CPU cores divided among the processes).
+        device: Where the model trains: "cpu" or "cuda" (under DDP each process uses
+            ``cuda:LOCAL_RANK``).
+        ddp: DDP processes to start on this machine [-]; 1 = this process only (or, when
+            started by torchrun, the processes torchrun started). The gradients, the batch-norm
+            statistics and the metrics are those of one process on the same batch.
         progress: Show tqdm progress bars and a per-epoch summary on stderr [bool].
         resume: Continue the run in ``out`` from its last finished epoch [bool].
     """
@@ -87,6 +103,8 @@ class TrainConfig(DictConfig):
     num_workers: int = 0
     shuffle_pool: int = 8
     threads: int | None = None
+    device: str = "cpu"
+    ddp: int = 1
     progress: bool = True
     resume: bool = False
 
@@ -105,7 +123,7 @@ class TrainConfig(DictConfig):
             raise ValueError(
                 f"TrainConfig.preset must be one of {MODEL_PRESETS}, got {self.preset!r}"
             )
-        for name in ("epochs", "batch_size", "shuffle_pool"):
+        for name in ("epochs", "batch_size", "shuffle_pool", "ddp"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"TrainConfig.{name} must be an integer >= 1, got {v!r}")
@@ -117,6 +135,13 @@ class TrainConfig(DictConfig):
             isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads < 1
         ):
             raise ValueError(f"TrainConfig.threads must be None or >= 1, got {self.threads!r}")
+        if self.batch_size % self.ddp:
+            raise ValueError(
+                f"TrainConfig.batch_size {self.batch_size} (the batch over all processes) must be "
+                f"divisible by ddp = {self.ddp} processes"
+            )
+        if self.device not in DEVICES:
+            raise ValueError(f"TrainConfig.device must be one of {DEVICES}, got {self.device!r}")
         if not (math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
         if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):

@@ -49,10 +49,12 @@ DataLoader worker) and every batch mixes frames of ``shuffle_pool`` episodes.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import logging
 import math
+import os
 import random
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -63,12 +65,17 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
-from torch.utils.data import DataLoader, Sampler
+from torch.nn.parallel import DistributedDataParallel
+from torch.utils.data import DataLoader, Sampler, SequentialSampler
 from tqdm import tqdm
 
 from pcsg_bench.agents.checkpoint import save_checkpoint
+from pcsg_bench.agents.ddp_launch import launch_local
+from pcsg_bench.agents.distributed import Ranks, process_group, rank_env, resolve_device
 from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
+from pcsg_bench.agents.sharded_batches import ShardedBatchSampler
+from pcsg_bench.agents.sync_batch_norm import convert_sync_batch_norm
 from pcsg_bench.agents.train_config import TrainConfig, build_model_config  # also re-exported
 from pcsg_bench.agents.training_log import TensorBoardLog
 from pcsg_bench.core.atomic import atomic_write_bytes
@@ -104,6 +111,7 @@ OBS_FEATURES = ("rgb", "lidar_bev", "measurements", "target_point")
 METRIC_KEYS = (
     "epoch",
     "lr",
+    "world_size",
     "train_samples",
     "train_time_s",
     "train_samples_per_s",
@@ -128,9 +136,20 @@ METRIC_KEYS = (
 
 #: Config fields that may differ between a run and its resumption: ``epochs`` (how a finished
 #: run is extended), where the files are (the split's episode ids are checked instead of the
-#: dataset path), and settings that do not change the data or the maths (``threads`` changes
-#: only the last bits of float sums: a bit-exact resume needs the same thread count).
-RESUMABLE_CHANGES = ("epochs", "resume", "num_workers", "progress", "threads", "data", "out")
+#: dataset path), and settings that do not change the data or the maths (``threads``, the
+#: device and the number of DDP processes change only the last bits of float sums: a bit-exact
+#: resume needs the same ones).
+RESUMABLE_CHANGES = (
+    "epochs",
+    "resume",
+    "num_workers",
+    "progress",
+    "threads",
+    "device",
+    "ddp",
+    "data",
+    "out",
+)
 
 
 # ---------------------------------------------------------------------------------- helpers
@@ -140,9 +159,10 @@ def _json_text(obj: Any) -> str:
     return json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n"
 
 
-def _epoch_seed(seed: int, epoch: int) -> int:
-    """A 63-bit torch seed that depends on (seed, epoch) only."""
-    return int(np.random.SeedSequence([seed, epoch, 0x7C5]).generate_state(1, np.uint64)[0] >> 1)
+def _epoch_seed(seed: int, epoch: int, rank: int = 0) -> int:
+    """A 63-bit torch seed that depends on (seed, epoch) only, and on the DDP rank if not 0."""
+    entropy = [seed, epoch, 0x7C5] + ([rank] if rank else [])
+    return int(np.random.SeedSequence(entropy).generate_state(1, np.uint64)[0] >> 1)
 
 
 def _finite_or_none(value: float | None) -> float | None:
@@ -237,19 +257,31 @@ def _worker_init(worker_id: int) -> None:
 
 
 def _make_loader(
-    dataset: Any, config: TrainConfig, sampler: Sampler[int] | None, seed: int
+    dataset: Any, config: TrainConfig, order: Sampler[int], ranks: Ranks, lockstep: bool
 ) -> DataLoader:
+    """Batches of this rank's share of every global batch of ``order`` (all of it, alone)."""
+    batches = ShardedBatchSampler(
+        order, config.batch_size, ranks.rank, ranks.world_size, lockstep=lockstep
+    )
     return DataLoader(
         dataset,
-        batch_size=config.batch_size,
-        sampler=sampler,
-        shuffle=False,
+        batch_sampler=batches,
         num_workers=config.num_workers,
         worker_init_fn=_worker_init if config.num_workers else None,
-        generator=torch.Generator().manual_seed(seed),
+        generator=torch.Generator().manual_seed(config.seed),
         persistent_workers=config.num_workers > 0,
-        drop_last=False,
+        pin_memory=ranks.device.type == "cuda",
     )
+
+
+def _to_device(batch: dict[str, Any], device: torch.device) -> dict[str, Any]:
+    """The batch's tensors on ``device`` (the CPU batch itself on the CPU)."""
+    if device.type == "cpu":
+        return batch
+    return {
+        k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v
+        for k, v in batch.items()
+    }
 
 
 class _Mean:
@@ -267,11 +299,26 @@ class _Mean:
     def means(self) -> dict[str, float]:
         return {k: s / self.n for k, s in self.sums.items()} if self.n else {}
 
+    @classmethod
+    def merged(cls, parts: Sequence[_Mean]) -> _Mean:
+        """The means over all ``parts`` (the ranks' sums added in rank order)."""
+        total = cls()
+        for part in parts:
+            for k, v in part.sums.items():
+                total.sums[k] = total.sums.get(k, 0.0) + v
+            total.n += part.n
+        return total
+
 
 def _validate(
-    run: _Run, loader: DataLoader | None, has_heads: bool, progress: bool
+    run: _Run, loader: DataLoader | None, has_heads: bool, progress: bool, ranks: Ranks
 ) -> dict[str, Any]:
-    """Validation metrics over ``loader`` (eval mode, no gradients); ``None`` without one."""
+    """Validation metrics over ``loader`` (eval mode, no gradients); ``None`` without one.
+
+    Each rank validates its share of the frames with the unwrapped model (eval-mode batch
+    norm uses the running statistics: no collective per batch, so the ranks may take different
+    numbers of batches); the sums of all ranks are added once at the end.
+    """
     if loader is None:
         return {**{k: None for k in METRIC_KEYS if k.startswith("val_")}, "val_samples": 0}
     model, loss_fn = run.model, run.loss_fn
@@ -280,6 +327,7 @@ def _validate(
     light_ok = stop_ok = 0
     with torch.no_grad():
         for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
+            batch = _to_device(batch, ranks.device)
             out = model(batch)
             _, t = loss_fn(out, batch)
             n = int(batch["rgb"].shape[0])
@@ -289,6 +337,9 @@ def _validate(
                     (out["traffic_light"].argmax(1) == batch["traffic_light"].long()).sum()
                 )
                 stop_ok += int((out["stop_sign"].argmax(1) == batch["stop_sign"].long()).sum())
+    parts = ranks.gather((terms, light_ok, stop_ok))
+    terms = _Mean.merged([p[0] for p in parts])
+    light_ok, stop_ok = sum(p[1] for p in parts), sum(p[2] for p in parts)
     m = terms.means()
     n = terms.n
     return {
@@ -361,6 +412,9 @@ def _config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[
 def train(config: TrainConfig) -> Path:
     """Train a model as described in the module docstring.
 
+    With ``config.ddp`` = N > 1 it starts N local DDP processes (:func:`launch_local`) and waits
+    for them; started by torchrun, this process is one rank of torchrun's run.
+
     Args:
         config: The run's parameters.
 
@@ -374,72 +428,119 @@ def train(config: TrainConfig) -> Path:
         OutputLockedError: Another run is writing into ``out``.
         DatasetError: The dataset index or an episode file is corrupt (file named).
         ValueError: Sensor preset mismatch, missing features, a bad split, an existing run in
-            ``out`` without ``resume``, a resume whose config or split differs, or a non-finite
-            loss.
+            ``out`` without ``resume``, a resume whose config or split differs, a non-finite
+            loss, an unavailable device, or ``ddp`` > 1 under torchrun.
     """
+    if config.ddp == 1:
+        return _train_process(config)
+    if rank_env() is not None:
+        raise ValueError(
+            f"ddp = {config.ddp} starts its own processes, but this one was started by torchrun "
+            "(WORLD_SIZE is set): leave --ddp out; torchrun's --nproc_per_node sets the processes"
+        )
+    _check_ddp_devices(config)
+    launch_local(_train_process, config.ddp, (config,))
+    return Path(config.out) / BEST_DIR
+
+
+def _check_ddp_devices(config: TrainConfig) -> None:
+    """Fail before starting ``config.ddp`` processes that the device cannot hold."""
+    resolve_device(config.device)
+    if config.device == "cuda" and torch.cuda.device_count() < config.ddp:
+        raise ValueError(
+            f"--ddp {config.ddp} with --device cuda needs {config.ddp} GPUs, this machine has "
+            f"{torch.cuda.device_count()}"
+        )
+
+
+def _train_process(config: TrainConfig) -> Path:
+    """One process of a run (the only one, or one DDP rank): threads, process group, lock."""
+    env = rank_env()
+    world = 1 if env is None else env.world_size
+    if config.batch_size % world:
+        raise ValueError(
+            f"batch_size {config.batch_size} (the batch over all processes) must be divisible "
+            f"by the {world} DDP processes"
+        )
+    threads = config.threads
+    if threads is None and config.ddp > 1:
+        # The local launcher shares this machine's cores (torchrun sets OMP_NUM_THREADS=1).
+        threads = max(1, len(os.sched_getaffinity(0)) // config.ddp)
     old_threads = torch.get_num_threads()
-    if config.threads is not None:
-        torch.set_num_threads(config.threads)
+    if threads is not None:
+        torch.set_num_threads(threads)
     try:
-        with output_lock(config.out, "training run"):
-            return _train(config)
+        with process_group(env, config.device) as ranks:
+            lock = output_lock(config.out, "training run") if ranks.is_main else None
+            with lock or contextlib.nullcontext():
+                return _train(config, ranks)
     finally:
         torch.set_num_threads(old_threads)
 
 
-def _train(config: TrainConfig) -> Path:
-    """The body of :func:`train`, top to bottom (the caller manages the thread count)."""
+def _train(config: TrainConfig, ranks: Ranks) -> Path:
+    """The body of :func:`train`, top to bottom (the caller manages threads, group and lock)."""
     out = Path(config.out)
     kind = get_model_kind(config.agent)
     # -- 1. dataset and split ---------------------------------------------------------------
     data = _open_dataset(config, kind)
-    # -- 2. run directory: fresh or resumed --------------------------------------------------
+    # -- 2. run directory: fresh or resumed (rank 0 alone writes it) ------------------------
     resumed = _check_run_directory(config, out, data.split)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out / TRAIN_CONFIG_FILE, _json_text(_run_description(config, data)).encode())
+    if ranks.is_main:
+        out.mkdir(parents=True, exist_ok=True)
+        description = _run_description(config, data, ranks.world_size)
+        atomic_write_bytes(out / TRAIN_CONFIG_FILE, _json_text(description).encode())
     train_set, val_set = _frame_datasets(config, data)
     # -- 3. model, loss, optimizer ----------------------------------------------------------
-    run = _build_run(config, kind, data.model_config, resumed)
+    run = _build_run(config, kind, data.model_config, resumed, ranks)
     sampler = EpisodePoolSampler(
         [train_set.episode_frames(e) for e in train_set.episode_ids],
         config.shuffle_pool,
         config.seed,
     )
-    train_loader = _make_loader(train_set, config, sampler, config.seed)
-    val_loader = _make_loader(val_set, config, None, config.seed) if val_set is not None else None
+    train_loader = _make_loader(train_set, config, sampler, ranks, lockstep=True)
+    val_loader = (
+        _make_loader(val_set, config, SequentialSampler(val_set), ranks, lockstep=False)
+        if val_set is not None
+        else None
+    )
     meta_base = _checkpoint_metadata(config, data)
+    progress = config.progress and ranks.is_main
     # -- 4. epochs --------------------------------------------------------------------------
-    with TensorBoardLog(out) as tb:
+    with TensorBoardLog(out) if ranks.is_main else contextlib.nullcontext() as tb:
         for epoch in range(run.start_epoch, config.epochs + 1):
-            sampler.set_epoch(epoch)
-            torch.manual_seed(_epoch_seed(config.seed, epoch))
+            train_loader.batch_sampler.set_epoch(epoch)
+            torch.manual_seed(_epoch_seed(config.seed, epoch, ranks.rank))
             record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
-            record.update(_train_epoch(run, train_loader, epoch, config))
-            record.update(_validate(run, val_loader, kind.has_heads, config.progress))
+            record["world_size"] = ranks.world_size
+            record.update(_train_epoch(run, train_loader, epoch, config, ranks))
+            record.update(_validate(run, val_loader, kind.has_heads, progress, ranks))
             source = "val" if val_loader is not None else "train"
+            # Every rank takes rank 0's record, so all agree on is_best and the best so far.
+            record = ranks.from_main(record)
             record = run.add_record(record, record[f"{source}_{config.best_metric}"])
-            # Outputs of the epoch; the training state goes last, so after a crash anywhere in
-            # here the resume redoes this epoch and rewrites every file identically.
-            metadata = {
-                **meta_base,
-                "epoch": epoch,
-                "metrics": record,
-                "best_epoch": run.best_epoch,
-            }
-            if record["is_best"]:
-                save_checkpoint(out / BEST_DIR, run.model, data.model_config, metadata)
-            save_checkpoint(out / LAST_DIR, run.model, data.model_config, metadata)
-            _write_metrics(out / METRICS_FILE, run.history)
-            tb.add(record)
-            _plot_curves(run.history, out / CURVE_FILE)
-            _save_state(out / STATE_FILE, run, epoch, config, data.split)
+            if ranks.is_main:
+                _write_epoch(out, run, data, {**meta_base, "epoch": epoch, "metrics": record}, tb)
+                _save_state(out / STATE_FILE, run, epoch, config, data.split, ranks.world_size)
             run.model.train()
-            if config.progress:
+            if progress:
                 _log_epoch(record, config.epochs)
-    if not (out / BEST_DIR / "config.json").is_file():
+    if ranks.is_main and not (out / BEST_DIR / "config.json").is_file():
         # Only possible when every epoch's metric was non-finite or the run was already done.
         raise ValueError(f"run {out} has no best checkpoint (no epoch gave a finite metric)")
     return out / BEST_DIR
+
+
+def _write_epoch(out: Path, run: _Run, data: _Data, metadata: dict[str, Any], tb: Any) -> None:
+    """The outputs of a finished epoch but the training state (which goes last, so that after a
+    crash anywhere in here the resume redoes this epoch and rewrites every file identically)."""
+    metadata["best_epoch"] = run.best_epoch
+    if metadata["metrics"]["is_best"]:
+        save_checkpoint(out / BEST_DIR, run.model, data.model_config, metadata)
+    save_checkpoint(out / LAST_DIR, run.model, data.model_config, metadata)
+    _write_metrics(out / METRICS_FILE, run.history)
+    tb.add(metadata["metrics"])
+    _plot_curves(run.history, out / CURVE_FILE)
 
 
 # -------------------------------------------------------------------------- steps of the loop
@@ -457,9 +558,14 @@ class _Data:
 
 @dataclass
 class _Run:
-    """What the epochs update: the network, its loss and optimizer, the finished epochs."""
+    """What the epochs update: the network, its loss and optimizer, the finished epochs.
+
+    ``net`` is what trains: the model itself, or under DDP its ``DistributedDataParallel``
+    wrapper (which averages the gradients); ``model`` is what validates and is saved.
+    """
 
     model: nn.Module
+    net: nn.Module
     loss_fn: Callable
     optimizer: torch.optim.Optimizer
     history: list[dict] = field(default_factory=list)
@@ -568,10 +674,11 @@ def _check_same_run(
         )
 
 
-def _run_description(config: TrainConfig, data: _Data) -> dict[str, Any]:
-    """The content of ``train_config.json``."""
+def _run_description(config: TrainConfig, data: _Data, world_size: int) -> dict[str, Any]:
+    """The content of ``train_config.json`` (``world_size``: of the latest start or resume)."""
     return {
         "train": config.to_dict(),
+        "world_size": world_size,
         "model_kind": config.agent,
         "model": data.model_config.to_dict(),
         "dataset": {
@@ -605,19 +712,36 @@ def _frame_datasets(
 
 
 def _build_run(
-    config: TrainConfig, kind: ModelKind, model_config: ModelConfig, resumed: dict | None
+    config: TrainConfig,
+    kind: ModelKind,
+    model_config: ModelConfig,
+    resumed: dict | None,
+    ranks: Ranks,
 ) -> _Run:
-    """The network (initialised from ``config.seed``), loss and AdamW; restored on resume."""
+    """The network (initialised from ``config.seed``), loss and AdamW; restored on resume.
+
+    Every rank builds the same network and reads the same training state; under DDP its
+    batch norms are synchronised over the ranks and it is wrapped in
+    ``DistributedDataParallel`` (which also broadcasts rank 0's weights at the start).
+    """
     torch.manual_seed(config.seed)
     model = kind.model_cls(model_config)
+    if ranks.distributed:
+        model = convert_sync_batch_norm(model, ranks.device, ranks.norm_group)
+    model.to(ranks.device)  # before the optimizer, which holds the parameters
     loss_fn = kind.loss_cls(model_config)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
-    run = _Run(model, loss_fn, optimizer)
     if resumed is not None:
         model.load_state_dict(resumed["model"], strict=True)
-        optimizer.load_state_dict(resumed["optimizer"])
+        optimizer.load_state_dict(resumed["optimizer"])  # moves the state to the parameters
+    net = model
+    if ranks.distributed:
+        device_ids = [ranks.device] if ranks.device.type == "cuda" else None
+        net = DistributedDataParallel(model, device_ids=device_ids)
+    run = _Run(model, net, loss_fn, optimizer)
+    if resumed is not None:
         run.history = json.loads(resumed["history"])
         run.start_epoch = int(resumed["epoch"]) + 1
         run.best_value, run.best_epoch = float(resumed["best_value"]), int(resumed["best_epoch"])
@@ -636,13 +760,22 @@ def _checkpoint_metadata(config: TrainConfig, data: _Data) -> dict[str, Any]:
     }
 
 
-def _train_epoch(run: _Run, loader: DataLoader, epoch: int, config: TrainConfig) -> dict[str, Any]:
+def _train_epoch(
+    run: _Run, loader: DataLoader, epoch: int, config: TrainConfig, ranks: Ranks
+) -> dict[str, Any]:
     """One pass of AdamW steps over ``loader``: the ``train_*`` entries of the epoch's record.
+
+    Under DDP each rank steps on its share of every global batch; its mean loss is weighted by
+    :meth:`ShardedBatchSampler.share_weight` (1 but for an uneven last batch), so the gradient
+    DDP averages is that of the global batch's mean loss. The sums of the reported terms, the
+    samples and the slowest rank's time are taken over all ranks.
 
     Raises:
         ValueError: On a non-finite loss (epoch, batch and loss terms named).
     """
     run.model.train()
+    batches: ShardedBatchSampler = loader.batch_sampler
+    global_sizes = batches.global_batch_sizes()
     terms = _Mean()
     t0 = time.perf_counter()
     bar = tqdm(
@@ -650,22 +783,27 @@ def _train_epoch(run: _Run, loader: DataLoader, epoch: int, config: TrainConfig)
         desc=f"epoch {epoch}/{config.epochs}",
         unit="batch",
         leave=False,
-        disable=not config.progress,
+        disable=not (config.progress and ranks.is_main),
     )
     for step, batch in enumerate(bar):
-        outputs = run.model(batch)
+        batch = _to_device(batch, ranks.device)
+        outputs = run.net(batch)
         loss, t = run.loss_fn(outputs, batch)
         if not math.isfinite(t["total"]):
             raise ValueError(
                 f"non-finite training loss {t['total']} at epoch {epoch}, batch {step} "
                 f"(terms {t}); lower the learning rate or check the dataset"
             )
+        n = int(batch["rgb"].shape[0])
+        weight = batches.share_weight(global_sizes[step], n)
         run.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        (loss if weight == 1.0 else loss * weight).backward()
         run.optimizer.step()
-        terms.add(t, int(batch["rgb"].shape[0]))
+        terms.add(t, n)
         bar.set_postfix(loss=f"{t['total']:.3f}", l1=f"{t['waypoint_l1']:.3f}")
-    train_time = time.perf_counter() - t0
+    parts = ranks.gather((terms, time.perf_counter() - t0))
+    terms = _Mean.merged([p[0] for p in parts])
+    train_time = max(p[1] for p in parts)
     tm = terms.means()
     return {
         "train_samples": terms.n,
@@ -686,8 +824,13 @@ def _write_metrics(path: Path, history: list[dict]) -> None:
     atomic_write_bytes(path, text.encode())
 
 
-def _save_state(path: Path, run: _Run, epoch: int, config: TrainConfig, split: dict) -> None:
-    """``training_state.pt``: everything a resume needs, in one self-contained file."""
+def _save_state(
+    path: Path, run: _Run, epoch: int, config: TrainConfig, split: dict, world_size: int
+) -> None:
+    """``training_state.pt``: everything a resume needs, in one self-contained file.
+
+    A resume may use another number of DDP processes (``world_size`` is recorded only).
+    """
     buf = io.BytesIO()
     torch.save(
         {
@@ -701,6 +844,7 @@ def _save_state(path: Path, run: _Run, epoch: int, config: TrainConfig, split: d
             "history": json.dumps(run.history, allow_nan=False),
             "train_config": config.to_dict(),
             "split": split,
+            "world_size": world_size,
         },
         buf,
     )

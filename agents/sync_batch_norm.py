@@ -1,0 +1,128 @@
+"""Batch normalisation over the global batch of a DDP run, on the CPU (gloo) as on a GPU.
+
+Under DDP every rank sees only its share of a batch, so a plain ``BatchNorm`` layer would
+normalise with the statistics of ``batch_size / world_size`` frames and the run would no longer
+compute what a single process computes on the whole batch. ``torch.nn.SyncBatchNorm`` fixes that
+on GPUs only: in torch 2.13, DDP refuses it for CPU modules ("SyncBatchNorm layers only work with
+GPU modules") and its kernels (``batch_norm_stats``) have no CPU implementation.
+
+:class:`CPUSyncBatchNorm` is the same computation in plain tensor operations around two
+differentiable all-reduces (``torch.distributed.nn.functional.all_reduce``): the global mean from
+the sums and frame counts of every rank, then the global (biased) variance from the sums of
+squared deviations (two passes, as precise as the single-process layer, unlike
+``E[x²] - E[x]²``). The backward of each all-reduce sums the gradients of every rank, so every
+rank's input gradient is that of the sum of all ranks' losses, which DDP then averages: the
+gradients are those of the single-process layer on the global batch. The running statistics are
+updated from the global statistics (unbiased variance, as ``BatchNorm``), so they are identical
+on every rank and equal the single-process ones. In eval mode it is a plain ``BatchNorm``.
+
+:func:`convert_sync_batch_norm` swaps a model's batch-norm layers for torch's ``SyncBatchNorm``
+on CUDA and for :class:`CPUSyncBatchNorm` on the CPU; the state_dict keys do not change, so the
+checkpoints load into the plain model.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.distributed as dist
+from torch import nn
+from torch.distributed.nn.functional import all_reduce
+
+__all__ = ["CPUSyncBatchNorm", "convert_sync_batch_norm"]
+
+
+class CPUSyncBatchNorm(nn.modules.batchnorm._BatchNorm):
+    """``BatchNorm`` whose training statistics are those of the batch of all ranks.
+
+    Args:
+        num_features: Channels (dimension 1 of the input).
+        eps: Added to the variance [-].
+        momentum: Running-statistics update factor [-]; None = cumulative average.
+        affine: Learn a per-channel scale and shift [bool].
+        track_running_stats: Keep running statistics for eval mode [bool].
+        group: The process group to reduce over; None = the default group. A group of its own
+            keeps these collectives apart from DDP's gradient buckets.
+    """
+
+    def __init__(
+        self,
+        num_features: int,
+        eps: float = 1e-5,
+        momentum: float | None = 0.1,
+        affine: bool = True,
+        track_running_stats: bool = True,
+        group: dist.ProcessGroup | None = None,
+    ) -> None:
+        super().__init__(num_features, eps, momentum, affine, track_running_stats)
+        self.group = group
+
+    def _check_input_dim(self, input: torch.Tensor) -> None:
+        if input.dim() < 2:
+            raise ValueError(f"expected at least 2D input (got {input.dim()}D input)")
+
+    def forward(self, input: torch.Tensor) -> torch.Tensor:
+        """Normalise ``input`` (N, C, ...) with the global statistics in training mode."""
+        self._check_input_dim(input)
+        synced = self.training and dist.is_initialized() and dist.get_world_size(self.group) > 1
+        if not synced:
+            return super().forward(input)
+        dims = [0, *range(2, input.dim())]
+        shape = (1, -1) + (1,) * (input.dim() - 2)
+        local_n = input.new_tensor([input.numel() // input.shape[1]])
+        sums = all_reduce(torch.cat([input.sum(dims), local_n]), group=self.group)
+        n = sums[-1].detach()
+        mean = sums[:-1] / n
+        dev = input - mean.view(shape)
+        var = all_reduce((dev * dev).sum(dims), group=self.group) / n
+        out = dev * torch.rsqrt(var + self.eps).view(shape)
+        if self.affine:
+            out = out * self.weight.view(shape) + self.bias.view(shape)
+        if self.track_running_stats:
+            self._update_running_stats(mean.detach(), var.detach() * n / (n - 1).clamp(min=1))
+        return out
+
+    @torch.no_grad()
+    def _update_running_stats(self, mean: torch.Tensor, unbiased_var: torch.Tensor) -> None:
+        """``BatchNorm``'s update: an exponential (or, with momentum None, cumulative) average."""
+        self.num_batches_tracked.add_(1)
+        factor = 1.0 / float(self.num_batches_tracked) if self.momentum is None else self.momentum
+        self.running_mean.lerp_(mean, factor)
+        self.running_var.lerp_(unbiased_var, factor)
+
+
+def convert_sync_batch_norm(
+    module: nn.Module, device: torch.device, group: dist.ProcessGroup | None = None
+) -> nn.Module:
+    """``module`` with every batch-norm layer synchronised over the ranks (same state_dict).
+
+    Args:
+        module: The model (its BatchNorm1d/2d/3d layers are replaced, their state copied).
+        device: Where the model runs: CUDA gets ``torch.nn.SyncBatchNorm``, the CPU
+            :class:`CPUSyncBatchNorm`.
+        group: The process group of the reductions; None = the default group.
+    """
+    if device.type == "cuda":
+        return nn.SyncBatchNorm.convert_sync_batchnorm(module, process_group=group)
+    if isinstance(module, nn.modules.batchnorm._BatchNorm) and not isinstance(
+        module, CPUSyncBatchNorm
+    ):
+        synced = CPUSyncBatchNorm(
+            module.num_features,
+            module.eps,
+            module.momentum,
+            module.affine,
+            module.track_running_stats,
+            group,
+        )
+        # The layer's own tensors (as torch's converter does): dtype, device and
+        # requires_grad stay, and an optimizer already holding the parameters keeps them.
+        if module.affine:
+            synced.weight, synced.bias = module.weight, module.bias
+        if module.track_running_stats:
+            synced.running_mean, synced.running_var = module.running_mean, module.running_var
+            synced.num_batches_tracked = module.num_batches_tracked
+        synced.train(module.training)
+        return synced
+    for name, child in module.named_children():
+        module.add_module(name, convert_sync_batch_norm(child, device, group))
+    return module
