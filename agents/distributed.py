@@ -185,10 +185,10 @@ def process_group(env: RankEnv | None, device: str) -> Iterator[Ranks]:
         world_size=env.world_size,
         device_id=dev if dev.type == "cuda" else None,
     )
-    try:
-        # On the CPU the batch-norm all-reduces run in autograd, beside DDP's asynchronous
-        # gradient buckets: a group of their own keeps the two streams of collectives apart.
-        group = dist.new_group(backend=backend) if dev.type == "cpu" else None
-        yield Ranks(env.rank, env.world_size, env.local_rank, dev, group)
-    finally:
-        dist.destroy_process_group()
+    # On the CPU the batch-norm all-reduces run in autograd, beside DDP's asynchronous
+    # gradient buckets: a group of their own keeps the two streams of collectives apart.
+    group = dist.new_group(backend=backend) if dev.type == "cpu" else None
+    yield Ranks(env.rank, env.world_size, env.local_rank, dev, group)
+    # Closed after success only: a failing rank keeps its connections until it exits, so its
+    # peers fail (broken pipe) after its own error is reported, not before.
+    dist.destroy_process_group()

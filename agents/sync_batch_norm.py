@@ -7,7 +7,8 @@ on GPUs only: in torch 2.13, DDP refuses it for CPU modules ("SyncBatchNorm laye
 GPU modules") and its kernels (``batch_norm_stats``) have no CPU implementation.
 
 :class:`CPUSyncBatchNorm` is the same computation in plain tensor operations around two
-differentiable all-reduces (``torch.distributed.nn.functional.all_reduce``): the global mean from
+differentiable all-reduces (:class:`_SumOverRanks`, what torch's deprecated
+``torch.distributed.nn.functional.all_reduce`` does): the global mean from
 the sums and frame counts of every rank, then the global (biased) variance from the sums of
 squared deviations (two passes, as precise as the single-process layer, unlike
 ``E[x²] - E[x]²``). The backward of each all-reduce sums the gradients of every rank, so every
@@ -23,12 +24,33 @@ checkpoints load into the plain model.
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 import torch.distributed as dist
 from torch import nn
-from torch.distributed.nn.functional import all_reduce
 
 __all__ = ["CPUSyncBatchNorm", "convert_sync_batch_norm"]
+
+
+class _SumOverRanks(torch.autograd.Function):
+    """``all_reduce(SUM)`` with a gradient: y = Σ_ranks x, so dx = Σ_ranks dy."""
+
+    @staticmethod
+    def forward(ctx: Any, tensor: torch.Tensor, group: dist.ProcessGroup | None) -> torch.Tensor:
+        ctx.group = group
+        total = tensor.clone(memory_format=torch.contiguous_format)
+        dist.all_reduce(total, group=group)
+        return total
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor, None]:
+        return _SumOverRanks.apply(grad, ctx.group), None
+
+
+def _sum_over_ranks(tensor: torch.Tensor, group: dist.ProcessGroup | None) -> torch.Tensor:
+    """The sum of ``tensor`` over the ranks of ``group``, differentiable."""
+    return _SumOverRanks.apply(tensor, group)
 
 
 class CPUSyncBatchNorm(nn.modules.batchnorm._BatchNorm):
@@ -69,11 +91,11 @@ class CPUSyncBatchNorm(nn.modules.batchnorm._BatchNorm):
         dims = [0, *range(2, input.dim())]
         shape = (1, -1) + (1,) * (input.dim() - 2)
         local_n = input.new_tensor([input.numel() // input.shape[1]])
-        sums = all_reduce(torch.cat([input.sum(dims), local_n]), group=self.group)
+        sums = _sum_over_ranks(torch.cat([input.sum(dims), local_n]), group=self.group)
         n = sums[-1].detach()
         mean = sums[:-1] / n
         dev = input - mean.view(shape)
-        var = all_reduce((dev * dev).sum(dims), group=self.group) / n
+        var = _sum_over_ranks((dev * dev).sum(dims), group=self.group) / n
         out = dev * torch.rsqrt(var + self.eps).view(shape)
         if self.affine:
             out = out * self.weight.view(shape) + self.bias.view(shape)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from pcsg_bench.agents.model_kinds import MODEL_KINDS
-from pcsg_bench.agents.train_config import BEST_METRICS, MODEL_PRESETS, TrainConfig
+from pcsg_bench.agents.train_config import BEST_METRICS, DEVICES, MODEL_PRESETS, TrainConfig
 from pcsg_bench.cli.common import CLIError, add_command, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
 from pcsg_bench.cli.paths import check_output
@@ -28,6 +28,7 @@ TRAIN_FLAGS = {
     ),
     "progress": Flag(help="no progress bars or per-epoch summaries"),
     "seed": Flag(type=seed_int),
+    "device": Flag(choices=DEVICES),
 }
 #: Fields set from Python only.
 TRAIN_LIBRARY_ONLY = ("model_overrides",)
@@ -48,6 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench train --agent transfuser --data data/small --out runs/transfuser",
             "pcsg-bench train --agent interfuser --data data/extra --out runs/interfuser",
             "pcsg-bench train --agent pcsg --data data/small --epochs 20 --out runs/pcsg --resume",
+            "pcsg-bench train --agent pcsg --data data/small --ddp 2 --threads 1 --out runs/pcsg-ddp",
+            "torchrun --nproc_per_node 4 -m pcsg_bench.cli train --data data/small --device cuda "
+            "--out runs/pcsg-4gpu",
         ],
         _cmd_train,
     )
@@ -78,6 +82,7 @@ def train_config_from_args(**kwargs: Any) -> TrainConfig:
 
 
 def _cmd_train(args: argparse.Namespace) -> None:
+    from pcsg_bench.agents.distributed import process_rank
     from pcsg_bench.agents.training import train
 
     config = config_from_args(TrainConfig, args)
@@ -87,6 +92,8 @@ def _cmd_train(args: argparse.Namespace) -> None:
             f"--data {config.data} is not a dataset folder (make one with pcsg-bench collect)"
         )
     best = train(config)
+    if process_rank() != 0:
+        return  # under torchrun: rank 0 reports
     print(f"best checkpoint: {best}")
     log.info(
         f"evaluate it with: pcsg-bench evaluate --routes town05-long-like --agent {config.agent} "
