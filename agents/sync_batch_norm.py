@@ -6,12 +6,11 @@ compute what a single process computes on the whole batch. ``torch.nn.SyncBatchN
 on GPUs only: in torch 2.13, DDP refuses it for CPU modules ("SyncBatchNorm layers only work with
 GPU modules") and its kernels (``batch_norm_stats``) have no CPU implementation.
 
-:class:`CPUSyncBatchNorm` is the same computation in plain tensor operations around two
-differentiable all-reduces (:class:`_SumOverRanks`, what torch's deprecated
-``torch.distributed.nn.functional.all_reduce`` does): the global mean from
-the sums and frame counts of every rank, then the global (biased) variance from the sums of
-squared deviations (two passes, as precise as the single-process layer, unlike
-``E[x²] - E[x]²``). The backward of each all-reduce sums the gradients of every rank, so every
+:class:`CPUSyncBatchNorm` is the same computation in plain tensor operations around one
+differentiable all-reduce (:class:`_SumOverRanks`, what torch's deprecated
+``torch.distributed.nn.functional.all_reduce`` does) of each rank's frame count and sums of x and
+x², taken in float64 from its own (Welford) mean and variance, so the global variance
+``E[x²] - E[x]²`` loses nothing to cancellation. The backward of each all-reduce sums the gradients of every rank, so every
 rank's input gradient is that of the sum of all ranks' losses, which DDP then averages: the
 gradients are those of the single-process layer on the global batch. The running statistics are
 updated from the global statistics (unbiased variance, as ``BatchNorm``), so they are identical
@@ -90,17 +89,26 @@ class CPUSyncBatchNorm(nn.modules.batchnorm._BatchNorm):
             return super().forward(input)
         dims = [0, *range(2, input.dim())]
         shape = (1, -1) + (1,) * (input.dim() - 2)
-        local_n = input.new_tensor([input.numel() // input.shape[1]])
-        sums = _sum_over_ranks(torch.cat([input.sum(dims), local_n]), group=self.group)
-        n = sums[-1].detach()
-        mean = sums[:-1] / n
-        dev = input - mean.view(shape)
-        var = _sum_over_ranks((dev * dev).sum(dims), group=self.group) / n
-        out = dev * torch.rsqrt(var + self.eps).view(shape)
+        # This rank's mean and variance (precise, Welford), as sums of x and x² in float64 (no
+        # cancellation in E[x²] - E[x]² at that precision), added over the ranks: one collective
+        # in the forward pass and, by its gradient, one in the backward pass.
+        var_r, mean_r = (t.double() for t in torch.var_mean(input, dims, correction=0))
+        local_n = input.numel() // input.shape[1]
+        sums = torch.cat([mean_r, var_r + mean_r * mean_r, mean_r.new_ones(1)]) * local_n
+        sums = _sum_over_ranks(sums, self.group)
+        c, n = input.shape[1], sums[-1].detach()
+        mean64 = sums[:c] / n
+        var64 = (sums[c : 2 * c] / n - mean64 * mean64).clamp(min=0.0)
+        mean, var = mean64.to(input.dtype), var64.to(input.dtype)
+        # x * scale + shift in one pass, as torch's CPU kernel applies it.
+        scale = torch.rsqrt(var + self.eps)
         if self.affine:
-            out = out * self.weight.view(shape) + self.bias.view(shape)
+            scale = scale * self.weight
+        shift = -mean * scale + (self.bias if self.affine else 0.0)
+        out = torch.addcmul(shift.view(shape), input, scale.view(shape))
         if self.track_running_stats:
-            self._update_running_stats(mean.detach(), var.detach() * n / (n - 1).clamp(min=1))
+            unbiased = var.detach() * (n / (n - 1).clamp(min=1)).to(var.dtype)
+            self._update_running_stats(mean.detach(), unbiased)
         return out
 
     @torch.no_grad()

@@ -78,6 +78,10 @@ class TrainConfig(DictConfig):
         ddp: DDP processes to start on this machine [-]; 1 = this process only (or, when
             started by torchrun, the processes torchrun started). The gradients, the batch-norm
             statistics and the metrics are those of one process on the same batch.
+        sync_batch_norm: Under DDP, normalise batch norms with the statistics of the global
+            batch (exactly one process's maths; on the CPU it costs two small all-reduces per
+            layer and step) [bool]; off = each process's own share (faster, the TransFuser
+            convention, no longer equal to one process).
         progress: Show tqdm progress bars and a per-epoch summary on stderr [bool].
         resume: Continue the run in ``out`` from its last finished epoch [bool].
     """
@@ -105,6 +109,7 @@ class TrainConfig(DictConfig):
     threads: int | None = None
     device: str = "cpu"
     ddp: int = 1
+    sync_batch_norm: bool = True
     progress: bool = True
     resume: bool = False
 

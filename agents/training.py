@@ -45,6 +45,34 @@ so a uniform shuffle over a large dataset would decode an episode for nearly eve
 :class:`EpisodePoolSampler` instead shuffles the episode order, takes ``shuffle_pool`` episodes
 at a time and shuffles all their frames together: each episode is decoded once per epoch (per
 DataLoader worker) and every batch mixes frames of ``shuffle_pool`` episodes.
+
+DDP (``torchrun ... -m pcsg_bench.cli train`` or ``pcsg-bench train --ddp N``): every process is
+one rank (:mod:`~pcsg_bench.agents.distributed`: gloo on the CPU, NCCL on ``cuda:LOCAL_RANK``)
+and the run computes what one process computes on the same batches:
+
+* ``batch_size`` is the global (effective) batch; :class:`ShardedBatchSampler` gives each of the
+  N ranks ``batch_size / N`` frames of each single-process batch (it must divide), so the
+  learning rate and the maths do not depend on N, and a run can be resumed with another N.
+* DDP averages the ranks' gradients: each rank's loss is the mean over its frames, weighted for
+  an uneven short last batch (``share_weight``; a last batch with fewer frames than ranks is
+  dropped). That is the gradient of the batch mean for the per-frame means (waypoint L1,
+  light and stop cross-entropies, alignment MSE, penalties, depth). Terms normalised by a
+  count over the batch are normalised per rank instead: the class-weighted segmentation
+  cross-entropy (divided by the batch's total class weight), TransFuser+'s detection losses
+  (by its box count) and InterFuser's density attributes (by its occupied cells). They differ
+  from one process's by a reweighting of frames, not in expectation; with uniform class weights
+  the P-CSG loss is exactly the one-process loss.
+* Batch norm is synchronised (:func:`~pcsg_bench.agents.sync_batch_norm.convert_sync_batch_norm`:
+  torch's ``SyncBatchNorm`` on CUDA, ``CPUSyncBatchNorm`` on the CPU), so the statistics and the
+  running averages are those of the global batch; ``sync_batch_norm=False`` (faster on the CPU)
+  normalises each rank's share with its own statistics and keeps rank 0's running averages.
+* The weights are equal on every rank: built from the same seed and state, broadcast by DDP.
+  Stochastic layers (TransFuser's dropout) draw their own masks per rank.
+* Rank 0 alone holds the lock and writes the run directory (every rank reads the dataset, which
+  must be on a filesystem every node sees), shows progress and logs; validation is sharded and
+  the epoch's sums of all ranks are added; every rank takes rank 0's epoch record, so all agree
+  on ``is_best``. ``world_size`` is recorded in each record, ``train_config.json`` and the state;
+  ``train_samples_per_s`` is over all ranks (samples / the slowest rank's time).
 """
 
 from __future__ import annotations
@@ -726,7 +754,7 @@ def _build_run(
     """
     torch.manual_seed(config.seed)
     model = kind.model_cls(model_config)
-    if ranks.distributed:
+    if ranks.distributed and config.sync_batch_norm:
         model = convert_sync_batch_norm(model, ranks.device, ranks.norm_group)
     model.to(ranks.device)  # before the optimizer, which holds the parameters
     loss_fn = kind.loss_cls(model_config)
