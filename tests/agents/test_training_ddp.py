@@ -4,10 +4,10 @@ The comparison is of float32 training runs, whose last bits depend on the order 
 (1 vs 2 threads, or 1 vs 2 processes). After the first AdamW steps that noise is not small per
 element: Adam's update is about ``lr * sign(gradient)``, so an element whose gradient is noise
 moves by ±lr either way. The weights are therefore compared as the training displacement:
-``|w_ddp - w_one| / |w_one - w_init|`` over all parameters (L2 norms). Measured on the tiny
-dataset: 0.04-0.07 between 1 and 2 threads of one process (the same maths), the same for
-DDP, and 1.0 with per-rank batch-norm statistics (the bug :class:`CPUSyncBatchNorm` fixes):
-:data:`DISPLACEMENT_TOL` separates the two. The exact maths of the parts are checked in float64
+``|w_ddp - w_one| / |w_one - w_init|`` over all parameters (L2 norms). Measured on this tiny
+dataset: 0.074 between 1 and 2 threads of one process (the same maths), 0.074 for DDP, and 1.10
+for DDP with per-rank batch-norm statistics (``sync_batch_norm=False``, which the test runs as
+the control): :data:`DISPLACEMENT_TOL` separates the two. The exact maths of the parts are checked in float64
 by test_sync_batch_norm.py and test_sharded_batches.py.
 """
 
@@ -85,11 +85,12 @@ def _audited_rank(config: TrainConfig) -> None:
 
 @pytest.fixture(scope="module")
 def runs(data: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """One epoch in one process and in 2 DDP processes (rank 1 audited)."""
+    """One epoch in one process and in 2 DDP processes (rank 1 audited; and without syncing BN)."""
     root = tmp_path_factory.mktemp("runs")
     train(cfg(data, root / "one"))
     launch_local(_audited_rank, 2, (cfg(data, root / "two", ddp=2),))
-    return {"one": root / "one", "two": root / "two"}
+    train(cfg(data, root / "local_bn", ddp=2, sync_batch_norm=False))
+    return {"one": root / "one", "two": root / "two", "local_bn": root / "local_bn"}
 
 
 def _init_weights(config: TrainConfig) -> dict[str, torch.Tensor]:
@@ -115,6 +116,8 @@ def test_two_processes_equal_one_on_the_same_global_batch(runs: dict[str, Path])
     one, two = runs["one"], runs["two"]
     init = _init_weights(cfg(Path("d"), Path("o")))
     assert displacement(one, two, init) < DISPLACEMENT_TOL
+    # The comparison sees what unsynchronised batch norm (per-rank statistics) changes.
+    assert displacement(one, runs["local_bn"], init) > 2 * DISPLACEMENT_TOL
     wa, wb = (torch.load(r / "last" / "model.pt", weights_only=True) for r in (one, two))
     for key in wa:
         if "running_" in key:  # batch-norm statistics of the global batch (synchronised)
