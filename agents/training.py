@@ -32,7 +32,8 @@ Determinism: the weights are initialised after ``torch.manual_seed(seed)``; epoc
 shuffle from ``numpy.random.default_rng([seed, e])`` and re-seeds torch with a value derived from
 ``(seed, e)`` (for any stochastic layer), so an epoch's computation depends only on the weights
 and optimizer state it starts from. Hence the same config gives bit-identical weights, and a run
-resumed after epoch ``k`` equals an uninterrupted one (same thread count, same machine). A run
+resumed after epoch ``k`` equals an uninterrupted one (same thread count, same machine; under DDP
+also the same number of processes; with another number the weights agree to float32 rounding). A run
 interrupted mid-epoch resumes from the start of that epoch; one interrupted in its first epoch
 (``train_config.json`` written, no ``training_state.pt`` yet) restarts from scratch on resume,
 once its recorded config and split are checked against the new ones.
