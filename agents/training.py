@@ -111,7 +111,7 @@ from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.core.locks import output_lock
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.schema import EXTRA_LABELS
-from pcsg_bench.dataset.torch_dataset import DrivingDataset
+from pcsg_bench.dataset.torch_dataset import DrivingDataset, FrameBatches
 from pcsg_bench.envs.sensors import get_sensor_preset
 
 __all__ = [
@@ -293,8 +293,9 @@ def _make_loader(
         order, config.batch_size, ranks.rank, ranks.world_size, lockstep=lockstep
     )
     return DataLoader(
-        dataset,
-        batch_sampler=batches,
+        FrameBatches(dataset),  # a batch gathered feature by feature, not frame by frame
+        sampler=batches,
+        batch_size=None,
         num_workers=config.num_workers,
         worker_init_fn=_worker_init if config.num_workers else None,
         generator=torch.Generator().manual_seed(config.seed),
@@ -538,7 +539,7 @@ def _train(config: TrainConfig, ranks: Ranks) -> Path:
     # -- 4. epochs --------------------------------------------------------------------------
     with TensorBoardLog(out) if ranks.is_main else contextlib.nullcontext() as tb:
         for epoch in range(run.start_epoch, config.epochs + 1):
-            train_loader.batch_sampler.set_epoch(epoch)
+            train_loader.sampler.set_epoch(epoch)
             torch.manual_seed(_epoch_seed(config.seed, epoch, ranks.rank))
             record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
             record["world_size"] = ranks.world_size
@@ -803,7 +804,7 @@ def _train_epoch(
         ValueError: On a non-finite loss (epoch, batch and loss terms named).
     """
     run.model.train()
-    batches: ShardedBatchSampler = loader.batch_sampler
+    batches: ShardedBatchSampler = loader.sampler
     global_sizes = batches.global_batch_sizes()
     terms = _Mean()
     t0 = time.perf_counter()

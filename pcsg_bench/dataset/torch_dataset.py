@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -192,6 +193,29 @@ class DrivingDataset(Dataset):
         # Copy the frame out of the cached episode so that callers may modify the tensors.
         return {name: torch.from_numpy(np.array(arrays[name][frame])) for name in self.features}
 
+    def get_batch(self, indices: Sequence[int]) -> dict[str, torch.Tensor]:
+        """The frames ``indices`` as one batch: each feature stacked along a new first axis.
+
+        It equals ``default_collate([self[i] for i in indices])`` (the same values, dtypes and
+        order), but each feature is gathered with one numpy indexing per episode instead of one
+        copy per frame and a stack. :class:`FrameBatches` serves it to a ``DataLoader``.
+        """
+        rows: dict[int, list[int]] = {}  # episode -> positions in the batch
+        frames: dict[int, list[int]] = {}  # episode -> its frame indices, in batch order
+        for pos, index in enumerate(indices):
+            ep, frame = self._locate(index)
+            rows.setdefault(ep, []).append(pos)
+            frames.setdefault(ep, []).append(frame)
+        # Row k of the concatenation is batch position positions[k]: argsort puts them back.
+        order = np.argsort(np.concatenate([rows[ep] for ep in rows]), kind="stable")
+        episodes = {ep: self.load_episode(self._entries[ep]["id"]) for ep in rows}
+        return {
+            name: torch.from_numpy(
+                np.concatenate([episodes[ep][name][frames[ep]] for ep in rows])[order]
+            )
+            for name in self.features
+        }
+
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["_cache"] = OrderedDict()  # decoded episodes are per process, not shipped
@@ -202,3 +226,25 @@ class DrivingDataset(Dataset):
             f"DrivingDataset({str(self.root)!r}, episodes={len(self._entries)}, frames={len(self)}, "
             f"features={len(self.features)})"
         )
+
+
+class FrameBatches(Dataset):
+    """A :class:`DrivingDataset` indexed by batches: item ``indices`` (a list of frame indices)
+    is :meth:`DrivingDataset.get_batch` of them.
+
+    For a ``DataLoader`` that draws whole batches from a batch sampler::
+
+        DataLoader(FrameBatches(dataset), sampler=batch_sampler, batch_size=None)
+
+    Each batch (in a worker, with ``num_workers`` > 0) is then gathered feature by feature
+    instead of frame by frame.
+    """
+
+    def __init__(self, dataset: DrivingDataset) -> None:
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitem__(self, indices: Sequence[int]) -> dict[str, torch.Tensor]:
+        return self.dataset.get_batch(indices)

@@ -33,6 +33,7 @@ from pcsg_bench.dataset import (
     validate_frames,
 )
 from pcsg_bench.dataset.storage import WRITERS_DIR, temp_path
+from pcsg_bench.dataset.torch_dataset import FrameBatches
 
 FEATURES = dataset_features("small")
 ENV = "PCSGUrban-v0"
@@ -597,6 +598,25 @@ def test_dataloader_with_workers_matches_direct_indexing(tmp_path: Path) -> None
         want = torch.stack([ds[i][name] for i in range(len(ds))])
         assert got.dtype == want.dtype
         assert np.array_equal(got.numpy(), want.numpy(), equal_nan=True), name
+
+
+def test_batches_gather_what_collating_frames_gives(tmp_path: Path) -> None:
+    root = tmp_path / "ds"
+    write_all(root, ["a", "b", "c"]).finalize()
+    ds = DrivingDataset(root, cache_episodes=1)
+    picks = [[8, 0, 4, 1, 3], [2], [5, 6, 7, 5]]  # across episodes, out of order, repeated
+    loader = torch.utils.data.DataLoader(
+        FrameBatches(ds), sampler=picks, batch_size=None, num_workers=2
+    )
+    for indices, got in zip(picks, loader, strict=True):
+        want = torch.utils.data.default_collate([ds[i] for i in indices])
+        assert got.keys() == want.keys()
+        for name in ds.features:
+            assert got[name].dtype == want[name].dtype, name
+            assert np.array_equal(got[name].numpy(), want[name].numpy(), equal_nan=True), name
+    batch = ds.get_batch([4, 4])
+    batch["rgb"].zero_()  # a batch is a copy: the cached episode is untouched
+    assert np.array_equal(ds[4]["rgb"].numpy(), EPISODES["b"][0]["rgb"][1])
 
 
 def test_index_files_are_strict_json(tmp_path: Path) -> None:
