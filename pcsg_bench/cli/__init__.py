@@ -30,6 +30,7 @@ from pcsg_bench.cli import (
     drive,
     evaluate,
     render,
+    reproduce,
     rl,
     routes,
     suite,
@@ -49,7 +50,7 @@ from pcsg_bench.cli.paths import new_folders, remove_empty
 __all__ = ["CLIError", "build_parser", "command_name", "main"]
 
 #: The command groups, in the order ``pcsg-bench --help`` lists them.
-COMMAND_GROUPS = (routes, drive, suite, evaluate, collect, train, rl, render, dataset)
+COMMAND_GROUPS = (routes, drive, suite, evaluate, collect, train, reproduce, rl, render, dataset)
 #: Flags that name outputs: a folder they create is removed again if the command fails early.
 OUTPUT_FLAGS = ("out", "video")
 

@@ -411,6 +411,14 @@ def _resumed_records(
     return records
 
 
+def _recorded_sensors(path: Path) -> list[str]:
+    """The sensor presets a results file says its runs used."""
+    from pcsg_bench.leaderboard.results import load_results
+
+    sensors = load_results(path).data.get("sensors")
+    return [s for s in sensors if isinstance(s, str)] if isinstance(sensors, list) else []
+
+
 def evaluate(config: EvalConfig, progress: bool = True) -> Path:
     """Run (or resume) an evaluation; returns the path of ``results.json``.
 
@@ -452,7 +460,8 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
         disable=not progress,
         file=sys.stderr,
     )
-    sensors_used: list[str] = []
+    # A resumed file keeps the sensors of its earlier runs (a resume may have nothing to run).
+    sensors_used: list[str] = list(_recorded_sensors(path)) if records else []
 
     def save(finished: bool) -> None:
         ordered = [records[k] for k in sorted(records)]

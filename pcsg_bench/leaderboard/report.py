@@ -282,7 +282,8 @@ def leaderboard_table(
 UNDEFINED_STD = "—"
 
 
-def _cell(ms: MeanStd, col: Column) -> str:
+def format_cell(ms: MeanStd, col: Column) -> str:
+    """``mean ± std`` of a metric as the tables print it (the std "—" for one sample)."""
     mean = f"{ms.mean * col.scale:.{col.decimals}f}"
     if ms.n < 2:
         return f"{mean} ± {UNDEFINED_STD}"
@@ -297,7 +298,7 @@ def _grid(rows: Sequence[LeaderboardRow], columns: Sequence[Column]) -> list[lis
             r.label,
             *([r.suite] if with_suite else []),
             r.runs,
-            *(_cell(r.metrics[c.key], c) for c in columns),
+            *(format_cell(r.metrics[c.key], c) for c in columns),
         ]
         for r in rows
     ]

@@ -40,3 +40,10 @@ class ThrottleAgent(Agent):
         if self.steps > STEPS:
             raise RuntimeError("end of the scripted drive")
         return np.array([0.0, self.throttle, 0.0], dtype=np.float32)
+
+
+class SensingThrottleAgent(ThrottleAgent):
+    """The same drive, observing the ``small`` sensors (their preset goes into results.json)."""
+
+    name = "sensing-throttle"
+    sensors = "small"

@@ -221,3 +221,18 @@ def test_a_plan_written_before_labels_resumes_and_gets_the_label(tmp_path):
     doc = load_results(path)
     assert doc.records[0].to_json() == old.to_json()
     assert doc.label == doc.data["meta"]["plan"]["label"] == "expert v2"
+
+
+def test_a_resume_with_nothing_left_keeps_the_recorded_sensors(tmp_path):
+    ckpt = make_checkpoint(tmp_path / "ckpt", 0.5)
+    config = EvalConfig(
+        routes="smoke",
+        agent="tests.leaderboard.checkpoint_agent:SensingThrottleAgent",
+        checkpoint=str(ckpt),
+        out=str(tmp_path / "ev"),
+    )
+    path = evaluate(config, progress=False)
+    first = path.read_bytes()
+    assert json.loads(first)["sensors"] == ["small"]
+    evaluate(replace(config, resume=True), progress=False)  # every run is done already
+    assert path.read_bytes() == first

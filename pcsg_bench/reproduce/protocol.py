@@ -1,0 +1,88 @@
+"""A reproduction protocol: the one budget every model of Tables I–III is collected, trained and
+evaluated with (:class:`Protocol`), and the named protocols of ``pcsg-bench reproduce``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+__all__ = ["PROTOCOLS", "Protocol", "get_protocol"]
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """What every model of a reproduction shares.
+
+    Attributes:
+        name: The protocol's name (``cpu``, ``gpu``, ``smoke``).
+        preset: Sensor and model preset: ``small`` or ``paper``.
+        frames: Frames of the one training dataset, recorded by the expert on the ``training``
+            suite with the extra labels (TransFuser+ and InterFuser need them) [-].
+        collect_seed: Seed of the collection [-].
+        epochs: Training epochs of every model [-].
+        batch_size: Frames per optimiser step (the global batch) [-].
+        lr: AdamW learning rate [-].
+        train_seed: Seed of every training run [-].
+        device: Training device: ``cpu`` or ``cuda``.
+        threads: torch threads of a training run [-]; None: torch's default.
+        eval_suite: The suite of the tables.
+        eval_seeds: Evaluation seeds of every model on ``eval_suite`` [-].
+        val_suite: The suite that chooses each model's checkpoint (``best/`` by validation
+            loss, or ``last/``: the one with the higher driving score there).
+        val_routes: The first this many routes of ``val_suite`` choose it (1 seed) [-].
+        workers: Episodes driven at once by the collection and the evaluations [-].
+    """
+
+    name: str
+    preset: str = "small"
+    frames: int = 30_000
+    collect_seed: int = 0
+    epochs: int = 10
+    batch_size: int = 32
+    lr: float = 1e-4
+    train_seed: int = 0
+    device: str = "cpu"
+    threads: int | None = None
+    eval_suite: str = "town05-long-like"
+    eval_seeds: int = 3
+    val_suite: str = "town05-short-like"
+    val_routes: int = 8
+    workers: int = 2
+
+    def to_dict(self) -> dict[str, Any]:
+        """The protocol as JSON (recorded in the reproduction folder)."""
+        return asdict(self)
+
+
+#: The named protocols. ``cpu`` is sized for about 8 hours on the 2-core reference machine from
+#: the speeds measured so far (P-CSG ``small`` trains at ~130 samples/s: 14 models × 8 epochs of
+#: ~16 K training frames ≈ 4 h; a trained ``small`` model evaluates ``town05-long-like`` in ~4 min
+#: per seed with 2 workers: 14 × (3 seeds + validation) ≈ 3.5 h); ``gpu`` trains the ``paper``
+#: presets on a GPU (collection and evaluation on its CPU cores); ``smoke`` runs the whole
+#: pipeline in minutes on the ``smoke`` routes (a check of the pipeline, not a result).
+PROTOCOLS = {
+    "cpu": Protocol("cpu", frames=20_000, epochs=8),
+    "gpu": Protocol("gpu", preset="paper", device="cuda", workers=8),
+    "smoke": Protocol(
+        "smoke",
+        frames=200,
+        epochs=1,
+        eval_suite="smoke",
+        eval_seeds=1,
+        val_suite="smoke",
+        val_routes=1,
+    ),
+}
+
+
+def get_protocol(name: str) -> Protocol:
+    """The protocol named ``name``.
+
+    Raises:
+        ValueError: Not a protocol (the names listed).
+    """
+    try:
+        return PROTOCOLS[name]
+    except KeyError:
+        raise ValueError(f"unknown protocol {name!r}; the protocols: {sorted(PROTOCOLS)}") from None
