@@ -1,7 +1,8 @@
 """Tables I–III of a reproduction in the paper's layout, beside the paper's numbers.
 
 ``tables.md`` prints each table twice: this benchmark's rows (mean ± std over the evaluation
-seeds, the leaderboard's cells) and the paper's; ``tables.json`` holds the same numbers with,
+seeds, the leaderboard's cells) and the paper's, with a plot of the driving score and route
+completion of both (``table_I.png``, ``table_II.png``); ``tables.json`` holds the same numbers with,
 for every row, the ``results.json`` / ``efficiency.json`` it comes from, so each cell can be
 traced. A model whose evaluation is not finished has no row yet (it is listed as pending).
 """
@@ -22,7 +23,7 @@ from pcsg_bench.reproduce.paper import (
 )
 from pcsg_bench.reproduce.protocol import Protocol
 
-__all__ = ["TABLES_JSON", "TABLES_MD", "write_tables"]
+__all__ = ["TABLES_JSON", "TABLES_MD", "plot_table", "write_tables"]
 
 TABLES_MD = "tables.md"
 TABLES_JSON = "tables.json"
@@ -108,18 +109,91 @@ def _efficiency_table(out: Path) -> tuple[list[str], dict[str, Any]]:
     return lines, {"rows": rows, "pending": pending}
 
 
+def plot_table(name: str, rows: dict[str, Any], out_png: Path) -> Path:
+    """Driving score and route completion of a table's rows: this benchmark beside the paper."""
+    import numpy as np
+
+    from pcsg_bench.leaderboard.route_maps import agg_figure
+
+    models = [m for m in TABLES[name] if m.name in rows]
+    fig = agg_figure(max(7.0, 3.0 + 1.4 * len(models)), 3.8)
+    x, width = np.arange(len(models)), 0.38
+    for ax, (key, column, title) in zip(
+        fig.subplots(1, 2),
+        (
+            ("driving_score", 0, "Driving score [%]"),
+            ("route_completion", 1, "Route completion [%]"),
+        ),
+        strict=True,
+    ):
+        ours = [rows[m.name][key] for m in models]
+        paper = [_PAPER_ROWS[name][m.name].values[column] for m in models]
+        ax.bar(
+            x - width / 2,
+            [o["mean"] for o in ours],
+            width,
+            yerr=[o["std"] for o in ours],
+            capsize=3,
+            color="#4c72b0",
+            label="this benchmark",
+        )
+        ax.bar(
+            x + width / 2,
+            [p[0] for p in paper],
+            width,
+            yerr=[p[1] for p in paper],
+            capsize=3,
+            color="#c0c0c0",
+            label="paper (CARLA)",
+        )
+        ax.set_xticks(x, [m.title for m in models], rotation=30, ha="right")
+        ax.set_title(title)
+        ax.set_ylim(0, 118)  # room above 100 % for the legend
+        ax.set_yticks(range(0, 101, 20))
+    fig.axes[0].legend(loc="upper right", fontsize="small", ncol=2)
+    fig.savefig(out_png)
+    return out_png
+
+
+def _run_lines(out: Path) -> list[str]:
+    """The dataset and the machine of the reproduction."""
+    import os
+    import platform
+
+    import torch
+
+    lines = ["## Run", ""]
+    info = out / "data" / "info.json"
+    if info.is_file():
+        totals = json.loads(info.read_text(encoding="utf-8")).get("totals", {})
+        lines.append(
+            f"* Dataset: {totals.get('frames', '?')} frames in {totals.get('episodes', '?')} "
+            "expert episodes of the `training` suite (`data/info.json`)."
+        )
+    lines.append(
+        f"* Machine: {platform.platform()}, {platform.processor() or 'CPU'}, "
+        f"{len(os.sched_getaffinity(0))} cores, torch {torch.__version__}."
+    )
+    return [*lines, ""]
+
+
 def write_tables(protocol: Protocol, out: str | Path) -> Path:
-    """Write ``tables.md`` and ``tables.json`` from the finished models in ``out``; the .md path."""
+    """Write ``tables.md``, ``tables.json`` and the plots from the finished models in ``out``;
+    returns the path of ``tables.md``."""
     out = Path(out)
     lines = [
         f"# P-CSG reproduction, protocol `{protocol.name}`",
         "",
         f"Protocol: `{json.dumps(protocol.to_dict(), sort_keys=True)}`.",
         "",
+        *_run_lines(out),
     ]
     doc: dict[str, Any] = {"protocol": protocol.to_dict()}
     for name in ("I", "II"):
         table_lines, doc[name] = _metric_table(name, out, protocol)
+        if doc[name]["rows"]:
+            png = plot_table(name, doc[name]["rows"], out / f"table_{name}.png")
+            table_lines += [f"![Table {name}]({png.name})", ""]
         lines += table_lines
     table_lines, doc["III"] = _efficiency_table(out)
     lines += table_lines

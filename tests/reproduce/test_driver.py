@@ -28,6 +28,10 @@ def test_tables_hold_finished_evaluations_and_list_the_rest(tmp_path):
     assert doc["I"]["rows"]["pcsg"]["driving_score"]["mean"] == 100.0
     assert "transfuser" in doc["I"]["pending"] and "no_csg" in doc["II"]["pending"]
     assert doc["III"]["pending"] == ["pcsg", "transfuser_plus", "interfuser"]
+    for name in ("I", "II"):  # P-CSG is a row of both
+        assert f"![Table {name}](table_{name}.png)" in text
+        assert (tmp_path / f"table_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "* Dataset:" not in text and "* Machine:" in text  # no dataset in this folder
 
 
 def test_the_cli_refuses_a_bad_protocol_and_model():
