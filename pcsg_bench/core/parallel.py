@@ -174,7 +174,10 @@ class TaskRunner:
                     result = ray.get(done[0])
                 except ray.exceptions.RayTaskError as e:
                     # The task's own exception, as it would be raised locally (its remote
-                    # traceback stays attached as the cause).
+                    # traceback stays attached as the cause); Ray's own if it could not
+                    # carry the exception back.
+                    if e.cause is None:
+                        raise
                     raise e.cause from e
                 yield result
         finally:
