@@ -270,7 +270,7 @@ def measure_efficiency(model: ReproModel, checkpoint: Path, folder: ModelFolder)
     params, seconds = inference_seconds_per_frame(checkpoint)
     doc = {
         "model": model.name,
-        "checkpoint": str(checkpoint),
+        "checkpoint": checkpoint.name,  # best or last, of this model's train/
         "params": params,
         "training_frames": records[0]["train_samples"],
         "minutes_per_epoch": sum(r["train_time_s"] for r in records) / len(records) / 60.0,

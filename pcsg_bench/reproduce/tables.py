@@ -171,10 +171,23 @@ def _run_lines(out: Path) -> list[str]:
             "expert episodes of the `training` suite (`data/info.json`)."
         )
     lines.append(
-        f"* Machine: {platform.platform()}, {platform.processor() or 'CPU'}, "
+        f"* Machine: {platform.platform()}, {_cpu_name()}, "
         f"{len(os.sched_getaffinity(0))} cores, torch {torch.__version__}."
     )
     return [*lines, ""]
+
+
+def _cpu_name() -> str:
+    """The processor's model name (``/proc/cpuinfo`` on Linux), else what platform knows."""
+    import platform
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
 
 
 def write_tables(protocol: Protocol, out: str | Path) -> Path:
