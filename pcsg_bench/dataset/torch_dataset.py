@@ -201,20 +201,20 @@ class DrivingDataset(Dataset):
         copy per frame and a stack. :class:`FrameBatches` serves it to a ``DataLoader``.
         """
         rows: dict[int, list[int]] = {}  # episode -> positions in the batch
-        frames: dict[int, list[int]] = {}  # episode -> its frame indices, in batch order
+        frames: dict[int, list[int]] = {}  # episode -> its frame indices, in the same order
         for pos, index in enumerate(indices):
             ep, frame = self._locate(index)
             rows.setdefault(ep, []).append(pos)
             frames.setdefault(ep, []).append(frame)
-        # Row k of the concatenation is batch position positions[k]: argsort puts them back.
-        order = np.argsort(np.concatenate([rows[ep] for ep in rows]), kind="stable")
         episodes = {ep: self.load_episode(self._entries[ep]["id"]) for ep in rows}
-        return {
-            name: torch.from_numpy(
-                np.concatenate([episodes[ep][name][frames[ep]] for ep in rows])[order]
-            )
-            for name in self.features
-        }
+        batch = {}
+        for name in self.features:
+            first = episodes[next(iter(rows))][name]
+            out = np.empty((len(indices), *first.shape[1:]), dtype=first.dtype)
+            for ep, positions in rows.items():
+                out[positions] = episodes[ep][name][frames[ep]]
+            batch[name] = torch.from_numpy(out)
+        return batch
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()

@@ -358,7 +358,7 @@ class DatasetWriter:
             ValueError: If the id, frames (naming the feature) or meta are invalid.
             FileExistsError: If the episode was already recorded and ``overwrite`` is False.
         """
-        self._check_lock()
+        self._check_lock()  # a closed writer fails before the costly encoding
         encoded = encode_episode(episode_id, frames, meta, self.features, self.drop_infractions)
         return self.store(encoded, overwrite=overwrite)
 

@@ -354,9 +354,16 @@ def _video_path(out: Path, record: RouteRecord) -> Path:
 
 
 # --------------------------------------------------------------------------------- main
-def _resumed_records(
-    path: Path, runs: list[Run], resume: bool, plan: dict[str, Any]
-) -> dict[int, RouteRecord]:
+@dataclass(frozen=True)
+class _Resumed:
+    """What a resumed ``results.json`` brings: its records by run index of the new plan, and
+    the sensor presets its runs used (a resume may have nothing left to run)."""
+
+    records: dict[int, RouteRecord] = field(default_factory=dict)
+    sensors: tuple[str, ...] = ()
+
+
+def _resumed_records(path: Path, runs: list[Run], resume: bool, plan: dict[str, Any]) -> _Resumed:
     """The records of ``path`` by run index of ``runs`` (none without a file), re-indexed.
 
     Raises:
@@ -369,7 +376,7 @@ def _resumed_records(
 
     records: dict[int, RouteRecord] = {}
     if not path.exists():
-        return records
+        return _Resumed()
     if not resume:
         raise FileExistsError(
             f"{path} exists: pass --resume to continue that evaluation, or choose --out"
@@ -408,15 +415,9 @@ def _resumed_records(
             f"route {lost[0][0]!r} seed {lost[0][1]}) and would be lost; pass at least the "
             "routes and seeds already evaluated, or choose another --out"
         )
-    return records
-
-
-def _recorded_sensors(path: Path) -> list[str]:
-    """The sensor presets a results file says its runs used."""
-    from pcsg_bench.leaderboard.results import load_results
-
-    sensors = load_results(path).data.get("sensors")
-    return [s for s in sensors if isinstance(s, str)] if isinstance(sensors, list) else []
+    sensors = doc.data.get("sensors")
+    sensors = tuple(s for s in sensors if isinstance(s, str)) if isinstance(sensors, list) else ()
+    return _Resumed(records, sensors)
 
 
 def evaluate(config: EvalConfig, progress: bool = True) -> Path:
@@ -449,7 +450,8 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
     if config.checkpoint is not None:
         checkpoint = CheckpointRef(config.checkpoint, plan["checkpoint"], plan["checkpoint_hash"])
     runs = plan_runs(config)
-    records = _resumed_records(path, runs, config.resume, plan)
+    resumed = _resumed_records(path, runs, config.resume, plan)
+    records = resumed.records
     todo = [run for run in runs if run.index not in records]
     total_km = 0.0
     bar = tqdm(
@@ -460,8 +462,7 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
         disable=not progress,
         file=sys.stderr,
     )
-    # A resumed file keeps the sensors of its earlier runs (a resume may have nothing to run).
-    sensors_used: list[str] = list(_recorded_sensors(path)) if records else []
+    sensors_used = list(resumed.sensors)  # a resumed file keeps those of its earlier runs
 
     def save(finished: bool) -> None:
         ordered = [records[k] for k in sorted(records)]
@@ -481,7 +482,9 @@ def _evaluate_locked(config: EvalConfig, out: Path, plan: dict[str, Any], progre
         )
 
     token = uuid.uuid4().hex  # this evaluation, for the workers' caches
-    runner = TaskRunner(config.parallel(), _worker_init, (config, token, plan["checkpoint_hash"]))
+    # Only a Ray node may read another copy of the checkpoint than the one the plan hashed.
+    remote_hash = plan["checkpoint_hash"] if config.backend == "ray" else None
+    runner = TaskRunner(config.parallel(), _worker_init, (config, token, remote_hash))
     try:
         with runner:
             for item in runner.map_unordered(_run_one, todo):

@@ -116,12 +116,10 @@ def _claim_folder(out: Path, protocol: Protocol, resume: bool) -> None:
             raise FileExistsError(
                 f"{out} holds a reproduction: pass --resume to continue it, or choose --out"
             )
-        recorded = json.loads(path.read_text(encoding="utf-8"))
-        if recorded != protocol.to_dict():
+        recorded, wanted = json.loads(path.read_text(encoding="utf-8")), protocol.to_dict()
+        if recorded != wanted:
             diff = sorted(
-                k
-                for k in recorded.keys() | protocol.to_dict().keys()
-                if recorded.get(k) != protocol.to_dict().get(k)
+                k for k in recorded.keys() | wanted.keys() if recorded.get(k) != wanted.get(k)
             )
             raise ValueError(
                 f"{out} holds a reproduction of another protocol (differs in {diff}); resume "
@@ -193,7 +191,10 @@ def choose_checkpoint(
 
     best, last = folder.train / "best", folder.train / "last"
     candidates = [best] if content_hash(best) == content_hash(last) else [best, last]
-    scores = {c.name: _validation_score(protocol, model, c, folder, progress) for c in candidates}
+    routes = _validation_routes(protocol)
+    scores = {
+        c.name: _validation_score(protocol, model, c, routes, folder, progress) for c in candidates
+    }
     chosen = max(candidates, key=lambda c: (scores[c.name], c.name == "best"))
     write_json_atomic(
         folder.choice,
@@ -201,20 +202,25 @@ def choose_checkpoint(
             "chosen": chosen.name,
             "driving_score": scores,
             "suite": protocol.val_suite,
-            "routes": list(_validation_routes(protocol)),
+            "routes": list(routes),
         },
     )
     return chosen
 
 
 def _validation_score(
-    protocol: Protocol, model: ReproModel, checkpoint: Path, folder: ModelFolder, progress: bool
+    protocol: Protocol,
+    model: ReproModel,
+    checkpoint: Path,
+    routes: tuple[str, ...],
+    folder: ModelFolder,
+    progress: bool,
 ) -> float:
     from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
 
     config = EvalConfig(
         routes=protocol.val_suite,
-        route_ids=_validation_routes(protocol),
+        route_ids=routes,
         agent=model.agent,
         checkpoint=str(checkpoint),
         out=str(folder.val(checkpoint.name)),
