@@ -22,6 +22,7 @@ __all__ = [
     "BEST_METRICS",
     "DEVICES",
     "MODEL_PRESETS",
+    "PRECISIONS",
     "TrainConfig",
     "build_model_config",
 ]
@@ -34,6 +35,8 @@ BEST_METRICS = ("loss", "waypoint_l1")
 LAMBDAS = ("lambda_red", "lambda_speed", "lambda_stop")
 #: Devices a run can train on (``TrainConfig.device``).
 DEVICES = ("cpu", "cuda")
+#: Arithmetic of the forward pass (``TrainConfig.precision``): float32, or bfloat16 autocast.
+PRECISIONS = ("fp32", "bf16")
 #: Ablation switches of a run, applied in this order to the model preset.
 ABLATION_SWITCHES = ("no_csg", "no_penalty")
 
@@ -78,6 +81,11 @@ class TrainConfig(DictConfig):
         ddp: DDP processes to start on this machine [-]; 1 = this process only (or, when
             started by torchrun, the processes torchrun started). The gradients, the batch-norm
             statistics and the metrics are those of one process on the same batch.
+        precision: Arithmetic of the training and validation forward passes: "fp32", or
+            "bf16" = bfloat16 autocast of the convolutions and matrix products (weights, the
+            optimiser and the loss stay float32). bf16 is about 1.3× faster on a CPU with native
+            bfloat16 (AMX / AVX-512 BF16, as the reference machine) and on recent GPUs, slower
+            elsewhere; the checkpoint is float32 and the agent drives in float32.
         sync_batch_norm: Under DDP, normalise batch norms with the statistics of the global
             batch (exactly one process's maths; on the CPU it costs two small all-reduces per
             layer and step) [bool]; off = each process's own share (faster, the TransFuser
@@ -109,6 +117,7 @@ class TrainConfig(DictConfig):
     threads: int | None = None
     device: str = "cpu"
     ddp: int = 1
+    precision: str = "fp32"
     sync_batch_norm: bool = True
     progress: bool = True
     resume: bool = False
@@ -147,6 +156,10 @@ class TrainConfig(DictConfig):
             )
         if self.device not in DEVICES:
             raise ValueError(f"TrainConfig.device must be one of {DEVICES}, got {self.device!r}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(
+                f"TrainConfig.precision must be one of {PRECISIONS}, got {self.precision!r}"
+            )
         if not (math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
         if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):

@@ -120,6 +120,7 @@ __all__ = [
     "TrainConfig",
     "build_model_config",
     "default_val_towns",
+    "precision_forward",
     "train",
 ]
 
@@ -314,6 +315,22 @@ def _to_device(batch: dict[str, Any], device: torch.device) -> dict[str, Any]:
     }
 
 
+def precision_forward(
+    net: nn.Module, batch: dict[str, Any], precision: str
+) -> dict[str, torch.Tensor]:
+    """The network's outputs on ``batch``, float32 whatever ``precision`` ran the forward pass.
+
+    Under "bf16" the forward runs in bfloat16 autocast; its outputs are cast back so the loss
+    (L1, penalties, cross-entropies) is always summed in float32.
+    """
+    device_type = next(net.parameters()).device.type
+    with torch.autocast(device_type, dtype=torch.bfloat16, enabled=precision == "bf16"):
+        out = net(batch)
+    if precision == "fp32":
+        return out
+    return {k: v.float() if v.is_floating_point() else v for k, v in out.items()}
+
+
 class _Mean:
     """Sample-weighted running means of named floats."""
 
@@ -341,7 +358,12 @@ class _Mean:
 
 
 def _validate(
-    run: _Run, loader: DataLoader | None, has_heads: bool, progress: bool, ranks: Ranks
+    run: _Run,
+    loader: DataLoader | None,
+    has_heads: bool,
+    progress: bool,
+    ranks: Ranks,
+    precision: str,
 ) -> dict[str, Any]:
     """Validation metrics over ``loader`` (eval mode, no gradients); ``None`` without one.
 
@@ -358,7 +380,7 @@ def _validate(
     with torch.no_grad():
         for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
             batch = _to_device(batch, ranks.device)
-            out = model(batch)
+            out = precision_forward(model, batch, precision)
             _, t = loss_fn(out, batch)
             n = int(batch["rgb"].shape[0])
             terms.add(t, n)
@@ -544,7 +566,9 @@ def _train(config: TrainConfig, ranks: Ranks) -> Path:
             record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
             record["world_size"] = ranks.world_size
             record.update(_train_epoch(run, train_loader, epoch, config, ranks))
-            record.update(_validate(run, val_loader, kind.has_heads, progress, ranks))
+            record.update(
+                _validate(run, val_loader, kind.has_heads, progress, ranks, config.precision)
+            )
             source = "val" if val_loader is not None else "train"
             # Every rank takes rank 0's record, so all agree on is_best and the best so far.
             record = ranks.from_main(record)
@@ -817,7 +841,7 @@ def _train_epoch(
     )
     for step, batch in enumerate(bar):
         batch = _to_device(batch, ranks.device)
-        outputs = run.net(batch)
+        outputs = precision_forward(run.net, batch, config.precision)
         loss, t = run.loss_fn(outputs, batch)
         if not math.isfinite(t["total"]):
             raise ValueError(

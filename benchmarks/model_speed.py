@@ -29,6 +29,8 @@ from pcsg_bench.agents.backbones import count_parameters
 from pcsg_bench.agents.model_config import MODEL_PRESETS, ModelConfig
 from pcsg_bench.agents.model_kinds import MODEL_KINDS
 from pcsg_bench.agents.pcsg.synthetic import synthetic_batch
+from pcsg_bench.agents.train_config import PRECISIONS
+from pcsg_bench.agents.training import precision_forward
 from pcsg_bench.dataset.schema import EXTRA_LABELS
 
 
@@ -59,8 +61,12 @@ def measure_training(
     batch_size: int,
     warmup: int,
     repeats: int,
+    precision: str = "fp32",
 ) -> float:
-    """Training throughput [samples/s] on two threads (alternating two synthetic batches)."""
+    """Training throughput [samples/s] on two threads (alternating two synthetic batches).
+
+    The forward pass runs as ``pcsg-bench train --precision`` runs it.
+    """
     torch.set_num_threads(2)
     gen = torch.Generator().manual_seed(1)
     batches = [_batch(config, batch_size, gen) for _ in range(2)]
@@ -70,7 +76,7 @@ def measure_training(
     for i in range(warmup + repeats):
         obs, labels = batches[i % len(batches)]
         t0 = time.perf_counter()
-        total, _ = loss_fn(model(obs), labels)
+        total, _ = loss_fn(precision_forward(model, obs, precision), labels)
         opt.zero_grad(set_to_none=True)
         total.backward()
         opt.step()
@@ -89,6 +95,9 @@ def main() -> None:
     p.add_argument("--small-repeats", type=int, default=50, help="timed inference runs")
     p.add_argument("--paper-repeats", type=int, default=3, help="timed inference runs")
     p.add_argument("--rounds", type=int, default=3, help="measurements per figure (best kept)")
+    p.add_argument(
+        "--precision", default="fp32", choices=PRECISIONS, help="training forward arithmetic"
+    )
     args = p.parse_args()
     result: dict[str, float | int] = {}
     for kind_name in args.models:
@@ -108,7 +117,7 @@ def main() -> None:
                 measure_inference(model, config, infer_warmup, repeats) for _ in range(rounds)
             )
             train = max(
-                measure_training(model, config, loss_fn, batch, warmup, steps)
+                measure_training(model, config, loss_fn, batch, warmup, steps, args.precision)
                 for _ in range(rounds)
             )
             key = f"{kind_name}_{preset}"
@@ -119,7 +128,7 @@ def main() -> None:
             print(
                 f"{kind.title} {preset}: {params / 1e6:.2f} M params, inference {infer:.2f} "
                 f"ms/frame (batch 1, 1 thread), training {train:.1f} samples/s (2 threads, "
-                f"batch {batch})",
+                f"batch {batch}, {args.precision})",
                 flush=True,
             )
     print(json.dumps(result))

@@ -48,6 +48,7 @@ POSITIVE_SIZES = (
     "num_waypoints",
     "seg_channels",
     "seg_out_stride",
+    "dense_stride",
     "head_hidden",
 )
 #: Loss and penalty weights (finite, >= 0).
@@ -88,8 +89,11 @@ class PCSGConfig(ModelConfig):
             features (paper) or "encoder" = the raw encoder features (the release's variant).
         seg_channels: Channels of the segmentation decoders' first (lowest-resolution) map [-].
         seg_upsamples: Stride-2 transposed-conv stages in each segmentation decoder [-].
-        seg_out_stride: The decoders produce logits at 1/stride of the label grid, then upsample
-            bilinearly to the full grid [-].
+        seg_out_stride: The decoders compute logits at about 1/stride of the label grid, then
+            upsample them bilinearly to the ``dense_stride`` grid [-].
+        dense_stride: The segmentation logits are made on, and supervised at, every
+            ``dense_stride``-th label pixel / cell of each axis [-]; paper 1 (full grid). The
+            ``small`` preset uses ``seg_out_stride`` itself: no upsampling, a 16× cheaper loss.
         head_hidden: Hidden units of the traffic-light and stop-sign heads [-].
         w_waypoints: Weight of the L1 waypoint loss [-].
         waypoint_l1: "mean" = mean absolute error over (B, T, 2) (release scale, for which the
@@ -125,6 +129,7 @@ class PCSGConfig(ModelConfig):
     seg_channels: int = 128
     seg_upsamples: int = 3
     seg_out_stride: int = 4
+    dense_stride: int = 1
     head_hidden: int = 64
     w_waypoints: float = 1.0
     waypoint_l1: str = "mean"
@@ -140,7 +145,8 @@ class PCSGConfig(ModelConfig):
     red_light_stop_target: bool = False
     penalty: PenaltyConfig = field(default_factory=PenaltyConfig)
 
-    #: The ``small`` preset: the paper's topology at 1/4 width at the ``small`` sensors.
+    #: The ``small`` preset: the paper's topology at 1/4 width at the ``small`` sensors, with the
+    #: segmentations on the decoders' own 1/4 grid.
     SMALL: ClassVar[Mapping[str, Any]] = {
         "sensor_preset": "small",
         "rgb_width": 0.25,
@@ -152,6 +158,7 @@ class PCSGConfig(ModelConfig):
         "seg_channels": 32,
         "seg_upsamples": 2,
         "seg_out_stride": 4,
+        "dense_stride": 4,
         "head_hidden": 32,
     }
     #: The paper's Table II ablations (λ variants are plain overrides).

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from pcsg_bench.agents.dense_grid import dense_labels
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig, compute_penalties, red_light_penalty
 
@@ -176,6 +177,7 @@ class PCSGLoss:
         self.config = config
 
     def _seg_ce(self, logits: torch.Tensor, target: torch.Tensor, name: str) -> torch.Tensor:
+        target = dense_labels(target, self.config.dense_stride)
         if target.shape != (logits.shape[0], *logits.shape[2:]):
             raise ValueError(
                 f"label {name!r} must have shape {(logits.shape[0], *logits.shape[2:])}, "

@@ -15,9 +15,10 @@ Architecture (paper Fig. 2, §III-B/C; sizes for ``PCSGConfig.paper()``):
 Segmentation decoders (our choice; the paper does not specify them): a vector-to-map decoder
 kept cheap on purpose — Linear(feature → C·h0·w0), then ``seg_upsamples`` stride-2 transposed
 convolutions (4×4 kernel, BatchNorm, ReLU; channels halve each stage), a 1×1 conv to 4 logits at
-≈1/``seg_out_stride`` of the label grid, and bilinear upsampling to the exact label grid. A vector
-carries no spatial layout, so the dense layers learn it; the low-resolution head keeps the cost
-small, and the labels are full-resolution anyway for the loss.
+≈1/``seg_out_stride`` of the label grid, and bilinear upsampling to the grid of every
+``dense_stride``-th label pixel (:mod:`pcsg_bench.agents.dense_grid`; the full grid in the paper
+preset, the decoder's own grid in ``small``). A vector carries no spatial layout, so the dense
+layers learn it; the low-resolution head keeps the cost small.
 
 With ``csg=False`` (paper "No CSG"), the four MLPs, decoders and alignment are absent; the
 waypoint branch gets concat(RGB encoder features, LiDAR encoder features, measurements), and the
@@ -35,6 +36,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from pcsg_bench.agents.backbones import ResNet
+from pcsg_bench.agents.dense_grid import dense_grid, upsample
 from pcsg_bench.agents.pcsg.config import (
     NUM_LIGHT_CLASSES,
     NUM_MEASUREMENTS,
@@ -63,28 +65,30 @@ class SegDecoder(nn.Module):
 
     Args:
         in_dim: Size of the input feature vector.
-        out_hw: Label grid (H, W) the logits are upsampled to.
+        label_hw: Label grid (H, W).
         channels: Channels of the first (lowest-resolution) map.
         num_upsamples: Stride-2 transposed-conv stages.
-        out_stride: Logits are computed at about 1/out_stride of ``out_hw``.
+        out_stride: Logits are computed at about 1/out_stride of ``label_hw``.
+        dense_stride: Logits are upsampled to every ``dense_stride``-th label pixel.
         num_classes: Output classes.
     """
 
     def __init__(
         self,
         in_dim: int,
-        out_hw: tuple[int, int],
+        label_hw: tuple[int, int],
         channels: int,
         num_upsamples: int,
         out_stride: int,
+        dense_stride: int = 1,
         num_classes: int = NUM_SEG_CLASSES,
     ) -> None:
         super().__init__()
-        self.out_hw = (int(out_hw[0]), int(out_hw[1]))
+        self.out_hw = dense_grid(label_hw, dense_stride)
         scale = out_stride * 2**num_upsamples
         self.base_hw = (
-            max(1, math.ceil(self.out_hw[0] / scale)),
-            max(1, math.ceil(self.out_hw[1] / scale)),
+            max(1, math.ceil(label_hw[0] / scale)),
+            max(1, math.ceil(label_hw[1] / scale)),
         )
         self.channels = channels
         self.fc = nn.Linear(in_dim, channels * self.base_hw[0] * self.base_hw[1])
@@ -104,8 +108,7 @@ class SegDecoder(nn.Module):
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         """(B, in_dim) → (B, num_classes, H, W) logits."""
         x = F.relu(self.fc(z)).view(z.shape[0], self.channels, *self.base_hw)
-        x = self.head(self.up(x))
-        return F.interpolate(x, size=self.out_hw, mode="bilinear", align_corners=False)
+        return upsample(self.head(self.up(x)), self.out_hw)
 
 
 class WaypointGRU(nn.Module):
@@ -215,10 +218,20 @@ class PCSG(nn.Module):
             self.lidar_shared = branch(c_lidar)
             self.lidar_unique = branch(c_lidar)
             self.topdown_decoder = SegDecoder(
-                f, config.bev_hw, config.seg_channels, config.seg_upsamples, config.seg_out_stride
+                f,
+                config.bev_hw,
+                config.seg_channels,
+                config.seg_upsamples,
+                config.seg_out_stride,
+                config.dense_stride,
             )
             self.front_decoder = SegDecoder(
-                f, config.rgb_hw, config.seg_channels, config.seg_upsamples, config.seg_out_stride
+                f,
+                config.rgb_hw,
+                config.seg_channels,
+                config.seg_upsamples,
+                config.seg_out_stride,
+                config.dense_stride,
             )
             head_in = f
             fused = 4 * f if config.waypoint_features == "csg" else c_rgb + c_lidar
@@ -246,8 +259,8 @@ class PCSG(nn.Module):
 
         Returns:
             ``waypoints`` (B, T, 2) [m] ego frame; ``traffic_light`` (B, 4) and ``stop_sign``
-            (B, 2) logits; with csg also ``seg_front`` (B, 4, H, W), ``seg_topdown``
-            (B, 4, Hb, Wb) logits and ``rgb_shared``, ``lidar_shared`` (B, feature_dim).
+            (B, 2) logits; with csg also ``seg_front`` (B, 4, H', W'), ``seg_topdown``
+            (B, 4, Hb', Wb') logits on the ``dense_stride`` grids and ``rgb_shared``, ``lidar_shared`` (B, feature_dim).
         """
         check_inputs(batch, self.rgb_hw, self.bev_shape)
         dev = self.rgb_mean.device

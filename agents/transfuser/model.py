@@ -37,6 +37,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from pcsg_bench.agents.backbones import ResNet
+from pcsg_bench.agents.dense_grid import upsample
 from pcsg_bench.agents.pcsg.model import (
     IMAGENET_MEAN,
     IMAGENET_STD,
@@ -131,7 +132,7 @@ def from_tokens(
 ) -> torch.Tensor:
     """(B, rows·cols, C) → (B, C, rows, cols), upsampled bilinearly to ``size``."""
     grid = tokens.transpose(1, 2).reshape(tokens.shape[0], tokens.shape[2], *anchors)
-    return F.interpolate(grid, size=size, mode="bilinear", align_corners=False)
+    return upsample(grid, size)
 
 
 class TransformerFusion(nn.Module):

@@ -31,9 +31,9 @@ import math
 from collections.abc import Mapping
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
+from pcsg_bench.agents.dense_grid import dense_grid, upsample
 from pcsg_bench.agents.pcsg.config import NUM_LIGHT_CLASSES, NUM_SEG_CLASSES, NUM_STOP_CLASSES
 from pcsg_bench.agents.pcsg.model import mlp
 from pcsg_bench.agents.transfuser.config import STAGE_STRIDES, TransFuserPlusConfig
@@ -71,7 +71,7 @@ class PyramidDecoder(nn.Module):
         x = self.smooth[-1](self.lateral[-1](used[-1]))
         for level in range(len(used) - 2, -1, -1):
             m = used[level]
-            x = F.interpolate(x, size=m.shape[-2:], mode="bilinear", align_corners=False)
+            x = upsample(x, m.shape[-2:])
             x = self.smooth[level](x + self.lateral[level](m))
         return x
 
@@ -83,16 +83,6 @@ def conv_head(channels: int, out: int) -> nn.Sequential:
         nn.ReLU(inplace=True),
         nn.Conv2d(channels, out, 1),
     )
-
-
-def dense_grid(hw: tuple[int, ...], stride: int) -> tuple[int, int]:
-    """Size of ``label[..., ::stride, ::stride]`` for a label grid ``hw``."""
-    return (math.ceil(hw[0] / stride), math.ceil(hw[1] / stride))
-
-
-def upsample(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
-    """Bilinear upsampling to a label grid."""
-    return F.interpolate(x, size=size, mode="bilinear", align_corners=False)
 
 
 class TransFuserPlus(TransFuser):

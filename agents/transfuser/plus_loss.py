@@ -29,6 +29,7 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 
+from pcsg_bench.agents.dense_grid import dense_labels
 from pcsg_bench.agents.pcsg.loss import imitation_loss, label_tensor
 from pcsg_bench.agents.transfuser.config import TransFuserPlusConfig
 
@@ -208,7 +209,7 @@ class TransFuserPlusLoss:
         total, terms = imitation_loss(outputs["waypoints"], labels, cfg)
         dev = outputs["waypoints"].device
         s = cfg.dense_stride
-        dense = {k: label_tensor(labels, k, dev)[..., ::s, ::s] for k in DENSE_LABELS}
+        dense = {k: dense_labels(label_tensor(labels, k, dev), s) for k in DENSE_LABELS}
         depth = dense["depth"].float() / cfg.depth_max
         parts = {
             "depth": (outputs["depth"] - depth.clamp(0.0, 1.0)).abs().mean(),

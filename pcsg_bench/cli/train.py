@@ -8,7 +8,13 @@ from pathlib import Path
 from typing import Any
 
 from pcsg_bench.agents.model_kinds import MODEL_KINDS
-from pcsg_bench.agents.train_config import BEST_METRICS, DEVICES, MODEL_PRESETS, TrainConfig
+from pcsg_bench.agents.train_config import (
+    BEST_METRICS,
+    DEVICES,
+    MODEL_PRESETS,
+    PRECISIONS,
+    TrainConfig,
+)
 from pcsg_bench.cli.common import CLIError, add_command, seed_int
 from pcsg_bench.cli.config_flags import Flag, add_config_arguments, config_from_args
 from pcsg_bench.cli.paths import check_output
@@ -29,6 +35,7 @@ TRAIN_FLAGS = {
     "progress": Flag(help="no progress bars or per-epoch summaries"),
     "seed": Flag(type=seed_int),
     "device": Flag(choices=DEVICES),
+    "precision": Flag(choices=PRECISIONS),
 }
 #: Fields set from Python only.
 TRAIN_LIBRARY_ONLY = ("model_overrides",)
@@ -49,6 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench train --agent transfuser --data data/small --out runs/transfuser",
             "pcsg-bench train --agent interfuser --data data/extra --out runs/interfuser",
             "pcsg-bench train --agent pcsg --data data/small --epochs 20 --out runs/pcsg --resume",
+            "pcsg-bench train --agent pcsg --data data/small --precision bf16 --batch-size 64 "
+            "--out runs/pcsg-bf16",
             "pcsg-bench train --agent pcsg --data data/small --ddp 2 --threads 1 --out runs/pcsg-ddp",
             "torchrun --nproc_per_node 4 -m pcsg_bench.cli train --data data/small --device cuda "
             "--out runs/pcsg-4gpu",

@@ -164,6 +164,7 @@ def train_model(
         lr=protocol.lr,
         seed=protocol.train_seed,
         device=protocol.device,
+        precision=protocol.precision,
         threads=protocol.threads,
         progress=progress,
         resume=(folder.train / TRAIN_CONFIG_FILE).is_file(),

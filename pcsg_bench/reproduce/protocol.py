@@ -25,6 +25,7 @@ class Protocol:
         lr: AdamW learning rate [-].
         train_seed: Seed of every training run [-].
         device: Training device: ``cpu`` or ``cuda``.
+        precision: Training forward arithmetic: ``fp32`` or ``bf16`` (``TrainConfig.precision``).
         threads: torch threads of a training run [-]; None: torch's default.
         eval_suite: The suite of the tables.
         eval_seeds: Evaluation seeds of every model on ``eval_suite`` [-].
@@ -43,6 +44,7 @@ class Protocol:
     lr: float = 1e-4
     train_seed: int = 0
     device: str = "cpu"
+    precision: str = "fp32"
     threads: int | None = None
     eval_suite: str = "town05-long-like"
     eval_seeds: int = 3
@@ -56,20 +58,23 @@ class Protocol:
 
 
 #: The named protocols. ``cpu`` is sized for about 8 hours on the 2-core reference machine from
-#: the speeds measured so far (P-CSG ``small`` trains at ~130 samples/s: 14 models × 8 epochs of
-#: ~16 K training frames ≈ 4 h; a trained ``small`` model evaluates ``town05-long-like`` in ~4 min
-#: per seed with 2 workers: 14 × (3 seeds + validation) ≈ 3.5 h); ``gpu`` trains the ``paper``
-#: presets on a GPU (collection and evaluation on its CPU cores); ``smoke`` runs the whole
-#: pipeline in minutes on the ``smoke`` routes (a check of the pipeline, not a result).
+#: the speeds measured (``docs/reproduce.md``): bf16 training at batch 64 runs P-CSG ``small`` at
+#: ~255 samples/s on the real dataset (TransFuser+ and InterFuser slower), so the 14 models × 8
+#: epochs of ~27 K training frames take ≈ 3.8 h; a ``small`` model evaluates
+#: ``town05-long-like`` in ≤ 5 min per seed with 2 workers: 14 × (3 seeds + validation) ≈ 4 h;
+#: the collection ≈ 12 min. ``gpu`` trains the ``paper`` presets on a GPU (collection and
+#: evaluation on its CPU cores); ``smoke`` runs the whole pipeline in minutes on the ``smoke``
+#: routes (a check of the pipeline, not a result).
 PROTOCOLS = {
-    "cpu": Protocol("cpu", frames=20_000, epochs=8),
-    "gpu": Protocol("gpu", preset="paper", device="cuda", workers=8),
+    "cpu": Protocol("cpu", frames=32_000, epochs=8, batch_size=64, precision="bf16"),
+    "gpu": Protocol("gpu", preset="paper", device="cuda", precision="bf16", workers=8),
     "smoke": Protocol(
         "smoke",
         frames=200,
         epochs=1,
         eval_suite="smoke",
         eval_seeds=1,
+        precision="bf16",
         val_suite="smoke",
         val_routes=1,
     ),

@@ -39,8 +39,10 @@ def test_terms_with_csg_and_exact_total() -> None:
     _, out, labels, total, terms = run(cfg)
     assert set(terms) == ALWAYS | SEG_ALIGN
     w = torch.tensor(cfg.seg_class_weights)
-    front = F.cross_entropy(out["seg_front"], labels["seg_front"].long(), weight=w)
-    top = F.cross_entropy(out["seg_topdown"], labels["seg_topdown"].long(), weight=w)
+    assert cfg.dense_stride == 4  # small: the labels are read on every 4th pixel of each axis
+    front_labels = labels["seg_front"][:, ::4, ::4].long()
+    front = F.cross_entropy(out["seg_front"], front_labels, weight=w)
+    top = F.cross_entropy(out["seg_topdown"], labels["seg_topdown"][:, ::4, ::4].long(), weight=w)
     light = F.cross_entropy(out["traffic_light"], labels["traffic_light"])
     stop = F.cross_entropy(out["stop_sign"], labels["stop_sign"])
     align = ((out["rgb_shared"] - out["lidar_shared"]) ** 2).mean()

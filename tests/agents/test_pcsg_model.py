@@ -27,10 +27,11 @@ def expected_shapes(config: PCSGConfig, b: int) -> dict[str, tuple[int, ...]]:
         "traffic_light": (b, 4),
         "stop_sign": (b, 2),
     }
+    d = config.dense_stride  # the logits are made on every d-th label pixel
     if config.csg:
         shapes |= {
-            "seg_front": (b, 4, s.rgb_height, s.rgb_width),
-            "seg_topdown": (b, 4, s.bev_size, s.bev_size),
+            "seg_front": (b, 4, -(-s.rgb_height // d), -(-s.rgb_width // d)),
+            "seg_topdown": (b, 4, -(-s.bev_size // d), -(-s.bev_size // d)),
             "rgb_shared": (b, config.feature_dim),
             "lidar_shared": (b, config.feature_dim),
         }

@@ -18,6 +18,7 @@ from pcsg_bench.agents.training import (
     EpisodePoolSampler,
     TrainConfig,
     default_val_towns,
+    precision_forward,
     train,
 )
 from pcsg_bench.dataset import DatasetError, DatasetWriter, dataset_features
@@ -170,6 +171,51 @@ def test_ablation_flags_reach_the_checkpoint(
     if flags.get("no_csg"):
         rec = json.loads((tmp_path / "run" / "metrics.jsonl").read_text())
         assert "seg_front" not in rec["val_terms"]
+
+
+class _Probe(torch.nn.Module):
+    """Records the dtype its linear layer computes in; returns it as an output."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.linear = torch.nn.Linear(3, 2)
+        self.seen: torch.dtype | None = None
+
+    def forward(self, batch: dict) -> dict:
+        y = self.linear(batch["x"])
+        self.seen = y.dtype
+        return {"y": y, "index": torch.arange(2)}
+
+
+@pytest.mark.parametrize(
+    ("precision", "inner"), [("fp32", torch.float32), ("bf16", torch.bfloat16)]
+)
+def test_precision_forward_autocasts_and_returns_float32(
+    precision: str, inner: torch.dtype
+) -> None:
+    probe = _Probe()
+    out = precision_forward(probe, {"x": torch.ones(4, 3)}, precision)
+    assert probe.seen == inner  # the matrix product ran in the asked arithmetic
+    assert out["y"].dtype == torch.float32  # the loss always sums float32
+    assert out["index"].dtype == torch.int64  # integer outputs are left alone
+    assert torch.allclose(out["y"], probe.linear(torch.ones(4, 3)), atol=0.05)
+
+
+def test_bf16_run_trains_and_records_its_precision(tiny_data: Path, tmp_path: Path) -> None:
+    run = tmp_path / "bf16"
+    train(cfg(tiny_data, run, precision="bf16", epochs=2))
+    recs = [json.loads(x) for x in (run / "metrics.jsonl").read_text().splitlines()]
+    assert all(np.isfinite(r["train_loss"]) and np.isfinite(r["val_loss"]) for r in recs)
+    assert json.loads((run / "train_config.json").read_text())["train"]["precision"] == "bf16"
+    w = weights(run / "last")
+    assert all(v.dtype in (torch.float32, torch.int64) for v in w.values())  # a float32 checkpoint
+    fp32 = tmp_path / "fp32"
+    train(cfg(tiny_data, fp32, epochs=2))
+    assert not all(torch.equal(w[k], weights(fp32 / "last")[k]) for k in w)
+    with pytest.raises(ValueError, match="precision"):  # the arithmetic is part of the run
+        train(cfg(tiny_data, run, precision="fp32", epochs=3, resume=True))
+    with pytest.raises(ValueError, match=r"TrainConfig\.precision must be one of"):
+        cfg(tiny_data, run, precision="fp16")
 
 
 def test_episode_pool_sampler_is_a_seeded_permutation() -> None:
