@@ -10,6 +10,7 @@ loads it, registers its town and its suite, and returns it.
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 from pcsg_bench.envs.road.routes import Route, RouteSpec, build_route
@@ -101,6 +102,7 @@ def list_suites() -> list[RouteSuite]:
 
 
 _ROUTES: dict[int, tuple[RouteSpec, Route]] = {}
+_WITH_SCENARIOS: dict[int, tuple[RouteSpec, Route]] = {}
 
 
 def _build(spec: RouteSpec) -> Route:
@@ -116,6 +118,25 @@ def _build(spec: RouteSpec) -> Route:
 
 
 def get_route(suite: str | RouteSuite, route: int | str) -> Route:
-    """Build (or fetch from the per-process cache) a route of a suite."""
+    """Build (or fetch from the per-process cache) a route of a suite.
+
+    For a suite ``with_scenarios``, a route without scenarios of its own is built, its scenarios
+    are placed on it (:func:`~pcsg_bench.envs.suites.generation.scenarios_for`), and the route
+    with them is returned; a random route keeps the path its seed draws.
+    """
     s = get_suite(suite) if isinstance(suite, str) else suite
-    return _build(s.spec(route))
+    spec = s.spec(route)
+    if not s.with_scenarios or spec.scenarios:
+        return _build(spec)
+    hit = _WITH_SCENARIOS.get(id(spec))  # keyed as _build's cache, by the suite's spec object
+    if hit is None or hit[0] is not spec:
+        from pcsg_bench.envs.suites.generation import scenarios_for
+
+        if len(_WITH_SCENARIOS) > 512:
+            _WITH_SCENARIOS.clear()
+        bare = _build(spec)
+        town = get_town(spec.town)
+        placed = replace(bare.spec, scenarios=tuple(scenarios_for(town, bare)))
+        hit = (spec, build_route(town, placed))
+        _WITH_SCENARIOS[id(spec)] = hit
+    return hit[1]

@@ -17,11 +17,16 @@ class RouteSuite:
         name: Suite name.
         description: One line for ``pcsg-bench routes list``.
         routes: The route specs, in order.
+        with_scenarios: Attach scenarios to each route without its own when the route is built,
+            as the generated suites and ``town05-long-like`` place them
+            (:func:`~pcsg_bench.envs.suites.generation.scenarios_for`): the way a suite of
+            seeded random routes gets CARLA-style scenarios without building every route first.
     """
 
     name: str
     description: str
     routes: tuple[RouteSpec, ...]
+    with_scenarios: bool = False
 
     def __post_init__(self) -> None:
         if not self.routes:

@@ -24,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         [
             "pcsg-bench reproduce --protocol cpu --out runs/repro",
             "pcsg-bench reproduce --protocol cpu --out runs/repro --resume  # after a crash or Ctrl-C",
+            "pcsg-bench reproduce --protocol cpu --out runs/repro --resume --export results/repro  # commit-sized copy",
             "pcsg-bench reproduce --protocol cpu --out runs/repro --only pcsg no_penalty --resume",
             "pcsg-bench reproduce --protocol smoke --out /tmp/repro  # the whole pipeline in minutes",
         ],
@@ -39,6 +40,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help=f"only these models (default: all): {', '.join(m.name for m in REPRO_MODELS)}",
     )
     cmd.add_argument("--resume", action="store_true", help="continue the reproduction in --out")
+    cmd.add_argument(
+        "--export",
+        metavar="DIR",
+        help="after each finished model, copy the evidence (results, metrics, tables; no "
+        "dataset or checkpoint) to DIR, in the same layout, for committing",
+    )
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> None:
@@ -46,6 +53,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
     from pcsg_bench.reproduce.protocol import get_protocol
 
     check_output(args.out, folder=True)
+    if args.export:
+        check_output(args.export, folder=True)
     t0 = time.perf_counter()
     tables = reproduce(
         get_protocol(args.protocol),
@@ -53,5 +62,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
         only=tuple(args.only) if args.only else None,
         resume=args.resume,
         progress=not is_quiet(args),
+        export=args.export,
     )
     print(f"tables: {tables}  ({time.perf_counter() - t0:.0f} s wall)")

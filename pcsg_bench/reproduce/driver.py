@@ -38,7 +38,6 @@ log = logging.getLogger(__name__)
 PROTOCOL_FILE = "reproduce.json"
 CHOICE_FILE = "choice.json"
 EFFICIENCY_FILE = "efficiency.json"
-TRAINING_SUITE = "training"
 
 
 @dataclass(frozen=True)
@@ -75,6 +74,7 @@ def reproduce(
     only: tuple[str, ...] | None = None,
     resume: bool = False,
     progress: bool = True,
+    export: str | Path | None = None,
 ) -> Path:
     """Run (or resume) a reproduction; returns the path of ``tables.md``.
 
@@ -83,13 +83,18 @@ def reproduce(
         out: The reproduction folder.
         only: Only these models (:data:`~pcsg_bench.reproduce.models.REPRO_MODELS` names);
             the tables hold every model whose evaluation is finished.
-        resume: Continue the reproduction in ``out``.
+        resume: Continue the reproduction in ``out``. A model whose ``efficiency.json`` (its
+            last step) is there is finished and not touched, even without its checkpoints
+            (e.g. its evidence copied back from a commit).
         progress: Progress bars.
+        export: Also copy the evidence (:func:`~pcsg_bench.reproduce.evidence.export_evidence`)
+            here after each finished model and at the end, so each can be committed alone.
 
     Raises:
         FileExistsError: ``out`` holds a reproduction and ``resume`` is False.
         ValueError: ``out`` holds a reproduction of another protocol, or an unknown model.
     """
+    from pcsg_bench.reproduce.evidence import export_evidence
     from pcsg_bench.reproduce.tables import write_tables
 
     models = select_models(only)
@@ -98,6 +103,9 @@ def reproduce(
     data = collect_dataset(protocol, out / "data", progress)
     for model in models:
         folder = ModelFolder(out / "models" / model.name)
+        if folder.efficiency.is_file():
+            log.info(f"{model.name}: finished")
+            continue
         log.info(f"{model.name}: training")
         train_model(protocol, model, data, folder, progress)
         log.info(f"{model.name}: choosing the checkpoint on {protocol.val_suite}")
@@ -105,7 +113,13 @@ def reproduce(
         log.info(f"{model.name}: evaluating {chosen.name}/ on {protocol.eval_suite}")
         evaluate_model(protocol, model, chosen, folder, progress)
         measure_efficiency(model, chosen, folder)
-    return write_tables(protocol, out)
+        if export is not None:
+            write_tables(protocol, out)
+            export_evidence(out, export)
+    tables = write_tables(protocol, out)
+    if export is not None:
+        export_evidence(out, export)
+    return tables
 
 
 def _claim_folder(out: Path, protocol: Protocol, resume: bool) -> None:
@@ -136,7 +150,7 @@ def collect_dataset(protocol: Protocol, out: Path, progress: bool) -> Path:
 
     config = CollectConfig(
         out=str(out),
-        suite=TRAINING_SUITE,
+        suite=protocol.collect_suite,
         frames=protocol.frames,
         sensors=protocol.preset,
         seed=protocol.collect_seed,

@@ -17,8 +17,11 @@ class Protocol:
     Attributes:
         name: The protocol's name (``cpu``, ``gpu``, ``smoke``).
         preset: Sensor and model preset: ``small`` or ``paper``.
-        frames: Frames of the one training dataset, recorded by the expert on the ``training``
-            suite with the extra labels (TransFuser+ and InterFuser need them) [-].
+        frames: Frames of the one training dataset, recorded by the expert on
+            ``collect_suite`` with the extra labels (TransFuser+ and InterFuser need them) [-].
+        collect_suite: The suite the dataset is recorded on: ``training-scenarios`` (the
+            ``training`` routes with scenarios placed as on ``town05-long-like``, as
+            TransFuser's training routes carry them).
         collect_seed: Seed of the collection [-].
         epochs: Training epochs of every model [-].
         batch_size: Frames per optimiser step (the global batch) [-].
@@ -38,6 +41,7 @@ class Protocol:
     name: str
     preset: str = "small"
     frames: int = 30_000
+    collect_suite: str = "training-scenarios"
     collect_seed: int = 0
     epochs: int = 10
     batch_size: int = 32

@@ -8,6 +8,7 @@ import pytest
 
 from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
 from pcsg_bench.reproduce.driver import reproduce
+from pcsg_bench.reproduce.evidence import export_evidence
 from pcsg_bench.reproduce.protocol import PROTOCOLS
 from pcsg_bench.reproduce.tables import write_tables
 
@@ -34,6 +35,35 @@ def test_tables_hold_finished_evaluations_and_list_the_rest(tmp_path):
     assert "* Dataset:" not in text and "* Machine:" in text  # no dataset in this folder
 
 
+def test_the_evidence_is_the_small_files_in_the_same_layout(tmp_path):
+    run, dest = tmp_path / "run", tmp_path / "evidence"
+    files = {
+        "reproduce.json": b"{}",
+        "tables.md": b"# t",
+        "data/info.json": b"{}",
+        "data/episodes/e0.npz": b"big",
+        "models/pcsg/efficiency.json": b"{}",
+        "models/pcsg/eval/results.json": b"{}",
+        "models/pcsg/val-best/results.json": b"{}",
+        "models/pcsg/train/metrics.jsonl": b"{}",
+        "models/pcsg/train/best/model.pt": b"weights",
+        "models/pcsg/train/training_state.pt": b"state",
+    }
+    for name, data in files.items():
+        (run / name).parent.mkdir(parents=True, exist_ok=True)
+        (run / name).write_bytes(data)
+    written = export_evidence(run, dest)
+    copied = {p.relative_to(dest).as_posix() for p in dest.rglob("*") if p.is_file()}
+    assert copied == {n for n in files if not n.endswith((".npz", ".pt"))}
+    assert sorted(written) == sorted(dest / n for n in copied)
+    assert export_evidence(run, dest) == []  # unchanged files are not rewritten
+    (run / "tables.md").write_bytes(b"# t2")
+    assert export_evidence(run, dest) == [dest / "tables.md"]
+    assert (dest / "tables.md").read_bytes() == b"# t2"
+    with pytest.raises(FileNotFoundError, match="not a reproduction folder"):
+        export_evidence(tmp_path / "missing", dest)
+
+
 def test_the_cli_refuses_a_bad_protocol_and_model():
     for args, message in [
         (["--protocol", "cpx"], "invalid choice: 'cpx'"),
@@ -47,7 +77,8 @@ def test_the_cli_refuses_a_bad_protocol_and_model():
 @pytest.mark.slow
 def test_a_smoke_reproduction_resumes_without_redoing_anything(tmp_path):
     out = tmp_path / "repro"
-    tables = reproduce(SMOKE, out, only=("pcsg",), progress=False)
+    evidence = tmp_path / "evidence"
+    tables = reproduce(SMOKE, out, only=("pcsg",), progress=False, export=evidence)
     folder = out / "models" / "pcsg"
     choice = json.loads((folder / "choice.json").read_text())
     assert choice["chosen"] in ("best", "last") and choice["suite"] == "smoke"
@@ -59,5 +90,12 @@ def test_a_smoke_reproduction_resumes_without_redoing_anything(tmp_path):
         reproduce(SMOKE, out, only=("pcsg",), progress=False)
     reproduce(SMOKE, out, only=("pcsg",), resume=True, progress=False)
     assert (results.read_bytes(), tables.read_bytes()) == before  # nothing driven again
+    assert (evidence / "models/pcsg/eval/results.json").read_bytes() == before[0]
+    assert (evidence / "tables.md").read_bytes() == before[1]
+    # A finished model needs no checkpoint to be skipped (its evidence copied back from git).
+    for heavy in folder.rglob("*.pt"):
+        heavy.unlink()
+    reproduce(SMOKE, out, only=("pcsg",), resume=True, progress=False)
+    assert (results.read_bytes(), tables.read_bytes()) == before
     with pytest.raises(ValueError, match="another protocol"):
         reproduce(PROTOCOLS["cpu"], out, only=("pcsg",), resume=True, progress=False)
