@@ -119,9 +119,17 @@ def agent_factory(spec: str) -> Callable[..., Agent]:
 def make_agent(spec: str, **kwargs: Any) -> Agent:
     """Build an agent from a registered name or a ``module:Class`` path.
 
+    A registered agent with a shipped checkpoint (``pcsg``:
+    :data:`~pcsg_bench.agents.pretrained.DEFAULT_CHECKPOINTS`) drives it when no ``checkpoint``
+    is given.
+
     Raises:
         ValueError: Unknown name (the message lists the registered ones) or bad path.
     """
+    from pcsg_bench.agents.pretrained import DEFAULT_CHECKPOINTS, pretrained_checkpoint
+
+    if kwargs.get("checkpoint") is None and spec in DEFAULT_CHECKPOINTS:
+        kwargs["checkpoint"] = pretrained_checkpoint(DEFAULT_CHECKPOINTS[spec])
     agent = agent_factory(spec)(**kwargs)
     if not isinstance(agent, Agent):
         raise ValueError(f"{spec!r} did not build a pcsg_bench Agent (got {type(agent).__name__})")

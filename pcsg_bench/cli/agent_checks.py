@@ -33,6 +33,7 @@ def check_agent(spec: str, checkpoint: str | None = None, *, takes_checkpoint: b
         ValueError: Unknown agent, or a checkpoint the agent rejects.
         OSError: A checkpoint file that cannot be read.
     """
+    from pcsg_bench.agents.pretrained import DEFAULT_CHECKPOINTS
     from pcsg_bench.agents.registry import agent_factory, make_agent
 
     factory = agent_factory(spec)
@@ -42,7 +43,8 @@ def check_agent(spec: str, checkpoint: str | None = None, *, takes_checkpoint: b
             f"agent {spec!r} takes no checkpoint: drop --checkpoint (learned agents such as "
             "'pcsg' and 'late_fusion' take one)"
         )
-    if checkpoint is None and parameter is not None and parameter.default is parameter.empty:
+    needs_one = parameter is not None and parameter.default is parameter.empty
+    if checkpoint is None and needs_one and spec not in DEFAULT_CHECKPOINTS:
         if not takes_checkpoint:
             raise CLIError(
                 f"agent {spec!r} needs a checkpoint, which this command does not take: use "

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from pcsg_bench.agents.pretrained import DEFAULT_CHECKPOINTS, pretrained_checkpoint
 from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
 from pcsg_bench.leaderboard.records import RouteRecord
 
@@ -65,7 +66,9 @@ class EvalConfig:
         agent: Agent name (``expert``, ``random``, ``no-rules``, ``pcsg``...) or ``module:Class``.
         out: Output directory (``results.json``, ``videos/``).
         seeds: Number of evaluation seeds (0 … seeds-1), at most :data:`MAX_EVAL_SEEDS` (1000).
-        checkpoint: Checkpoint directory for learned agents.
+        checkpoint: Checkpoint directory for learned agents; unset for an agent of
+            :data:`~pcsg_bench.agents.pretrained.DEFAULT_CHECKPOINTS` (``pcsg``): the shipped one
+            (``pcsg-small``, hash-checked).
         workers: Route runs driven at once [-]: local worker processes, or Ray tasks in flight;
             unset: 1 locally, every CPU of the Ray cluster.
         backend: Where the route runs are driven: ``local`` (processes on this machine) or
@@ -114,6 +117,9 @@ class EvalConfig:
                 f"records in memory), got {self.seeds}; split it into several evaluations"
             )
         self.parallel()  # checks workers, backend and ray_address
+        if self.checkpoint is None and self.agent in DEFAULT_CHECKPOINTS:
+            shipped = pretrained_checkpoint(DEFAULT_CHECKPOINTS[self.agent])
+            object.__setattr__(self, "checkpoint", str(shipped))  # frozen: resolve, not reassign
         if self.checkpoint is not None and not Path(self.checkpoint).exists():
             raise FileNotFoundError(f"checkpoint {self.checkpoint} does not exist")
 

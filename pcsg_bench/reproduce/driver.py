@@ -177,6 +177,7 @@ def train_model(
         batch_size=protocol.batch_size,
         lr=protocol.lr,
         seed=protocol.train_seed,
+        exclude_flagged=protocol.exclude_flagged,
         device=protocol.device,
         precision=protocol.precision,
         threads=protocol.threads,

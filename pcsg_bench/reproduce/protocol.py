@@ -23,6 +23,10 @@ class Protocol:
             ``training`` routes with scenarios placed as on ``town05-long-like``, as
             TransFuser's training routes carry them).
         collect_seed: Seed of the collection [-].
+        exclude_flagged: Train without the episodes whose expert committed an infraction or
+            failed its route (``TrainConfig.exclude_flagged``): on ``training-scenarios`` the
+            expert is blocked or times out on about 3 % of the routes, minutes of standing still
+            that would teach every model to stand still.
         epochs: Training epochs of every model [-].
         batch_size: Frames per optimiser step (the global batch) [-].
         lr: AdamW learning rate [-].
@@ -43,6 +47,7 @@ class Protocol:
     frames: int = 30_000
     collect_suite: str = "training-scenarios"
     collect_seed: int = 0
+    exclude_flagged: bool = True
     epochs: int = 10
     batch_size: int = 32
     lr: float = 1e-4
@@ -63,10 +68,10 @@ class Protocol:
 
 #: The named protocols. ``cpu`` is sized for about 8 hours on the 2-core reference machine from
 #: the speeds measured (``docs/reproduce.md``): bf16 training at batch 64 runs P-CSG ``small`` at
-#: ~255 samples/s on the real dataset (TransFuser+ and InterFuser slower), so the 14 models × 8
-#: epochs of ~27 K training frames take ≈ 3.8 h; a ``small`` model evaluates
+#: 240–307 samples/s on the real dataset (TransFuser+ and InterFuser slower), so the 14 models ×
+#: 8 epochs of ~24 K training frames take ≈ 3.5 h; a ``small`` model evaluates
 #: ``town05-long-like`` in ≤ 5 min per seed with 2 workers: 14 × (3 seeds + validation) ≈ 4 h;
-#: the collection ≈ 12 min. ``gpu`` trains the ``paper`` presets on a GPU (collection and
+#: the collection 6.5 min. ``gpu`` trains the ``paper`` presets on a GPU (collection and
 #: evaluation on its CPU cores); ``smoke`` runs the whole pipeline in minutes on the ``smoke``
 #: routes (a check of the pipeline, not a result).
 PROTOCOLS = {

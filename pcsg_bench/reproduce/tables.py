@@ -165,10 +165,11 @@ def _run_lines(out: Path) -> list[str]:
     lines = ["## Run", ""]
     info = out / "data" / "info.json"
     if info.is_file():
-        totals = json.loads(info.read_text(encoding="utf-8")).get("totals", {})
+        doc = json.loads(info.read_text(encoding="utf-8"))
+        totals, suite = doc.get("totals", {}), doc.get("config", {}).get("suite", "?")
         lines.append(
             f"* Dataset: {totals.get('frames', '?')} frames in {totals.get('episodes', '?')} "
-            "expert episodes of the `training` suite (`data/info.json`)."
+            f"expert episodes of the `{suite}` suite (`data/info.json`)."
         )
     lines.append(
         f"* Machine: {platform.platform()}, {_cpu_name()}, "
