@@ -5,7 +5,7 @@
 evaluate or compare against P-CSG without training it first. ``pcsg-bench evaluate --agent pcsg``
 uses it when no ``--checkpoint`` is given (:data:`DEFAULT_CHECKPOINTS`).
 
-The checkpoint folders live in ``pcsg_bench/agents/pretrained/<name>/`` (``config.json`` +
+The checkpoint folders live in ``pcsg_bench/agents/shipped/<name>/`` (``config.json`` +
 ``model.pt``, the layout of ``pcsg-bench train``'s ``best/``), installed as package data. Each is
 hashed on load (:func:`~pcsg_bench.core.content_hash.content_hash`, ~30 ms for 10 MB) and refused
 when it differs from :data:`PRETRAINED`'s hash: a half-written or edited copy never drives under
@@ -30,7 +30,7 @@ __all__ = [
 ]
 
 #: Where the shipped checkpoint folders are (package data).
-PRETRAINED_DIR = Path(__file__).with_name("pretrained")
+PRETRAINED_DIR = Path(__file__).with_name("shipped")
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class PretrainedModel:
     """One shipped checkpoint.
 
     Attributes:
-        name: Its name (``load_pretrained(name)``), also its folder under ``pretrained/``.
+        name: Its name (``load_pretrained(name)``), also its folder under ``shipped/``.
         agent: The registered agent that drives it (``make_agent(agent, checkpoint=...)``).
         content_hash: ``sha256:...`` of the folder (:func:`content_hash`).
         source: Where its training run and scores are recorded (a folder of this repository).

@@ -52,12 +52,17 @@ def _make_env(suite: str, route: int | str, sensors: str, max_steps: int | None)
     )
 
 
+def _sensors_for(agent: object, sensors: str | None) -> str:
+    """The preset asked for, else the one the agent declares (a checkpoint's), else paper."""
+    return sensors if sensors is not None else getattr(agent, "sensors", None) or "paper"
+
+
 def render_route_video(
     suite: str,
     route: int | str,
     out_mp4: str | os.PathLike[str],
     seed: int = 0,
-    sensors: str = "paper",
+    sensors: str | None = None,
     agent_name: str = "route_follower",
     max_steps: int | None = None,
     fps: float = 10.0,
@@ -69,7 +74,8 @@ def render_route_video(
         route: Route id or index in the suite.
         out_mp4: Output path (must end in ``.mp4``; parent folders are created).
         seed: Reset seed (world and traffic).
-        sensors: Sensor preset (``paper`` or ``small``).
+        sensors: Sensor preset (``paper`` or ``small``); None: the agent's own (a learned
+            agent's checkpoint preset), else ``paper``.
         agent_name: Registered agent name or ``module:Class`` driving the route.
         max_steps: Stop after this many env steps (default: until the route ends).
         fps: Video frame rate [1/s] (the env runs at 10 Hz).
@@ -83,6 +89,7 @@ def render_route_video(
     if max_steps is not None and int(max_steps) < 1:
         raise ValueError(f"max_steps must be >= 1, got {max_steps}")
     agent = make_agent(agent_name)
+    sensors = _sensors_for(agent, sensors)
     # On any failure the writer removes its partial file: no half video is left at out_mp4.
     with VideoWriter(out_mp4, fps=fps) as writer:
         env = _make_env(suite, route, sensors, max_steps)
@@ -107,7 +114,7 @@ def render_route_frame(
     frame_k: int,
     out_dir: str | os.PathLike[str],
     seed: int = 0,
-    sensors: str = "paper",
+    sensors: str | None = None,
     agent_name: str = "route_follower",
 ) -> dict[str, Path]:
     """Drive a route to frame ``frame_k`` and write what the sensors and labels show there.
@@ -124,7 +131,8 @@ def render_route_frame(
         frame_k: Frame to capture (observation after ``frame_k`` env steps; 0 = after reset).
         out_dir: Output folder.
         seed: Reset seed.
-        sensors: Sensor preset (``paper`` or ``small``).
+        sensors: Sensor preset (``paper`` or ``small``); None: the agent's own (a learned
+            agent's checkpoint preset), else ``paper``.
         agent_name: Registered agent name or ``module:Class`` driving the route.
 
     Returns:
@@ -152,7 +160,7 @@ def render_route_frame(
         "route": snap.route.route_id,
         "seed": int(seed),
         "frame": snap.frame,
-        "sensors": sensors,
+        "sensors": snap.sensors,
         "agent": agent_name,
         "traffic_light": int(labels["traffic_light"]),
         "stop_sign": int(labels["stop_sign"]),
@@ -171,6 +179,7 @@ class Snapshot:
 
     Attributes:
         frame: The frame (env steps after the reset).
+        sensors: The sensor preset it was driven with.
         route: The route driven.
         obs: The observation at that frame.
         labels: The env's labels there (:meth:`PCSGUrbanEnv.labels`).
@@ -181,6 +190,7 @@ class Snapshot:
     """
 
     frame: int
+    sensors: str
     route: Route
     obs: dict
     labels: dict
@@ -195,7 +205,7 @@ def capture_frame(
     route: int | str,
     frame_k: int,
     seed: int = 0,
-    sensors: str = "paper",
+    sensors: str | None = None,
     agent_name: str = "route_follower",
 ) -> Snapshot:
     """Drive a route to frame ``frame_k`` (an evaluation's frame) and capture what it shows.
@@ -205,7 +215,8 @@ def capture_frame(
         route: Route id or index in the suite.
         frame_k: Frame to capture (observation after ``frame_k`` env steps; 0 = after reset).
         seed: Reset seed.
-        sensors: Sensor preset (``paper`` or ``small``).
+        sensors: Sensor preset (``paper`` or ``small``); None: the agent's own (a learned
+            agent's checkpoint preset), else ``paper``.
         agent_name: Registered agent name or ``module:Class`` driving the route.
 
     Raises:
@@ -215,6 +226,7 @@ def capture_frame(
         raise ValueError(f"frame_k must be >= 0, got {frame_k}")
     frame_k = int(frame_k)
     agent = make_agent(agent_name)
+    sensors = _sensors_for(agent, sensors)
     captured: list[Snapshot] = []
     calls = [0]
 
@@ -225,6 +237,7 @@ def capture_frame(
             captured.append(
                 Snapshot(
                     frame=frame_k,
+                    sensors=sensors,
                     route=base.route,
                     obs=obs,
                     labels=base.labels(),

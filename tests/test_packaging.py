@@ -22,7 +22,10 @@ def test_every_package_folder_is_listed():
         for init in (ROOT / folder).rglob("__init__.py"):
             rel = init.parent.relative_to(ROOT / folder)
             found.add(".".join([name, *rel.parts]) if rel.parts else name)
-    assert found == listed
+    # Data-only folders (the shipped checkpoints) are listed with their package data.
+    data_only = set(config["tool"]["setuptools"].get("package-data", {})) - found
+    assert data_only == {"pcsg_bench.agents.shipped"}
+    assert found | data_only == listed
 
 
 def test_console_script():

@@ -39,9 +39,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     rd.add_argument("--agent", default="expert", help="who drives (default expert)")
     rd.add_argument(
         "--sensors",
-        default="paper",
+        default=None,
         choices=sorted(SENSOR_PRESETS),
-        help="sensor preset (default paper)",
+        help="sensor preset (default: the agent's, e.g. a checkpoint's small; else paper)",
     )
     rd.add_argument("--seed", type=seed_int, default=0, help="reset seed (default 0)")
     rd.add_argument(

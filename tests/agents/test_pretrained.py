@@ -19,6 +19,7 @@ from pcsg_bench.cli.common import CLIError
 from pcsg_bench.core.content_hash import content_hash
 from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
 from pcsg_bench.leaderboard.results import load_results
+from pcsg_bench.snapshots import capture_frame
 
 REPO = Path(__file__).resolve().parents[2]
 MAX_SHIPPED_BYTES = 15 * 2**20
@@ -66,6 +67,11 @@ def test_make_agent_pcsg_without_a_checkpoint_is_the_shipped_one() -> None:
     check_agent("pcsg", takes_checkpoint=False)  # pcsg-bench drive --agent pcsg works
     with pytest.raises(CLIError, match="needs --checkpoint"):
         check_agent("late_fusion")  # nothing shipped: still refused
+
+
+def test_render_drives_the_shipped_pcsg_with_its_own_sensors() -> None:
+    snap = capture_frame("smoke", 0, 2, agent_name="pcsg")  # pcsg-bench render --agent pcsg
+    assert snap.sensors == "small" and snap.camera.shape == (96, 128, 3)
 
 
 @pytest.mark.slow

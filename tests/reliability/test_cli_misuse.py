@@ -116,7 +116,6 @@ CASES = [
             ("episodes-0", ["drive", "--episodes", "0"], "positive"),
             ("episodes-negative", ["drive", "--episodes", "-2"], None),
             ("unknown-agent", ["drive", "--agent", "nope"], "nope"),
-            ("pcsg-needs-checkpoint", ["drive", "--agent", "pcsg"], "checkpoint"),
             ("late-fusion-needs-checkpoint", ["drive", "--agent", "late_fusion"], "checkpoint"),
             ("missing-module", ["drive", "--agent", "no_such_module:Agent"], "no_such_module"),
             ("missing-class", ["drive", "--agent", "os:NoSuchAgent"], "NoSuchAgent"),
@@ -163,7 +162,6 @@ CASES = [
         [
             ("no-args", ["evaluate"], "required"),
             ("no-out", [*EVX], "--out"),
-            ("pcsg-without-checkpoint", [*EV, "--agent", "pcsg", "--out", "ev"], "--checkpoint"),
             ("late-fusion-without-checkpoint", _ev("late_fusion"), "--checkpoint"),
             *(
                 (
@@ -319,7 +317,11 @@ CASES = [
             ("max-steps-0", [*RD, "--max-steps", "0", "--out", "x.mp4"], "positive"),
             ("unknown-sensors", [*RD, "--sensors", "nope", "--out", "x.mp4"], "invalid choice"),
             ("unknown-agent", [*RD, "--agent", "nope", "--out", "x.mp4"], "nope"),
-            ("pcsg-needs-checkpoint", [*RD, "--agent", "pcsg", "--out", "x.mp4"], "checkpoint"),
+            (
+                "lf-needs-checkpoint",
+                [*RD, "--agent", "late_fusion", "--out", "x.mp4"],
+                "checkpoint",
+            ),
             ("frames-out-is-file", [*RD, "--frame", "3", "--out", "afile.txt"], "file"),
             ("out-is-folder", [*RD, "--out", "dir.mp4"], "folder"),
             ("out-long-name", [*RD, "--out", f"{LONG}.mp4"], "shorter"),
