@@ -16,14 +16,14 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from pcsg_bench.envs.road.towns import get_town
-from pcsg_bench.envs.suites.registry import get_route, get_suite
+from pcsg_bench.envs.suites.registry import get_route
+from pcsg_bench.leaderboard.results import load_results
 
 
 @dataclass(frozen=True)
@@ -40,8 +40,7 @@ class Encounters:
 
 def junction_entries(suite: str, route_id: str) -> list[tuple[float, str]]:
     """``(distance along the route [m], "signal" | "stop" | "other")`` of each junction passed."""
-    suite_obj = get_suite(suite)
-    route = get_route(suite_obj, suite_obj.route_ids.index(route_id))
+    route = get_route(suite, route_id)
     town = get_town(route.town)
     lanes = np.asarray(route.dense_lane)
     entries = []
@@ -60,42 +59,46 @@ def junction_entries(suite: str, route_id: str) -> list[tuple[float, str]]:
     return entries
 
 
-def count_encounters(results_path: Path) -> Encounters:
-    """Sum the encounters and infractions over every run recorded in one results.json."""
-    records = json.loads(results_path.read_text())["_checkpoint"]["records"]
+def count_encounters(results_path: str | Path) -> Encounters:
+    """Sum the encounters and infractions over every run recorded in one results.json.
+
+    Raises:
+        FileNotFoundError, ValueError: from :func:`~pcsg_bench.leaderboard.results.load_results`.
+    """
+    records = load_results(results_path).records
     cache: dict[tuple[str, str], list[tuple[float, str]]] = {}
     signals = stops = 0
     for rec in records:
-        key = (rec["suite"], rec["route_id"])
+        key = (rec.suite, rec.route_id)
         if key not in cache:
             cache[key] = junction_entries(*key)
-        reached = [kind for at, kind in cache[key] if at <= rec["route_completion_m"]]
+        reached = [kind for at, kind in cache[key] if at <= rec.route_completion_m]
         signals += reached.count("signal")
         stops += reached.count("stop")
     return Encounters(
         runs=len(records),
-        km=sum(rec["route_completion_m"] for rec in records) / 1000.0,
+        km=sum(rec.route_completion_m for rec in records) / 1000.0,
         signals_reached=signals,
-        red_lights_run=sum(len(rec["infractions"]["red_light"]) for rec in records),
+        red_lights_run=sum(len(rec.infractions.get("red_light", ())) for rec in records),
         stops_reached=stops,
-        stop_signs_run=sum(len(rec["infractions"]["stop_infraction"]) for rec in records),
+        stop_signs_run=sum(len(rec.infractions.get("stop_infraction", ())) for rec in records),
     )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("results", nargs="+", type=Path, help="results.json files")
+    parser.add_argument("results", nargs="+", type=Path, help="results.json files or their folders")
     args = parser.parse_args()
-    missing = [str(p) for p in args.results if not p.is_file()]
-    if missing:
-        parser.error(f"not a file: {', '.join(missing)}")
+    try:
+        counted = [(path, count_encounters(path)) for path in args.results]
+    except (FileNotFoundError, ValueError) as exc:
+        parser.error(str(exc))
     print(
         "| results.json | runs | km | signalised junctions reached | red lights run "
         "| stop signs reached | stop signs run |"
     )
     print("|---|---|---|---|---|---|---|")
-    for path in args.results:
-        e = count_encounters(path)
+    for path, e in counted:
         print(
             f"| {path} | {e.runs} | {e.km:.2f} | {e.signals_reached} | {e.red_lights_run} "
             f"| {e.stops_reached} | {e.stop_signs_run} |"

@@ -21,18 +21,18 @@ def _script():
 
 def test_a_completed_route_reaches_every_junction_and_a_stopped_one_none(tmp_path: Path) -> None:
     script = _script()
+    data = json.loads(EXPERT.read_text())
     full = script.count_encounters(EXPERT)
     assert full.runs == 30 and full.red_lights_run == 0 and full.stop_signs_run == 0
     # The expert completes every run, so it enters every junction of the suite, 3 seeds each.
     entries = {
         rec["route_id"]: script.junction_entries(rec["suite"], rec["route_id"])
-        for rec in json.loads(EXPERT.read_text())["_checkpoint"]["records"]
+        for rec in data["_checkpoint"]["records"]
     }
     assert full.signals_reached == 3 * sum(k == "signal" for e in entries.values() for _, k in e)
     assert full.stops_reached == 3 * sum(k == "stop" for e in entries.values() for _, k in e)
     assert full.signals_reached > 0 and full.stops_reached > 0
     # The same runs cut to 0 m reach nothing.
-    data = json.loads(EXPERT.read_text())
     for rec in data["_checkpoint"]["records"]:
         rec["route_completion_m"] = 0.0
     stopped = tmp_path / "results.json"
