@@ -159,7 +159,11 @@ class WaypointController:
         return float(np.linalg.norm(wp[1] - wp[0])) / self.config.waypoint_dt
 
     def control(
-        self, waypoints: np.ndarray, speed: float, target_speed: float | None = None
+        self,
+        waypoints: np.ndarray,
+        speed: float,
+        target_speed: float | None = None,
+        min_speed: float | None = None,
     ) -> np.ndarray:
         """One control step.
 
@@ -169,6 +173,8 @@ class WaypointController:
             target_speed: Optional cap on the desired speed [m/s] (a safety controller's);
                 the desired speed becomes min(v̂, max(target_speed, 0)), so 0 brakes. None
                 (default) = v̂ unchanged.
+            min_speed: Optional floor on the desired speed [m/s] (a creeping rule's,
+                :mod:`pcsg_bench.agents.creep`), applied before the cap. None (default) = none.
 
         Returns:
             float32 [steer ∈ [−1, 1] (positive = right), throttle ∈ [0, 1], brake ∈ {0, 1}].
@@ -189,6 +195,10 @@ class WaypointController:
         steer = float(np.clip(self.turn_pid.step(angle), -1.0, 1.0))
 
         desired = self.desired_speed(wp)
+        if min_speed is not None:
+            if not math.isfinite(min_speed):
+                raise ValueError(f"min_speed must be finite, got {min_speed}")
+            desired = max(desired, float(min_speed))
         if target_speed is not None:
             if not math.isfinite(target_speed):
                 raise ValueError(f"target_speed must be finite, got {target_speed}")

@@ -25,6 +25,7 @@ import torch
 from pcsg_bench.agents.base import Agent
 from pcsg_bench.agents.checkpoint import CONFIG_FILE, load_checkpoint, read_checkpoint_config
 from pcsg_bench.agents.controller import ControllerConfig, WaypointController
+from pcsg_bench.agents.creep import CreepConfig, CreepRule
 from pcsg_bench.envs.sensors import get_sensor_preset
 
 __all__ = [
@@ -51,6 +52,8 @@ class CheckpointAgent(Agent):
             inference of the small preset takes ≈ 7–9 ms on one thread of the 2-core reference
             VM but ≈ 55 ms with two threads (OpenMP overhead at batch 1).
         controller: PID constants (TransFuser 2021 defaults).
+        creep: Drive on slowly after standing long with nothing ahead
+            (:mod:`pcsg_bench.agents.creep`); None (default) = never.
 
     Attributes:
         model: The network, in eval mode.
@@ -58,6 +61,7 @@ class CheckpointAgent(Agent):
         metadata: The checkpoint's metadata (epoch, metrics, ...).
         kind: The checkpoint's model kind ("pcsg", "late_fusion", "interfuser", ...).
         last_waypoints: (T, 2) waypoints predicted at the last step [m], ego frame.
+        creep: The route's :class:`~pcsg_bench.agents.creep.CreepRule`, or None.
 
     Raises:
         FileNotFoundError: The checkpoint directory or one of its files is missing (path named).
@@ -73,6 +77,7 @@ class CheckpointAgent(Agent):
         device: str = "cpu",
         threads: int | None = 1,
         controller: ControllerConfig | None = None,
+        creep: CreepConfig | None = None,
     ) -> None:
         path = Path(checkpoint)
         if not (path / CONFIG_FILE).is_file() and (path / "best" / CONFIG_FILE).is_file():
@@ -107,11 +112,14 @@ class CheckpointAgent(Agent):
         }
         self.controller = WaypointController(controller)
         self.last_waypoints: np.ndarray | None = None
+        self.creep = None if creep is None else CreepRule(creep, preset.bev_px_per_m)
 
     def reset(self, route_info: dict) -> None:
-        """Start a route: clear the PID histories."""
+        """Start a route: clear the PID histories (and the creeping state)."""
         self.controller.reset()
         self.last_waypoints = None
+        if self.creep is not None:
+            self.creep.reset()
 
     def _batch(self, obs: dict) -> dict[str, torch.Tensor]:
         missing = [k for k in MODEL_INPUTS if k not in obs]
@@ -170,7 +178,10 @@ class CheckpointAgent(Agent):
         waypoints = self.predict(obs)
         self.last_waypoints = waypoints
         speed = float(np.asarray(obs["measurements"], dtype=np.float64)[0])
-        return self.controller.control(waypoints, speed)
+        floor = None if self.creep is None else self.creep.step(speed, obs["lidar_bev"])
+        if floor is not None:
+            waypoints = self.creep.path(waypoints)
+        return self.controller.control(waypoints, speed, min_speed=floor)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({str(self.checkpoint)!r}, sensors={self.sensors!r})"

@@ -37,6 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 1 --out runs/expert",
             "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/best --seeds 3 --out runs/pcsg --workers 2",
             "pcsg-bench evaluate --routes town05-long-like --agent pcsg --checkpoint RUN/last --seeds 3 --out runs/pcsg-last --label pcsg-last",
+            "pcsg-bench evaluate --routes town05-long-like --agent pcsg --creep --seeds 3 --out runs/pcsg-creep --workers 2  # the shipped P-CSG, creeping when stuck",
             "pcsg-bench evaluate --routes smoke --agent my_agent:MyAgent --out runs/mine --video  # my_agent.py in this folder",
             "pcsg-bench evaluate --routes town05-long-like --agent expert --out runs/expert --resume",
             "pcsg-bench evaluate --routes town05-long-like --agent expert --seeds 3 --out runs/expert --backend ray --workers 8  # a local Ray instance",

@@ -38,10 +38,11 @@ import os
 import sys
 import tempfile
 import uuid
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from pcsg_bench.agents.creep import CREEP_AGENTS, CreepConfig
 from pcsg_bench.agents.pretrained import DEFAULT_CHECKPOINTS, pretrained_checkpoint
 from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
 from pcsg_bench.leaderboard.records import RouteRecord
@@ -80,6 +81,9 @@ class EvalConfig:
         video: Write an mp4 per route × seed.
         route_ids: Only these routes of the suite (``None``: all).
         agent_kwargs: Extra keyword arguments for the agent's constructor.
+        creep: Drive with the creeping rule: after 45 s standing with nothing ahead, creep on
+            at 2 m/s (``pcsg_bench.agents.creep``). For pcsg, late_fusion, transfuser,
+            geometric_fusion and transfuser_plus; recorded in ``meta.plan``.
         label: Leaderboard label of the run; by default (None) the agent's name, plus ``@`` and the
             checkpoint's folder name when there is one (``pcsg@best``).
     """
@@ -96,6 +100,7 @@ class EvalConfig:
     video: bool = False
     route_ids: tuple[str, ...] | None = None
     agent_kwargs: dict = field(default_factory=dict)
+    creep: bool = False
     label: str | None = None
 
     def __post_init__(self) -> None:
@@ -117,6 +122,10 @@ class EvalConfig:
                 f"records in memory), got {self.seeds}; split it into several evaluations"
             )
         self.parallel()  # checks workers, backend and ray_address
+        if self.creep and self.agent not in CREEP_AGENTS:
+            raise ValueError(
+                f"creep drives the checkpoint agents {list(CREEP_AGENTS)} only, not {self.agent!r}"
+            )
         if self.checkpoint is None and self.agent in DEFAULT_CHECKPOINTS:
             shipped = pretrained_checkpoint(DEFAULT_CHECKPOINTS[self.agent])
             object.__setattr__(self, "checkpoint", str(shipped))  # frozen: resolve, not reassign
@@ -135,6 +144,8 @@ class EvalConfig:
     def agent_arguments(self) -> dict:
         """Constructor arguments of the agent."""
         kwargs = dict(self.agent_kwargs)
+        if self.creep:
+            kwargs["creep"] = CreepConfig()
         if self.checkpoint is not None:
             kwargs["checkpoint"] = self.checkpoint
         return kwargs
@@ -180,7 +191,8 @@ def run_label(config: EvalConfig) -> str:
     The default (:func:`~pcsg_bench.leaderboard.labels.default_label`) is the agent's name plus
     the checkpoint's name: a registered agent is named by its registry name; a ``module:Class``
     agent by its instance's ``name`` (:func:`~pcsg_bench.leaderboard.labels.agent_display_name`),
-    so such an agent is built once here, in the calling process, to read it.
+    so such an agent is built once here, in the calling process, to read it. A creeping run's
+    default label ends in ``+creep`` (``pcsg@pcsg-small+creep``).
 
     Raises:
         ValueError: the agent cannot be built (unknown name, bad path, bad checkpoint).
@@ -195,7 +207,8 @@ def run_label(config: EvalConfig) -> str:
         name = agent_display_name(
             config.agent, make_agent(config.agent, **config.agent_arguments())
         )
-    return default_label(name, config.checkpoint)
+    label = default_label(name, config.checkpoint)
+    return f"{label}+creep" if config.creep else label  # its own leaderboard row
 
 
 def eval_plan(config: EvalConfig) -> dict[str, Any]:
@@ -203,7 +216,8 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
 
     Keys: ``suite``, ``route_ids`` (evaluated, suite order), ``seeds`` (count), ``agent``,
     ``label`` (:func:`run_label`), ``checkpoint`` (resolved path or ``None``), ``checkpoint_hash`` (:func:`~pcsg_bench.core.content_hash.content_hash` of its
-    files, or ``None``) and ``benchmark_version``.
+    files, or ``None``), ``benchmark_version`` and ``creep`` (the
+    :class:`~pcsg_bench.agents.creep.CreepConfig` as a dict, or ``None``).
     """
     from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
     from pcsg_bench.core.content_hash import content_hash
@@ -218,12 +232,22 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
         "checkpoint": None if ckpt is None else str(Path(ckpt).resolve()),
         "checkpoint_hash": None if ckpt is None else content_hash(ckpt),
         "benchmark_version": BENCHMARK_VERSION,
+        "creep": asdict(CreepConfig()) if config.creep else None,
     }
 
 
 #: Plan keys a resume must keep; ``seeds`` and ``route_ids`` may grow (:func:`_plan_differences`).
 #: The label comes after the checkpoint: a default label changes with it, the cause is named first.
-_FIXED_PLAN_KEYS = ("suite", "agent", "checkpoint", "checkpoint_hash", "label", "benchmark_version")
+#: A plan written before ``creep`` existed reads as ``creep: None`` (those runs did not creep).
+_FIXED_PLAN_KEYS = (
+    "suite",
+    "agent",
+    "checkpoint",
+    "checkpoint_hash",
+    "label",
+    "benchmark_version",
+    "creep",
+)
 
 #: Fixed keys that plans written before them lack: such a plan keeps any value (its file takes
 #: the new one), since the rest of the plan already pins what the records are of.

@@ -12,6 +12,7 @@ import torch
 
 from pcsg_bench.agents.checkpoint import load_checkpoint, save_checkpoint
 from pcsg_bench.agents.controller import WaypointController
+from pcsg_bench.agents.creep import CreepConfig
 from pcsg_bench.agents.driving import CheckpointAgent, LateFusionAgent, PCSGAgent
 from pcsg_bench.agents.late_fusion import LateFusion, LateFusionConfig
 from pcsg_bench.agents.pcsg.synthetic import synthetic_batch
@@ -90,6 +91,23 @@ def test_pcsg_agent_drives_its_predicted_waypoints(run_dir: Path) -> None:
     # reset clears the PID histories: the same observations give the same actions again.
     agent.reset({})
     np.testing.assert_array_equal(agent.act(observations[0]), want[0])
+
+
+def test_a_creeping_agent_drives_the_network_until_it_has_stood_long_enough(run_dir: Path) -> None:
+    standing = numpy_obs("small", 3, speed=0.0)
+    standing["lidar_bev"][:] = 0.0  # nothing ahead (nor anywhere)
+    want = expected_action(run_dir / "best", [standing] * 5)
+    agent = make_agent(
+        "pcsg", checkpoint=str(run_dir / "best"), creep=CreepConfig(standing_s=0.5, speed=3.0)
+    )
+    agent.reset({})
+    for step in range(4):  # 4 steps of 0.1 s standing: the network's own actions
+        np.testing.assert_array_equal(agent.act(standing), want[step])
+    agent.act(standing)  # the 5th: creep, at least 3 m/s wanted
+    assert agent.controller.last["desired_speed"] >= 3.0 and agent.creep.creeps == 1
+    agent.reset({})
+    assert agent.creep.creeps == 0
+    np.testing.assert_array_equal(agent.act(standing), want[0])
 
 
 def test_late_fusion_agent_and_generic_agent(late_fusion_ckpt: Path, run_dir: Path) -> None:

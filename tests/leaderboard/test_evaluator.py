@@ -213,7 +213,7 @@ def test_a_plan_written_before_labels_resumes_and_gets_the_label(tmp_path):
     )
     old = completed_record(SIGNAL[0])
     plan = eval_plan(cfg)
-    del plan["label"]
+    del plan["label"], plan["creep"]  # neither existed then
     data = build_results([old], suite="smoke", agent="expert", env_id=ENV_ID, plan=plan)
     del data["meta"]["label"], data["meta"]["checkpoint"]
     path = write_json_atomic(tmp_path / "results.json", data)
@@ -221,6 +221,23 @@ def test_a_plan_written_before_labels_resumes_and_gets_the_label(tmp_path):
     doc = load_results(path)
     assert doc.records[0].to_json() == old.to_json()
     assert doc.label == doc.data["meta"]["plan"]["label"] == "expert v2"
+
+
+def test_creep_is_for_checkpoint_agents_and_is_recorded_in_the_plan(tmp_path):
+    with pytest.raises(ValueError, match=r"creep drives the checkpoint agents .* not 'expert'"):
+        EvalConfig(routes="smoke", agent="expert", out=str(tmp_path), creep=True)
+    kw = {"routes": "smoke", "agent": "pcsg", "out": str(tmp_path), "route_ids": SIGNAL}
+    plain, creeping = eval_plan(EvalConfig(**kw)), eval_plan(EvalConfig(**kw, creep=True))
+    assert plain["creep"] is None and creeping["creep"]["standing_s"] == 45.0
+    assert creeping["label"] == plain["label"] + "+creep" == "pcsg@pcsg-small+creep"
+    # A resume may not switch creeping on (nor off) under recorded runs.
+    record = replace(completed_record(SIGNAL[0]), agent="pcsg")
+    data = build_results([record], suite="smoke", agent="pcsg", env_id=ENV_ID, plan=plain)
+    path = write_json_atomic(tmp_path / "results.json", data)
+    before = path.read_bytes()
+    with pytest.raises(ValueError, match=r"creep \(results have None, now \{"):
+        evaluate(EvalConfig(**kw, creep=True, resume=True, label=plain["label"]), progress=False)
+    assert path.read_bytes() == before
 
 
 def test_a_resume_with_nothing_left_keeps_the_recorded_sensors(tmp_path):
