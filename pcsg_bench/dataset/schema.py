@@ -271,7 +271,12 @@ def _extra_features(p: SensorPreset) -> dict[str, FeatureSpec]:
 
 
 def _base_features(p: SensorPreset) -> dict[str, FeatureSpec]:
-    """The features every dataset holds."""
+    """The features every dataset holds: the observation the expert saw, then its labels."""
+    return {**_observation_features(p), **_label_features(p)}
+
+
+def _observation_features(p: SensorPreset) -> dict[str, FeatureSpec]:
+    """The model inputs: what the env's observation holds (``docs/contracts.md`` §Observation)."""
     h, w = p.rgb_height, p.rgb_width
     hb = wb = p.bev_size
     return {
@@ -304,6 +309,14 @@ def _base_features(p: SensorPreset) -> dict[str, FeatureSpec]:
         "command": FeatureSpec(
             "int8", (), "CARLA RoadOption of the route segment", classes=COMMANDS, stat="histogram"
         ),
+    }
+
+
+def _label_features(p: SensorPreset) -> dict[str, FeatureSpec]:
+    """The expert's and the world's labels of a frame (``docs/contracts.md`` §Labels)."""
+    h, w = p.rgb_height, p.rgb_width
+    hb = wb = p.bev_size
+    return {
         "waypoints": FeatureSpec(
             "float32",
             (4, 2),
