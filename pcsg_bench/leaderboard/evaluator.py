@@ -122,7 +122,7 @@ class EvalConfig:
                 f"records in memory), got {self.seeds}; split it into several evaluations"
             )
         self.parallel()  # checks workers, backend and ray_address
-        if self.creep and self.agent not in CREEP_AGENTS:
+        if self.creep_config() is not None and self.agent not in CREEP_AGENTS:
             raise ValueError(
                 f"creep drives the checkpoint agents {list(CREEP_AGENTS)} only, not {self.agent!r}"
             )
@@ -141,11 +141,20 @@ class EvalConfig:
             task_name="pcsg-bench evaluate",
         )
 
+    def creep_config(self) -> CreepConfig | None:
+        """The agent's creeping rule: ``agent_kwargs["creep"]`` when given (Python callers'
+        own thresholds), else the defaults with ``creep``, else None."""
+        given = self.agent_kwargs.get("creep")
+        if given is not None:
+            return given
+        return CreepConfig() if self.creep else None
+
     def agent_arguments(self) -> dict:
         """Constructor arguments of the agent."""
         kwargs = dict(self.agent_kwargs)
-        if self.creep:
-            kwargs["creep"] = CreepConfig()
+        creep = self.creep_config()
+        if creep is not None:
+            kwargs["creep"] = creep
         if self.checkpoint is not None:
             kwargs["checkpoint"] = self.checkpoint
         return kwargs
@@ -208,7 +217,9 @@ def run_label(config: EvalConfig) -> str:
             config.agent, make_agent(config.agent, **config.agent_arguments())
         )
     label = default_label(name, config.checkpoint)
-    return f"{label}+creep" if config.creep else label  # its own leaderboard row
+    return (
+        f"{label}+creep" if config.creep_config() is not None else label
+    )  # its own leaderboard row
 
 
 def eval_plan(config: EvalConfig) -> dict[str, Any]:
@@ -232,7 +243,7 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
         "checkpoint": None if ckpt is None else str(Path(ckpt).resolve()),
         "checkpoint_hash": None if ckpt is None else content_hash(ckpt),
         "benchmark_version": BENCHMARK_VERSION,
-        "creep": asdict(CreepConfig()) if config.creep else None,
+        "creep": None if (creep := config.creep_config()) is None else asdict(creep),
     }
 
 

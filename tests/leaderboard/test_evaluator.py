@@ -5,6 +5,7 @@ from dataclasses import replace
 
 import pytest
 
+from pcsg_bench.agents.creep import CreepConfig
 from pcsg_bench.core.atomic import write_json_atomic
 from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.core.content_hash import content_hash
@@ -230,6 +231,8 @@ def test_creep_is_for_checkpoint_agents_and_is_recorded_in_the_plan(tmp_path):
     plain, creeping = eval_plan(EvalConfig(**kw)), eval_plan(EvalConfig(**kw, creep=True))
     assert plain["creep"] is None and creeping["creep"]["standing_s"] == 45.0
     assert creeping["label"] == plain["label"] + "+creep" == "pcsg@pcsg-small+creep"
+    own = eval_plan(EvalConfig(**kw, agent_kwargs={"creep": CreepConfig(standing_s=30.0)}))
+    assert own["creep"]["standing_s"] == 30.0  # a Python caller's thresholds are the recorded ones
     # A resume may not switch creeping on (nor off) under recorded runs.
     record = replace(completed_record(SIGNAL[0]), agent="pcsg")
     data = build_results([record], suite="smoke", agent="pcsg", env_id=ENV_ID, plan=plain)
