@@ -217,9 +217,8 @@ def run_label(config: EvalConfig) -> str:
             config.agent, make_agent(config.agent, **config.agent_arguments())
         )
     label = default_label(name, config.checkpoint)
-    return (
-        f"{label}+creep" if config.creep_config() is not None else label
-    )  # its own leaderboard row
+    # A creeping run is its own leaderboard row, not the same model's second evaluation.
+    return label if config.creep_config() is None else f"{label}+creep"
 
 
 def eval_plan(config: EvalConfig) -> dict[str, Any]:
