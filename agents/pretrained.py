@@ -1,7 +1,8 @@
 """Trained checkpoints shipped inside the package, checked against their content hash on load.
 
 ``load_pretrained("pcsg-small")`` returns the P-CSG agent of the ``cpu`` reproduction protocol
-(``results/reproduce-cpu``: the model, its training curves and its scores), so a user can drive,
+(``results/reproduce-cpu``: the model, its training curves and its benchmark-v2 scores;
+``results/reference/pcsg-small``: its scores on the current benchmark), so a user can drive,
 evaluate or compare against P-CSG without training it first. ``pcsg-bench evaluate --agent pcsg``
 uses it when no ``--checkpoint`` is given (:data:`DEFAULT_CHECKPOINTS`).
 
@@ -41,13 +42,16 @@ class PretrainedModel:
         name: Its name (``load_pretrained(name)``), also its folder under ``shipped/``.
         agent: The registered agent that drives it (``make_agent(agent, checkpoint=...)``).
         content_hash: ``sha256:...`` of the folder (:func:`content_hash`).
-        source: Where its training run and scores are recorded (a folder of this repository).
+        source: Where its training run is recorded (a folder of this repository).
+        scores: Where its evaluation on the current benchmark version is recorded (a folder of
+            this repository holding ``results.json``).
     """
 
     name: str
     agent: str
     content_hash: str
     source: str
+    scores: str
 
 
 #: The shipped checkpoints by name.
@@ -57,6 +61,7 @@ PRETRAINED: dict[str, PretrainedModel] = {
         agent="pcsg",
         content_hash="sha256:d1104a45951ca85c688112fcc328bb855923f3e42075410f1f8e9b54c900565c",
         source="results/reproduce-cpu/models/pcsg",
+        scores="results/reference/pcsg-small/town05-long-like",
     ),
 }
 

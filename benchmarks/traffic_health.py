@@ -27,8 +27,8 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import numpy as np
 
-from pcsg_bench.envs.actors.scenarios import place_broken_down_car
 from pcsg_bench.envs.road.towns import get_town
+from pcsg_bench.envs.scenarios.parked_obstacle import place_broken_down_car
 from pcsg_bench.envs.world import World, WorldConfig
 
 

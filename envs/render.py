@@ -43,6 +43,17 @@ __all__ = [
 ]
 
 # BGR colours.
+#: Scenario marks on route maps, one per scenario name of the route (BGR).
+SCENARIO_COLORS = (
+    (0, 140, 255),
+    (255, 80, 200),
+    (40, 220, 255),
+    (255, 200, 0),
+    (0, 0, 220),
+    (200, 255, 120),
+    (160, 60, 255),
+    (255, 255, 255),
+)
 COLORS = {
     "ground": (88, 122, 96),
     "sidewalk": (170, 170, 170),
@@ -60,6 +71,7 @@ COLORS = {
     "pedestrian_down": (90, 90, 90),
     "stop_sign": (0, 0, 180),
     "obstacle": (160, 160, 200),
+    "debris": (60, 90, 120),
     "parked": (140, 100, 60),
     RED: (40, 40, 230),
     YELLOW: (40, 210, 240),
@@ -351,8 +363,20 @@ def _draw_stop_lines(img: np.ndarray, view: _View, world: World, px_per_m: float
 
 
 def _draw_actors(img: np.ndarray, view: _View, world: World, px_per_m: float) -> None:
-    """Vehicles, cyclists and obstacles as rectangles, pedestrians as dots, the ego on top."""
+    """Debris, vehicles, cyclists and obstacles as rectangles, pedestrians as dots, the ego on
+    top."""
     polys, colors = [], []
+    for prop in world.flat_props:
+        polys.append(
+            rect(
+                prop.position[0],
+                prop.position[1],
+                0.5 * prop.LENGTH,
+                0.5 * prop.WIDTH,
+                prop.heading,
+            )
+        )
+        colors.append(COLORS["debris"])
     for v in world.traffic.vehicles:
         polys.append(rect(v.position[0], v.position[1], v.half_length, 0.5 * v.WIDTH, v.heading))
         colors.append(COLORS["cyclist"] if v.kind == "cyclist" else COLORS["vehicle"])
@@ -521,7 +545,9 @@ def draw_label(
 
 
 def scenario_anchor(route: Route, spec: dict) -> tuple[float, float]:
-    """World position a scenario is anchored at (its route point or junction entry)."""
+    """World position a scenario is anchored at (its trigger, route point or junction entry)."""
+    if "trigger" in spec:
+        return float(spec["trigger"][0]), float(spec["trigger"][1])
     if "at" in spec:
         i = int(np.clip(np.searchsorted(route.dense_s, float(spec["at"])), 0, len(route.dense) - 1))
     else:
@@ -548,10 +574,11 @@ def draw_route_map(
     for p, color in ((route.dense[0], (60, 200, 60)), (route.dense[-1], (40, 40, 230))):
         c = m.world_to_pixel(p).astype(int)
         cv2.circle(img, (int(c[0]), int(c[1])), 8, color, -1, cv2.LINE_AA)
+    names = list(dict.fromkeys(spec["name"] for spec in route.scenarios))
     for spec in route.scenarios:
         c = m.world_to_pixel(np.array(scenario_anchor(route, spec))).astype(int)
-        cv2.circle(img, (int(c[0]), int(c[1])), 7, (0, 140, 255), 2, cv2.LINE_AA)
-        draw_label(img, spec["type"], (int(c[0]) + 8, int(c[1]) - 6))
+        color = SCENARIO_COLORS[names.index(spec["name"]) % len(SCENARIO_COLORS)]
+        cv2.circle(img, (int(c[0]), int(c[1])), 5, color, 2, cv2.LINE_AA)
     lo = m.world_to_pixel(route.dense.min(axis=0) - margin)
     hi = m.world_to_pixel(route.dense.max(axis=0) + margin)
     x0, x1 = int(max(lo[0], 0)), int(min(hi[0], img.shape[1]))
@@ -559,6 +586,12 @@ def draw_route_map(
     crop = img[y0:y1, x0:x1]
     title = f"{route.route_id}  {route.length:.0f} m, {len(route.junctions)} junctions"
     draw_label(crop, title, (8, 22))
+    for k, name in enumerate(names):  # the legend: one colour per scenario name, with counts
+        count = sum(spec["name"] == name for spec in route.scenarios)
+        color = SCENARIO_COLORS[k % len(SCENARIO_COLORS)]
+        y = 44 + 18 * k
+        cv2.circle(crop, (14, y - 5), 5, color, 2, cv2.LINE_AA)
+        draw_label(crop, f"{name} x{count}", (24, y))
     write_png(out_png, crop)
     return crop
 

@@ -17,6 +17,7 @@ from pcsg_bench.envs.criteria import CriteriaConfig, RouteCriteria
 from pcsg_bench.envs.road.frame import world_to_ego
 from pcsg_bench.envs.road.routes import Route, RouteOption
 from pcsg_bench.envs.road.towns import get_town
+from pcsg_bench.envs.scenarios import attach_scenarios
 from pcsg_bench.envs.suites import get_route, get_suite
 from pcsg_bench.envs.world import World, WorldConfig
 
@@ -80,8 +81,10 @@ class UrbanEnvConfig:
             path of a suite file (``heldout.json``, see :mod:`pcsg_bench.envs.suites.files`).
         route: Route index or id in the suite; ``None`` draws one per reset from the reset seed.
         town: Only draw routes of this town (``None``: all towns of the suite).
-        vehicle_density: Background vehicles per km of lane around the ego (``None``: default).
-        pedestrian_density: Pedestrians per km of sidewalk around the ego (``None``: default).
+        vehicle_density: Background vehicles per km of lane around the ego (``None``: the
+            suite's background, else the world's default).
+        pedestrian_density: Pedestrians per km of sidewalk around the ego (``None``: the
+            suite's background, else the world's default).
         sensors: Sensor preset for camera and LiDAR observations (``None``: measurements only).
         render_mode: ``None`` or ``"rgb_array"`` (an OpenCV top-down debug view).
         world: Advanced world parameters (traffic, pedestrians, ego limits).
@@ -122,12 +125,15 @@ class UrbanEnvConfig:
             get_sensor_preset(self.sensors)
 
     def world_config(self) -> WorldConfig:
-        """The world parameters with the density overrides applied."""
+        """The world parameters: the suite's background, then the density arguments, applied."""
         w = self.world
-        if self.vehicle_density is not None:
-            w = replace(w, traffic=replace(w.traffic, vehicle_density=self.vehicle_density))
-        if self.pedestrian_density is not None:
-            w = replace(w, pedestrians=replace(w.pedestrians, density=self.pedestrian_density))
+        background = get_suite(self.suite).background
+        vehicles = _first(self.vehicle_density, background.vehicle_density)
+        pedestrians = _first(self.pedestrian_density, background.pedestrian_density)
+        if vehicles is not None:
+            w = replace(w, traffic=replace(w.traffic, vehicle_density=vehicles))
+        if pedestrians is not None:
+            w = replace(w, pedestrians=replace(w.pedestrians, density=pedestrians))
         return w
 
 
@@ -203,6 +209,9 @@ class PCSGUrbanEnv(gym.Env):
       checked over the whole approach, off-road is measured along route progress, traffic gets
       round static obstacles; see ``CHANGELOG.md`` and
       :mod:`pcsg_bench.core.benchmark_version`.
+    * v0, benchmark version 3: the evaluation and training suites run as leaderboard 1.0 ran
+      TransFuser's Town05 routes (LB1.0's scenario classes, placement and background: no
+      pedestrians, 6.91 vehicles per km of lane); suites carry their background.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -274,10 +283,8 @@ class PCSGUrbanEnv(gym.Env):
         return obs, self._info([], {k: 0.0 for k in self._reward_names()})
 
     def _setup_scenarios(self) -> None:
-        """Attach the route's scenarios to the world (see :mod:`pcsg_bench.envs.actors.scenarios`)."""
+        """Attach the route's scenarios to the world (see :mod:`pcsg_bench.envs.scenarios`)."""
         if self.route.scenarios:
-            from pcsg_bench.envs.actors.scenarios import attach_scenarios
-
             attach_scenarios(self.world, self.route)
 
     def _option_route_id(self, options: Mapping | None) -> str | None:
@@ -445,6 +452,11 @@ class PCSGUrbanEnv(gym.Env):
 
     def close(self) -> None:
         self.world = None
+
+
+def _first(*values: float | None) -> float | None:
+    """The first value that is not ``None``."""
+    return next((v for v in values if v is not None), None)
 
 
 def _is_real_number(x: Any) -> bool:

@@ -120,7 +120,8 @@ class EgoContact(NamedTuple):
 
 
 class LayoutSolid:
-    """A static solid of the town (building, pole, parked car) for collisions and sensors.
+    """A static prop of the town for collisions and sensors (building, pole, parked car), or a
+    flat one on the road that nothing collides with (``ActorKind.FLAT``: debris).
 
     An :class:`~pcsg_bench.envs.actors.base.Actor` without a speed (not a road user).
     """
@@ -221,7 +222,7 @@ class World:
         # Where traffic and pedestrians are simulated around (None: around the ego). Set it to
         # study traffic at a fixed place independently of the ego.
         self.focus: tuple[float, float] | None = None
-        self.scenarios = None  # a route's ScenarioRunner (see pcsg_bench.envs.actors.scenarios)
+        self.scenarios = None  # a route's ScenarioRunner (see pcsg_bench.envs.scenarios)
         # highway-env's container: vehicles (ego first) and road objects (obstacles).
         self.road = Road(
             network=town.network,
@@ -237,6 +238,7 @@ class World:
         self.traffic = TrafficManager(self, self.config.traffic)
         self.pedestrians = PedestrianManager(self, self.config.pedestrians)
         self.obstacles: list[StaticObstacle] = []
+        self.flat_props: list[LayoutSolid] = []  # debris: seen by the sensors, never touched
         self.background_crashes = 0
         self.crash_log: list[tuple[float, dict, dict]] = []
         self.pedestrian_hits_by_traffic = 0
@@ -382,6 +384,23 @@ class World:
         ]
         self.traffic.add_static(ob, lanes)
         return ob
+
+    def remove_obstacle(self, ob: StaticObstacle) -> None:
+        """Remove a static obstacle (a scenario's prop that is destroyed)."""
+        self.obstacles.remove(ob)
+        self.road.objects.remove(ob)
+        self.traffic.remove_static(ob)
+
+    def add_flat_prop(
+        self, x: float, y: float, heading: float, length: float, width: float, height: float
+    ) -> LayoutSolid:
+        """Add flat debris on the road (ControlLoss's props, physics off): the sensors draw it,
+        everyone drives over it, nothing collides with it."""
+        prop = LayoutSolid(
+            self.next_actor_id(), x, y, length, width, heading, height, ActorKind.FLAT, "debris"
+        )
+        self.flat_props.append(prop)
+        return prop
 
     def populate(self) -> None:
         """Fill the simulated disc around the ego with vehicles and pedestrians (at reset)."""

@@ -95,6 +95,8 @@ class Expert(Agent):
         )
         self._index = 0
         self._yellow: dict[tuple[int, int], bool] = {}
+        self._yellow_seen: dict[int, float] = {}  # per junction: last time its light was yellow
+        self._stopping_for: dict[int, float] = {}  # per junction: last time the ego stopped for it
         self._stop_served: set[int] = set()
         self._stopped_since: float | None = None
         self._lane_offset = 0.0
@@ -126,6 +128,11 @@ class Expert(Agent):
         self._vmax = np.where(
             self._in_junction, np.minimum(self._vmax, self.config.junction_speed), self._vmax
         )
+        # Slow on the last metres before each junction (walkers step out at its corners).
+        for _k, _j, _a, _c, start, _end, _v in self._junctions:
+            line = route.dense_s[start]
+            near = (route.dense_s > line - self.config.approach_range) & (route.dense_s <= line)
+            self._vmax[near] = np.minimum(self._vmax[near], self.config.approach_speed)
         self._forecaster = StateForecaster(self.town)
         # The route's lane changes: (route metres where the move starts, road option).
         opt = route.dense_option
@@ -255,18 +262,10 @@ class Expert(Agent):
                 continue
             junction = self.town.junctions[j]
             if junction.control == "signal" and cfg.obey_lights and not violate:
-                state = world.signals.state(j, arm, t)
-                if state == RED:
-                    stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, "red_light"))
-                elif state == YELLOW:
-                    key = (j, world.signals.cycle_index(j, t))
-                    if key not in self._yellow:
-                        need = speed * speed / (2.0 * max(d - cfg.stop_margin, MIN_STOP_DISTANCE))
-                        self._yellow[key] = need <= cfg.yellow_decel
-                    if self._yellow[key]:
-                        stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, "yellow_light"))
-                elif state != GREEN:
-                    stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, "red_light"))
+                why = self._light_stop(j, arm, d, speed, t)
+                if why is not None:
+                    stops.append((s_line - cfg.stop_margin, RED_LIGHT_HAZARD, why))
+                    self._stopping_for[j] = t
             if (
                 junction.arms[arm].stop_controlled
                 and cfg.obey_stops
@@ -284,6 +283,32 @@ class Expert(Agent):
                     self._stopped_since = None
                 stops.append((s_line - cfg.stop_margin, STOP_SIGN_HAZARD, "stop_sign"))
             break  # only the next junction matters
+
+    def _light_stop(self, j: int, arm: str, d: float, speed: float, t: float) -> str | None:
+        """Why the ego must stop for junction ``j``'s light (``None``: it may go).
+
+        Red: stop. Yellow: stop when it can with at most ``yellow_decel`` (decided once per
+        yellow onset), or when it was stopping for this light moments ago. Green: go, unless it
+        follows a yellow the ego was stopping for by less than ``flicker_hold``: LB1.0's
+        overlapping ``TrafficLightManipulator``s flick a yellow back to green for a moment
+        (each one that starts sets the ego's light green), and the next change is to red.
+        """
+        cfg, world = self.config, self.world
+        state = world.signals.state(j, arm, t)
+        stopping = t - self._stopping_for.get(j, -math.inf) <= cfg.flicker_hold
+        if state == RED:
+            return "red_light"
+        if state == YELLOW:
+            self._yellow_seen[j] = t
+            key = (j, world.signals.cycle_index(j, t))
+            if key not in self._yellow:
+                need = speed * speed / (2.0 * max(d - cfg.stop_margin, MIN_STOP_DISTANCE))
+                self._yellow[key] = need <= cfg.yellow_decel or stopping
+            return "yellow_light" if self._yellow[key] else None
+        if state == GREEN:
+            flicker = t - self._yellow_seen.get(j, -math.inf) <= cfg.flicker_hold
+            return "yellow_light" if flicker and stopping else None
+        return "red_light"
 
     def _route_lane_change(self, idx: int, front: float, stops: list) -> None:
         """Wait before a lane change of the route until the target lane has a safe gap."""
@@ -475,8 +500,11 @@ class Expert(Agent):
         if not hit.any():
             return None
         ti, ci = np.nonzero(hit)  # in time order
-        if float(path_s[ci[ti == ti[0]].min()]) < front - 1.0:
-            return None  # it enters our corridor behind us: it follows us, it is not in our way
+        if float(path_s[ci[ti == ti[0]].max()]) < front - 1.0:
+            # It enters our corridor behind us (every point it first reaches is behind our
+            # front): it follows us, it is not in our way. One that first reaches points on
+            # both sides of our front is walking into it.
+            return None
         for tk, ck in zip(ti, ci, strict=True):
             s_pt = float(path_s[ck])
             if s_pt < front - 1.0:

@@ -15,6 +15,11 @@ class ExpertConfig:
     Attributes:
         cruise_speed: Target speed on straight roads [m/s].
         junction_speed: Target speed inside junctions [m/s].
+        approach_speed: Target speed on the last ``approach_range`` metres before a junction
+            [m/s]: LB1.0's walkers (DynamicObjectCrossing) step out at junction corners, a few
+            metres ahead, and only a slow car stops for them.
+        approach_range: Route metres before a junction's stop line where ``approach_speed``
+            holds [m].
         turn_lateral_acc: Lateral acceleration that sets curve speeds [m/s2].
         comfort_decel: Deceleration used to plan stops [m/s2].
         stop_margin: Front bumper to stop line when stopped [m].
@@ -27,7 +32,12 @@ class ExpertConfig:
         forecast_road: Forecast horizon away from junctions [s].
         forecast_junction: Forecast horizon within 30 m of a junction [s].
         conflict_window: Safety margin around the ego's occupancy time of a point [s].
-        yellow_decel: Stop for yellow when possible with at most this deceleration [m/s2].
+        yellow_decel: Stop for yellow when possible with at most this deceleration [m/s2]
+            (LB1.0's manipulated lights show yellow for 2 s from 10 m before the junction: a
+            car that goes on then must clear the line in 2 s, which a turning car does not).
+        flicker_hold: A green less than this after a yellow the ego was stopping for does not
+            end the stop [s] (LB1.0's overlapping light manipulations flick yellow back to
+            green for a moment, then red).
         obey_lights: Stop for red and yellow lights.
         obey_stops: Serve stop signs.
         yield_to_traffic: Yield to forecast conflicts (crossing traffic, pedestrians).
@@ -75,6 +85,8 @@ class ExpertConfig:
 
     cruise_speed: float = 7.0
     junction_speed: float = 4.5
+    approach_speed: float = 4.5
+    approach_range: float = 15.0
     turn_lateral_acc: float = 2.0
     comfort_decel: float = 2.5
     stop_margin: float = 1.5
@@ -87,7 +99,8 @@ class ExpertConfig:
     forecast_road: float = 2.0
     forecast_junction: float = 4.0
     conflict_window: float = 1.0
-    yellow_decel: float = 3.5
+    yellow_decel: float = 5.0
+    flicker_hold: float = 1.5
     obey_lights: bool = True
     obey_stops: bool = True
     yield_to_traffic: bool = True
@@ -137,6 +150,7 @@ class ExpertConfig:
         for name in (
             "cruise_speed",
             "junction_speed",
+            "approach_speed",
             "turn_lateral_acc",
             "comfort_decel",
             "near_target",

@@ -1,10 +1,11 @@
-"""Generate the literal route and scenario definitions of the town05 evaluation suites.
+"""Generate the literal route definitions of the town05 evaluation suites.
 
-This documents how ``pcsg_bench/leaderboard/suites.py`` was produced; the suites themselves are
+This documents how ``envs/suites/town05.py``'s routes were produced; the routes themselves are
 fixed data (a change here does not change the benchmark until the output is pasted there). The
-route search and the scenario attachment are the library's
-(:mod:`pcsg_bench.envs.suites.generation`), which also makes user suites (``pcsg-bench suite
-generate``).
+route search is the library's (:mod:`pcsg_bench.envs.suites.generation`), which also makes user
+suites (``pcsg-bench suite generate``). Since benchmark version 3 the routes carry no scenario
+list: LB1.0's recipe places their scenarios when they are built
+(:func:`pcsg_bench.envs.scenarios.placement.lb1_scenarios`).
 
 Usage: ``python scripts/generate_town05_suites.py > /tmp/suites.txt``
 """
@@ -14,7 +15,7 @@ from __future__ import annotations
 from pcsg_bench.envs.road.routes import Route
 from pcsg_bench.envs.road.town import Town
 from pcsg_bench.envs.road.towns import get_town
-from pcsg_bench.envs.suites.generation import scenarios_for, search_route
+from pcsg_bench.envs.suites.generation import search_route
 
 TOWN = "town05-like"
 # Town05 Long: 10 routes, 531 ... 2101 m, 12.3 km in all.
@@ -34,20 +35,18 @@ def main() -> None:
     print("LONG = (")
     for n, target in enumerate(LONG_TARGETS):
         r = search(town, target, 0.06, range(1000 + 500 * n, 1500 + 500 * n), 4)
-        sc = scenarios_for(town, r)
         sp = r.spec
         print(
-            f"    _route('town05-long-like/{n:02d}', {sp.start[0]}, {sp.start[1]}, {sp.start[2]}, {sp.start[3]:.1f}, '{sp.turns}', {sp.end_s:.1f}, {sc}),  # {r.length:.0f} m, {len(r.junctions)} junctions"
+            f"    _route('town05-long-like/{n:02d}', {sp.start[0]}, {sp.start[1]}, {sp.start[2]}, {sp.start[3]:.1f}, '{sp.turns}', {sp.end_s:.1f}),  # {r.length:.0f} m, {len(r.junctions)} junctions"
         )
     print(")")
     print("SHORT = (")
     for n in range(32):
         target = 100 + (n * 400) / 31
         r = search(town, target, 0.15, range(20000 + 300 * n, 20300 + 300 * n), 2)
-        sc = scenarios_for(town, r)[:2]
         sp = r.spec
         print(
-            f"    _route('town05-short-like/{n:02d}', {sp.start[0]}, {sp.start[1]}, {sp.start[2]}, {sp.start[3]:.1f}, '{sp.turns}', {sp.end_s:.1f}, {sc}),  # {r.length:.0f} m"
+            f"    _route('town05-short-like/{n:02d}', {sp.start[0]}, {sp.start[1]}, {sp.start[2]}, {sp.start[3]:.1f}, '{sp.turns}', {sp.end_s:.1f}),  # {r.length:.0f} m"
         )
     print(")")
 

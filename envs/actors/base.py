@@ -51,8 +51,9 @@ class ActorKind:
     CAR = "vehicle"
     CYCLIST = "cyclist"
     PEDESTRIAN = "pedestrian"
-    OBSTACLE = "static"  # debris, cones, parked cars: layout collisions
+    OBSTACLE = "static"  # cones, broken-down and parked cars: layout collisions
     LAYOUT = "layout"  # buildings, poles
+    FLAT = "flat"  # flat props lying on the road (debris): seen, driven over, never touched
     EGO = "ego"
 
 

@@ -155,6 +155,15 @@ class TrafficManager:
             )
             self.static_entries[lane].sort(key=lambda e: e.rear)
 
+    def remove_static(self, actor: RoadUser) -> None:
+        """Take a static obstacle out of the buckets of every lane it blocks."""
+        for lane in list(self.static_entries):
+            kept = [e for e in self.static_entries[lane] if e.actor is not actor]
+            if kept:
+                self.static_entries[lane] = kept
+            else:
+                del self.static_entries[lane]
+
     def new_vehicle(
         self,
         lane: int,
@@ -513,7 +522,7 @@ class TrafficManager:
             # lost its timing: from here on it is an ordinary driver and obeys its light.
             v.ignores_rules = False
         # A scenario's rule breaker also ignores speed limits and curve speeds (it is timed to
-        # meet the ego; see pcsg_bench.envs.actors.scenarios).
+        # meet the ego; see pcsg_bench.envs.scenarios.junction_runner).
         reckless = v.ignores_rules
         v0 = v.target_speed if reckless else min(v.target_speed, self.lane_vmax[v.lane_uid])
         c = self.config

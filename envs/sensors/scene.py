@@ -87,6 +87,7 @@ class SolidKind:
     PEDESTRIAN = 5
     PEDESTRIAN_DOWN = 6
     OBSTACLE = 7
+    DEBRIS = 8  # flat props on the road (ControlLoss): seen, not an object to avoid
 
 
 class Surface:
@@ -180,6 +181,7 @@ _SHOES = (30, 28, 28)
 _SKIN = (222, 182, 150)
 _TROUSERS = (48, 50, 72)
 _BIKE = (44, 44, 48)
+DEBRIS_COLOR = (96, 78, 58)  # dirt debris on the road (ControlLoss)
 _POLE = (72, 72, 78)
 
 # Solid sizes of the static layout and the actors [m].
@@ -672,6 +674,7 @@ def _actor_rows(world: World) -> list[SolidRow]:
     rows = [_vehicle_row(v) for v in world.traffic.vehicles]
     rows += [_pedestrian_row(p) for p in world.pedestrians.peds]
     rows += [_obstacle_row(ob) for ob in world.obstacles]
+    rows += [_flat_prop_row(prop) for prop in world.flat_props]
     return rows
 
 
@@ -753,6 +756,27 @@ def _obstacle_row(ob: StaticObstacle) -> SolidRow:
     )
 
 
+def _flat_prop_row(prop) -> SolidRow:
+    """A flat prop (debris): a low dark-brown slab, segmented as road clutter ("other", like
+    the markings), lower than the LiDAR's ground split."""
+    x, y = float(prop.position[0]), float(prop.position[1])
+    h = prop.height
+    dirt = np.array(DEBRIS_COLOR, float)
+    return SolidRow(
+        x,
+        y,
+        prop.heading,
+        0.5 * prop.LENGTH,
+        0.5 * prop.WIDTH,
+        h,
+        SolidKind.DEBRIS,
+        SEG_OTHER,
+        (h / 4, h / 2, 3 * h / 4),
+        (dirt * 0.8, dirt, dirt * 0.9, dirt),
+        prop.actor_id,
+    )
+
+
 def _obstacle_colors(label: str) -> tuple[np.ndarray, ...]:
     """Band colours of a static obstacle from its label (cones and barriers are striped)."""
     orange, white = np.array((240, 110, 20), float), np.array((240, 240, 240), float)
@@ -775,7 +799,7 @@ class SceneFrame:
         origin: Ego-frame origin: the ego's rear-axle centre in the world (x, y) [m].
         yaw: Ego heading [rad].
         rear_axle_offset: Distance from the footprint centre back to the rear axle [m].
-        dynamic: Vehicles, cyclists, pedestrians and obstacles (world frame).
+        dynamic: Vehicles, cyclists, pedestrians, obstacles and flat props (world frame).
     """
 
     world: World
@@ -792,6 +816,7 @@ class SceneFrame:
             id(self.world),
             self.time,
             tuple(self.world.signals.offset.values()),
+            self.world.signals.version,
             self.origin,
             self.yaw,
             d.x.tobytes(),

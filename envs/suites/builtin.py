@@ -1,13 +1,15 @@
 """The built-in suites (registered on import).
 
 * ``training``: 1000 seeded random routes of 200–600 m spread over the seven training towns
-  (``town01-like/0000`` ...), for data collection and RL.
-* ``training-scenarios``: the same 1000 routes with CARLA-style scenarios placed on them as on
-  ``town05-long-like`` (obstacles, occluded pedestrians, cyclists, junction scenarios): the data
+  (``town01-like/0000`` ...), for data collection and RL, in LB1.0's background (no
+  pedestrians).
+* ``training-scenarios``: the same 1000 routes with LB1.0's scenarios placed on them as on
+  ``town05-long-like`` (:func:`~pcsg_bench.envs.scenarios.placement.lb1_scenarios`): the data
   TransFuser's models are trained on comes from routes with scenarios, and a model that never saw
-  an obstacle or a pedestrian stepping out cannot learn to handle one.
+  a walker stepping out or debris on the road cannot learn to handle one.
 * ``smoke``: two short routes in the held-out ``town05-like`` (a left turn at a signalised
-  junction after a lane change, a right turn at a stop sign), for tests.
+  junction after a lane change, a right turn at a stop sign), for tests, in the full world's
+  default background (pedestrians on).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from __future__ import annotations
 from pcsg_bench.envs.road.routes import RouteSpec
 from pcsg_bench.envs.road.towns import TRAINING_TOWNS
 from pcsg_bench.envs.suites.registry import register_suite
-from pcsg_bench.envs.suites.suite import RouteSuite
+from pcsg_bench.envs.suites.suite import LB1_BACKGROUND, RouteSuite
 
 __all__ = ["SMOKE_ROUTES"]
 
@@ -36,14 +38,16 @@ def _training_suite(n: int = 1000, with_scenarios: bool = False) -> RouteSuite:
     if with_scenarios:
         return RouteSuite(
             "training-scenarios",
-            f"the {n} routes of training, with scenarios as on town05-long-like",
+            f"the {n} routes of training, with LB1.0 scenarios as on town05-long-like",
             tuple(specs),
             with_scenarios=True,
+            background=LB1_BACKGROUND,
         )
     return RouteSuite(
         "training",
         f"{n} seeded random routes (200-600 m) in the seven training towns",
         tuple(specs),
+        background=LB1_BACKGROUND,
     )
 
 

@@ -3,21 +3,25 @@
 A suite file is accepted wherever a suite name is (``get_suite("heldout.json")``,
 ``gym.make("PCSGUrban-v0", suite="heldout.json")``, ``pcsg-bench evaluate --routes heldout.json``):
 it carries the full :class:`~pcsg_bench.envs.road.town.TownSpec`, so a town the agent never saw can be
-rebuilt exactly on any machine. Layout (``version`` 1)::
+rebuilt exactly on any machine. Layout (``version`` 2)::
 
     {
       "format": "pcsg-bench-suite",
-      "version": 1,
+      "version": 2,
       "name": "heldout",
       "description": "...",
       "town": {TownSpec.to_dict(): "name", "seed", "columns", ...},
+      "background": {"vehicle_density": 6.91, "pedestrian_density": 0.0},
       "routes": [
         {RouteSpec.to_dict(): "route_id", "town", "start", "turns", "end_s", ..., "scenarios"},
         ...
       ]
     }
 
-Every route's ``town`` is the file's town. Files are written atomically, one route per line.
+Every route's ``town`` is the file's town; scenarios are named as in
+:mod:`pcsg_bench.envs.scenarios` (``{"name": "Scenario3", "at": ..., "trigger": [x, y]}``).
+Version 1 files (benchmark version 2: scenario ``type`` ``S1`` ... ``S10``, no background) are
+refused with a note to regenerate them. Files are written atomically, one route per line.
 """
 
 from __future__ import annotations
@@ -28,11 +32,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pcsg_bench.core.atomic import atomic_write
-from pcsg_bench.envs.actors.scenarios import SCENARIO_TYPES, validate_scenario
 from pcsg_bench.envs.road.routes import RouteSpec, build_route
 from pcsg_bench.envs.road.town import TownSpec
 from pcsg_bench.envs.road.towns import get_town
-from pcsg_bench.envs.suites.suite import RouteSuite
+from pcsg_bench.envs.scenarios import class_of, validate_scenario
+from pcsg_bench.envs.suites.suite import Background, RouteSuite
 
 __all__ = [
     "SUITE_FILE_FORMAT",
@@ -43,8 +47,8 @@ __all__ = [
 ]
 
 SUITE_FILE_FORMAT = "pcsg-bench-suite"
-SUITE_FILE_VERSION = 1
-_KEYS = ("format", "version", "name", "description", "town", "routes")
+SUITE_FILE_VERSION = 2
+_KEYS = ("format", "version", "name", "description", "town", "background", "routes")
 
 
 @dataclass(frozen=True)
@@ -80,6 +84,7 @@ class GeneratedSuite:
             "name": self.suite.name,
             "description": self.suite.description,
             "town": self.town.to_dict(),
+            "background": self.suite.background.to_dict(),
             "routes": [r.to_dict() for r in self.suite.routes],
         }
 
@@ -121,7 +126,7 @@ def load_suite_file(path: str | os.PathLike[str], check_routes: bool = False) ->
     Args:
         path: The file.
         check_routes: Also build the town and every route and check each scenario against its
-            route (:func:`~pcsg_bench.envs.actors.scenarios.validate_scenario`); otherwise that happens
+            route (:func:`~pcsg_bench.envs.scenarios.validate_scenario`); otherwise that happens
             when a route is first driven.
 
     Raises:
@@ -160,6 +165,11 @@ def _from_doc(doc: object) -> GeneratedSuite:
         raise ValueError("not a suite file (the top level must be a JSON object)")
     if doc.get("format") != SUITE_FILE_FORMAT:
         raise ValueError(f"not a suite file ('format' must be {SUITE_FILE_FORMAT!r})")
+    if doc.get("version") == 1:
+        raise ValueError(
+            "version 1 suite files hold benchmark-v2 scenarios (types S1 ... S10, no "
+            "background); regenerate it with pcsg-bench suite generate"
+        )
     missing = [k for k in _KEYS if k not in doc]
     if missing:
         raise ValueError(f"missing key {missing[0]!r}")
@@ -183,6 +193,10 @@ def _from_doc(doc: object) -> GeneratedSuite:
         town = TownSpec.from_dict(doc["town"])
     except (ValueError, TypeError) as exc:
         raise ValueError(f"bad town: {exc}") from None
+    try:
+        background = Background.from_dict(doc["background"])
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"bad background: {exc}") from None
     routes = doc["routes"]
     if not isinstance(routes, list) or not routes:
         raise ValueError("'routes' must be a non-empty list")
@@ -193,14 +207,11 @@ def _from_doc(doc: object) -> GeneratedSuite:
             if spec.town != town.name:
                 raise ValueError(f"its town {spec.town!r} is not the file's town {town.name!r}")
             for sc in spec.scenarios:
-                if sc.get("type") not in SCENARIO_TYPES:
-                    raise ValueError(
-                        f"unknown scenario type {sc.get('type')!r}; valid types: {SCENARIO_TYPES}"
-                    )
+                class_of(sc)
         except (ValueError, TypeError) as exc:
             raise ValueError(f"bad route {k}: {exc}") from None
         specs.append(spec)
-    return GeneratedSuite(town, RouteSuite(name, description, tuple(specs)))
+    return GeneratedSuite(town, RouteSuite(name, description, tuple(specs), background=background))
 
 
 def _check_routes(generated: GeneratedSuite, where: str) -> None:

@@ -3,12 +3,12 @@
 * :func:`random_town_spec`: a town whose parameters (grid, blocks, lanes, junction controls,
   parking, buildings, lamps, signal timings) are drawn from a seed, within the named towns'
   variety; every control type occurs.
-* :func:`search_route`, :func:`scenarios_for` (with :func:`road_stretches` and
-  :func:`junction_info`): how routes are picked among seeded random routes and how scenarios are
-  attached to them. ``scripts/generate_town05_suites.py`` made the fixed ``town05-long-like`` and
-  ``town05-short-like`` suites with them.
+* :func:`search_route`: how routes are picked among seeded random routes.
+  ``scripts/generate_town05_suites.py`` made the fixed ``town05-long-like`` and
+  ``town05-short-like`` routes with it.
 * :func:`generate_suite`: ``routes`` routes of a length range in a generated town, spread over
-  it, with scenarios like ``town05-long-like``; save it with
+  it, with LB1.0's scenarios and background like ``town05-long-like``
+  (:func:`~pcsg_bench.envs.scenarios.placement.lb1_scenarios`); save it with
   :func:`~pcsg_bench.envs.suites.files.save_suite` and evaluate on the file.
 
 Everything is deterministic: the same arguments give the same town, routes and file bytes.
@@ -20,25 +20,19 @@ import math
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import replace
-from typing import NamedTuple
 
 import numpy as np
 
-from pcsg_bench.envs.actors.scenarios import runner_candidates, validate_scenario
 from pcsg_bench.envs.road.routes import Route, RouteSpec, build_route
 from pcsg_bench.envs.road.town import CONTROL_KINDS, Town, TownSpec
 from pcsg_bench.envs.road.towns import get_town
+from pcsg_bench.envs.scenarios.placement import lb1_scenarios
 from pcsg_bench.envs.suites.files import GeneratedSuite
-from pcsg_bench.envs.suites.suite import RouteSuite
+from pcsg_bench.envs.suites.suite import LB1_BACKGROUND, RouteSuite
 
 __all__ = [
-    "JunctionPass",
-    "RoadStretch",
     "generate_suite",
-    "junction_info",
     "random_town_spec",
-    "road_stretches",
-    "scenarios_for",
     "search_route",
     "variety_score",
 ]
@@ -46,8 +40,6 @@ __all__ = [
 # Generated towns stay about the size of the named ones (town05-like spans ~1 km).
 MAX_TOWN_EXTENT = 1200.0  # [m] along the longer side of the grid
 SEARCH_SEEDS = 300  # random routes tried per generated route (~1.3 ms each)
-SCENARIO_SPACING = 60.0  # [m] along the route between two scenarios' anchors
-JUNCTION_CLEARANCE = 25.0  # [m] between a road stretch and the junctions around it
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
@@ -119,143 +111,6 @@ def _check_name(name: str, what: str) -> str:
 
 
 # ---------------------------------------------------------------------------- routes
-class JunctionPass(NamedTuple):
-    """A junction passed by a route.
-
-    Attributes:
-        index: Position among the route's junctions (a scenario's ``junction``).
-        control: The junction's control kind.
-        movement: The route's movement there (``left``, ``right``, ``straight``).
-        start: Route metres where the route enters the junction.
-        end: Route metres where it leaves it.
-    """
-
-    index: int
-    control: str
-    movement: str
-    start: float
-    end: float
-
-
-class RoadStretch(NamedTuple):
-    """A stretch of a route on road lanes, clear of junctions.
-
-    Attributes:
-        start: First route metre, ``JUNCTION_CLEARANCE`` after the stretch's first road point.
-        end: Last route metre, ``JUNCTION_CLEARANCE`` before its last road point.
-        first: Dense index of the stretch's first road point.
-        last: Dense index just after it (the first junction point, or the route's last point).
-    """
-
-    start: float
-    end: float
-    first: int
-    last: int
-
-
-def junction_info(town: Town, route: Route) -> list[JunctionPass]:
-    """Every junction the route passes, in route order."""
-    out = []
-    for k, ((j, _arm, conn), (i0, i1)) in enumerate(
-        zip(route.junctions, route.junction_spans(), strict=True)
-    ):
-        out.append(
-            JunctionPass(
-                k,
-                town.junctions[j].control,
-                town.lane_info[conn].movement,
-                float(route.dense_s[i0]),
-                float(route.dense_s[i1]),
-            )
-        )
-    return out
-
-
-def road_stretches(town: Town, route: Route, min_len: float) -> list[RoadStretch]:
-    """The route's road stretches at least ``JUNCTION_CLEARANCE`` from junctions, if at least
-    ``min_len`` long, in route order."""
-    info = town.lane_info
-    kinds = np.array([info[u].kind == "road" for u in route.dense_lane])
-    out, start = [], None
-    for i, ok in enumerate(kinds):
-        if ok and start is None:
-            start = i
-        if (not ok or i == len(kinds) - 1) and start is not None:
-            a = float(route.dense_s[start]) + JUNCTION_CLEARANCE
-            b = float(route.dense_s[i]) - JUNCTION_CLEARANCE
-            if b - a >= min_len:
-                out.append(RoadStretch(a, b, start, i))
-            start = None
-    return out
-
-
-def scenarios_for(town: Town, route: Route) -> list[dict]:
-    """Scenario definitions for a route, as ``town05-long-like``'s were made, in route order.
-
-    In the middle of each road stretch: one S1 (obstacles; needs a neighbour lane and no lane
-    change nearby), else one S3 (occluded pedestrian). At each junction: at signals a red-light
-    runner (S9, S8, S7 in that order of preference, each once, at most three), elsewhere one S4
-    (cyclist after a turn) and at most two S10 (crossing traffic). Anchors are at least
-    ``SCENARIO_SPACING`` apart; each junction scenario passes
-    :func:`~pcsg_bench.envs.actors.scenarios.validate_scenario`.
-    """
-    info = town.lane_info
-    specs: list[dict] = []
-    used: list[float] = []
-
-    def free(s: float) -> bool:
-        return all(abs(s - u) > SCENARIO_SPACING for u in used)
-
-    for a, b, _i0, _i1 in road_stretches(town, route, 20.0):
-        mid = 0.5 * (a + b)
-        i = int(np.searchsorted(route.dense_s, mid))
-        lane = int(route.dense_lane[i])
-        li = info[lane]
-        multi = li.left is not None or li.right is not None
-        opt = route.dense_option[max(0, i - 30) : i + 30]
-        if (
-            multi
-            and not any(o in (4, 5) for o in opt)
-            and free(mid)
-            and not any(s["type"] == "S1" for s in specs)
-        ):
-            specs.append({"type": "S1", "at": round(float(mid), 1)})
-            used.append(mid)
-        elif free(mid) and not any(s["type"] == "S3" for s in specs):
-            specs.append({"type": "S3", "at": round(float(mid), 1)})
-            used.append(mid)
-    passes = junction_info(town, route)
-    for k, control, move, s0, _s1 in passes:
-        if not free(s0):
-            continue
-        runners = len([s for s in specs if s["type"] in ("S7", "S8", "S9")])
-        if control == "signal":
-            if runners >= 3:
-                continue
-            # The rarer red-light runners first (right turners can only cut in where the exit
-            # has one lane), each type once per route, skipping types that cannot cross the
-            # ego's movement at this junction.
-            used_here = {s["type"] for s in specs}
-            order = [t for t in ("S9", "S8", "S7") if t not in used_here] or ["S7"]
-            feasible = [t for t in order if runner_candidates(town, route, k, t)]
-            if not feasible:
-                continue
-            spec = {"type": feasible[0], "junction": k}
-        elif move != "straight" and not any(s["type"] == "S4" for s in specs):
-            spec = {"type": "S4", "junction": k}
-        else:
-            if len([s for s in specs if s["type"] == "S10"]) >= 2:
-                continue
-            spec = {"type": "S10", "junction": k}
-        try:
-            validate_scenario(spec, route, town)
-        except ValueError:
-            continue
-        specs.append(spec)
-        used.append(s0)
-    return sorted(specs, key=lambda s: s["at"] if "at" in s else passes[s["junction"]].start)
-
-
 def variety_score(town: Town, route: Route, min_controls: int) -> tuple[bool, int, int]:
     """How varied a route is: (at least ``min_controls`` control kinds, kinds, junctions)."""
     controls = {town.junctions[j].control for j, _a, _c in route.junctions}
@@ -327,8 +182,9 @@ def generate_suite(
     at least 10 % of its length), else anywhere in the range. Among :data:`SEARCH_SEEDS` random
     routes it prefers, in order: several junction control kinds (three, or all the town has),
     a start road no earlier route started on, junctions no earlier route passed (the routes
-    spread over the town), more control kinds, more junctions. Scenarios are attached as in
-    ``town05-long-like`` (:func:`scenarios_for`).
+    spread over the town), more control kinds, more junctions. LB1.0's scenarios are placed as
+    on ``town05-long-like`` (:func:`~pcsg_bench.envs.scenarios.placement.lb1_scenarios`), and
+    the suite runs in LB1.0's background.
 
     Args:
         town_seed: Seed of the town (:func:`random_town_spec`, named ``gen-<town_seed>``).
@@ -358,10 +214,12 @@ def generate_suite(
     width = max(2, len(str(routes - 1)))
     specs = [picker.pick(n, routes, f"{name}/{n:0{width}d}") for n in range(routes)]
     description = (
-        f"{routes} generated routes ({lo:g}-{hi:g} m) with scenarios in {spec.name} "
+        f"{routes} generated routes ({lo:g}-{hi:g} m) with LB1.0 scenarios in {spec.name} "
         f"(town seed {town_seed}, route seed {seed})"
     )
-    return GeneratedSuite(spec, RouteSuite(name, description, tuple(specs)))
+    return GeneratedSuite(
+        spec, RouteSuite(name, description, tuple(specs), background=LB1_BACKGROUND)
+    )
 
 
 def _check_arguments(
@@ -439,7 +297,7 @@ class _RoutePicker:
         if self.visited >= set(range(len(self.town.junctions))):
             self.visited.clear()  # every junction covered: spread the next routes afresh
         self.start_roads.add(route.spec.start[0])
-        return replace(route.spec, scenarios=tuple(scenarios_for(self.town, route)))
+        return replace(route.spec, scenarios=tuple(lb1_scenarios(self.town, route)))
 
 
 def _rounded(town: Town, route: Route, lo: float, hi: float) -> Route:

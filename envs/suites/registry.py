@@ -15,6 +15,7 @@ from pathlib import Path
 
 from pcsg_bench.envs.road.routes import Route, RouteSpec, build_route
 from pcsg_bench.envs.road.towns import get_town, register_town
+from pcsg_bench.envs.scenarios.placement import lb1_scenarios
 from pcsg_bench.envs.suites.files import load_suite_file
 from pcsg_bench.envs.suites.suite import RouteSuite
 
@@ -120,9 +121,9 @@ def _build(spec: RouteSpec) -> Route:
 def get_route(suite: str | RouteSuite, route: int | str) -> Route:
     """Build (or fetch from the per-process cache) a route of a suite.
 
-    For a suite ``with_scenarios``, a route without scenarios of its own is built, its scenarios
-    are placed on it (:func:`~pcsg_bench.envs.suites.generation.scenarios_for`), and the route
-    with them is returned; a random route keeps the path its seed draws.
+    For a suite ``with_scenarios``, a route without scenarios of its own is built, LB1.0's
+    scenarios are placed on it (:func:`~pcsg_bench.envs.scenarios.placement.lb1_scenarios`),
+    and the route with them is returned; a random route keeps the path its seed draws.
     """
     s = get_suite(suite) if isinstance(suite, str) else suite
     spec = s.spec(route)
@@ -130,13 +131,11 @@ def get_route(suite: str | RouteSuite, route: int | str) -> Route:
         return _build(spec)
     hit = _WITH_SCENARIOS.get(id(spec))  # keyed as _build's cache, by the suite's spec object
     if hit is None or hit[0] is not spec:
-        from pcsg_bench.envs.suites.generation import scenarios_for
-
         if len(_WITH_SCENARIOS) > 512:
             _WITH_SCENARIOS.clear()
         bare = _build(spec)
         town = get_town(spec.town)
-        placed = replace(bare.spec, scenarios=tuple(scenarios_for(town, bare)))
+        placed = replace(bare.spec, scenarios=tuple(lb1_scenarios(town, bare)))
         hit = (spec, build_route(town, placed))
         _WITH_SCENARIOS[id(spec)] = hit
     return hit[1]

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+from collections import Counter
 
 from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int
 from pcsg_bench.cli.paths import check_output
@@ -26,12 +28,20 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench routes list",
             "pcsg-bench routes list --suite training --limit 5",
             "pcsg-bench routes list --suite heldout.json",
+            "pcsg-bench routes list --suite town05-long-like --json > town05-long.json"
+            "  # every scenario, its class and route metres",
         ],
         _cmd_routes_list,
     )
     rlist.add_argument("--suite", help="show the routes of this suite (name or suite file)")
     rlist.add_argument(
         "--limit", type=positive_int, default=50, help="at most this many routes (default 50)"
+    )
+    rlist.add_argument(
+        "--json",
+        action="store_true",
+        help="with --suite: every route's scenarios (name, class, subtype, route metres) and "
+        "the counts per class and per km, as JSON on stdout",
     )
     rshow = add_command(
         rsub,
@@ -52,18 +62,28 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_routes_list(args: argparse.Namespace) -> None:
-    from pcsg_bench.envs.suites import get_route, get_suite, list_suites
+    from pcsg_bench.envs.suites import get_suite, list_suites
+    from pcsg_bench.envs.suites.audit import route_audit, suite_audit
 
     if args.suite is None:
+        if args.json:
+            raise CLIError("--json lists one suite: give --suite SUITE")
         for suite in list_suites():
             print(f"{suite.name:24s} {len(suite):5d} routes  {suite.description}")
         return
     suite = get_suite(args.suite)
+    if args.json:
+        print(json.dumps(suite_audit(suite, args.limit), indent=1))
+        return
     print(f"{'route':28s} {'town':12s} {'length_m':>9s} {'junctions':>9s} scenarios")
     for rid in suite.route_ids[: args.limit]:
-        route = get_route(suite, rid)
-        kinds = ",".join(sc.get("type", "?") for sc in route.scenarios) or "-"
-        print(f"{rid:28s} {route.town:12s} {route.length:9.1f} {len(route.junctions):9d} {kinds}")
+        audit = route_audit(suite, rid)
+        counts = Counter(sc["class"] for sc in audit["scenarios"])
+        kinds = " ".join(f"{name}:{n}" for name, n in sorted(counts.items())) or "-"
+        print(
+            f"{rid:28s} {audit['town']:12s} {audit['length_m']:9.1f} "
+            f"{audit['junctions']:9d} {kinds}"
+        )
     if len(suite) > args.limit:
         print(f"... {len(suite) - args.limit} more (use --limit)")
 
@@ -77,7 +97,8 @@ def _cmd_routes_show(args: argparse.Namespace) -> None:
     suite = get_suite(suite_name)
     route = get_route(suite, route_id if route_id is not None else 0)
     draw_route_map(route, args.out)
-    kinds = ", ".join(f"{sc['type']}" for sc in route.scenarios) or "none"
+    counts = Counter(sc["name"] for sc in route.scenarios)
+    kinds = ", ".join(f"{name} x{n}" for name, n in sorted(counts.items())) or "none"
     print(
         f"{route.route_id}: {route.length:.0f} m, {len(route.junctions)} junctions, scenarios: {kinds} -> {args.out}"
     )

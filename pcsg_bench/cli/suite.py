@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import time
+from collections import Counter
 
 from pcsg_bench.cli.common import CLIError, add_command, add_group, positive_int, seed_int
 from pcsg_bench.cli.paths import check_output
@@ -113,7 +114,8 @@ def _print_generated(generated, out, wall: float) -> None:
     )
     print(f"{'route':32s} {'length_m':>9s} {'junctions':>9s} scenarios")
     for r in routes:
-        kinds = ",".join(sc["type"] for sc in r.scenarios) or "-"
+        counts = Counter(sc["name"] for sc in r.scenarios)
+        kinds = " ".join(f"{name}:{n}" for name, n in sorted(counts.items())) or "-"
         print(f"{r.route_id:32s} {r.length:9.1f} {len(r.junctions):9d} {kinds}")
     log.info(
         f"evaluate on it: pcsg-bench evaluate --routes {out} --agent expert --out runs/heldout"

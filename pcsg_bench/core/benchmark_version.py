@@ -16,6 +16,11 @@ History (details in ``CHANGELOG.md``):
     1. The initial release (pcsg-bench 0.1.0).
     2. World fidelity: solid contacts, full-width red-light / stop checks, off-road measured
        along route progress, a fair expert, no permanent jams, scores recomputed on load.
+    3. The town05 and training suites as leaderboard 1.0 ran TransFuser's routes: LB1.0's
+       scenario classes (ControlLoss, DynamicObjectCrossing, VehicleTurningRoute,
+       SignalJunctionCrossingRoute, NoSignalJunctionCrossingRoute) placed by its recipe, its
+       background (no pedestrians, Town05's 120 vehicles as a density); the expert slows before
+       junctions and holds a stop through a light manipulation's flicker.
 
 This module imports nothing, so both the leaderboard and the environment code may use it.
 """
@@ -24,7 +29,7 @@ from __future__ import annotations
 
 __all__ = ["BENCHMARK_VERSION", "LEGACY_BENCHMARK_VERSION"]
 
-BENCHMARK_VERSION = 2
+BENCHMARK_VERSION = 3
 """The version of the benchmark this code runs; bump it whenever scores would change."""
 
 LEGACY_BENCHMARK_VERSION = 1

@@ -77,7 +77,8 @@ def test_render_drives_the_shipped_pcsg_with_its_own_sensors() -> None:
 @pytest.mark.slow
 def test_the_shipped_pcsg_scores_what_results_records(tmp_path) -> None:
     """One route of the recorded ``town05-long-like`` evaluation, driven again: the same record."""
-    recorded = load_results(REPO / PRETRAINED["pcsg-small"].source / "eval" / "results.json")
+    recorded = load_results(REPO / PRETRAINED["pcsg-small"].scores / "results.json")
+    assert recorded.checkpoint.hash == PRETRAINED["pcsg-small"].content_hash
     # The quickest seed-0 run of the recorded evaluation (simulated seconds): one run to drive.
     seed0 = [r for r in recorded.records if r.seed == 0]
     first = min(seed0, key=lambda r: (r.to_json()["meta"]["duration_game"], r.route_id))

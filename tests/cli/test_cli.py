@@ -1,5 +1,7 @@
 """CLI smoke tests: one per command, plus bad input."""
 
+import json
+
 import cv2
 import pytest
 
@@ -55,7 +57,24 @@ def test_routes_show_writes_a_map(tmp_path, capsys):
     assert main(["routes", "show", "town05-long-like/00", "--out", str(out)]) == 0
     img = cv2.imread(str(out))
     assert img is not None and img.shape[0] > 100
-    assert "S1" in capsys.readouterr().out
+    assert "Scenario3 x" in capsys.readouterr().out
+
+
+def test_routes_list_json_lists_every_scenario_with_its_class(capsys):
+    assert main(["routes", "list", "--suite", "town05-short-like", "--limit", "2", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["suite"] == "town05-short-like" and doc["routes_listed"] == 2
+    first = doc["route_list"][0]["scenarios"][0]
+    assert {"name", "class", "subtype", "route_m"} <= set(first)
+    assert set(doc["per_class"]) <= {
+        "ControlLoss",
+        "DynamicObjectCrossing",
+        "VehicleTurningRoute",
+        "SignalJunctionCrossingRoute",
+        "NoSignalJunctionCrossingRoute",
+    }
+    assert sum(doc["per_class"].values()) == doc["scenarios"] > 0
+    assert main(["routes", "list", "--json"]) == 2  # one suite at a time
 
 
 def test_suite_generate_then_list_and_show(tmp_path, capsys):

@@ -106,19 +106,23 @@ def test_existing_results_need_resume_and_bad_names_fail(tmp_path):
         EvalConfig(routes="smoke", agent="pcsg", out="x", checkpoint=str(tmp_path / "missing"))
 
 
-def test_resume_refuses_results_of_another_benchmark_version(tmp_path):
+@pytest.mark.parametrize("old_version", [None, 2])
+def test_resume_refuses_results_of_another_benchmark_version(tmp_path, old_version):
     old = completed_record("smoke/signal-left")
     data = build_results([old], suite="smoke", agent="expert", env_id=ENV_ID, total=2)
-    del data["meta"]["benchmark_version"]  # written before the field existed: version 1
+    if old_version is None:
+        del data["meta"]["benchmark_version"]  # written before the field existed: version 1
+    else:
+        data["meta"]["benchmark_version"] = old_version  # v2: before LB1.0's scenarios
     path = write_json_atomic(tmp_path / "old" / "results.json", data)
     before = path.read_bytes()
     cfg = EvalConfig(routes="smoke", agent="expert", out=str(path.parent), resume=True)
     with pytest.raises(ValueError) as info:
         evaluate(cfg, progress=False)
     assert str(info.value) == (
-        f"{path} holds results of benchmark version 1, but this is benchmark version "
-        f"{BENCHMARK_VERSION}: they cannot be resumed into one evaluation; choose another --out "
-        "(or delete the old results)"
+        f"{path} holds results of benchmark version {old_version or 1}, but this is benchmark "
+        f"version {BENCHMARK_VERSION}: they cannot be resumed into one evaluation; choose "
+        "another --out (or delete the old results)"
     )
     assert path.read_bytes() == before
 

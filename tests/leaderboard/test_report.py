@@ -122,7 +122,8 @@ def test_results_of_different_benchmark_versions_are_not_ranked_together(tmp_pat
     docs = [load_results(d) for d in (a1, a2, b)]
     assert [d.benchmark_version for d in docs] == [BENCHMARK_VERSION, BENCHMARK_VERSION, 1]
     message = (
-        f"cannot rank results of different benchmark versions: {a1} (v2), {a2} (v2), {b} (v1); "
+        f"cannot rank results of different benchmark versions: {a1} (v{BENCHMARK_VERSION}), "
+        f"{a2} (v{BENCHMARK_VERSION}), {b} (v1); "
         "re-evaluate the older runs"
     )
     with pytest.raises(ValueError) as info:
@@ -134,10 +135,15 @@ def test_results_of_different_benchmark_versions_are_not_ranked_together(tmp_pat
     with pytest.raises(ValueError) as info:
         make_report(["A1", "B"], tmp_path / "report")
     assert str(info.value) == (
-        "cannot rank results of different benchmark versions: A1 (v2), B (v1); "
-        "re-evaluate the older runs"
+        f"cannot rank results of different benchmark versions: A1 (v{BENCHMARK_VERSION}), "
+        "B (v1); re-evaluate the older runs"
     )
     assert not (tmp_path / "report").exists()
+    # Benchmark v2 (the suites before LB1.0's scenarios) beside v3: refused as well.
+    set_benchmark_version(b, 2)
+    with pytest.raises(ValueError, match=r"\(v3\), .*\(v2\); re-evaluate the older runs"):
+        leaderboard_table([load_results(d) for d in (a1, b)])
+    set_benchmark_version(b, None)
     # Equal versions rank, old or new alike.
     set_benchmark_version(a1, 1)
     set_benchmark_version(a2, 1)

@@ -337,8 +337,8 @@ def test_benchmark_version_is_written_and_read_back(tmp_path):
         tmp_path / "results.json", suite_records(), suite="mini", agent="agent_a", env_id="e"
     )
     data = json.loads(path.read_text())
-    assert data["meta"]["benchmark_version"] == BENCHMARK_VERSION == 2
-    assert load_results(path).benchmark_version == 2
+    assert data["meta"]["benchmark_version"] == BENCHMARK_VERSION == 3
+    assert load_results(path).benchmark_version == 3
     del data["meta"]["benchmark_version"]  # files written before the field existed
     path.write_text(json.dumps(data))
     assert load_results(path).benchmark_version == 1

@@ -112,7 +112,7 @@ def _missing_member(root: Path) -> Path:
         (_truncate, "corrupt episode file"),
         (_garbage_collection, "dataset collection file"),
         (_remove_stats, "not found"),
-        (_wrong_shape, "feature 'control' is float32(96, 2), the schema says float32(96, 3)"),
+        (_wrong_shape, "feature 'control' is float32(97, 2), the schema says float32(97, 3)"),
         (_other_settings, "settings ['fps'] differ"),
         (_stale_stats, "do not match info.json's totals"),
         (_unindexed_episode, "not listed in info.json"),

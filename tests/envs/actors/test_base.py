@@ -13,7 +13,8 @@ from pcsg_bench.envs.actors.base import (
 
 
 def test_every_world_object_implements_its_protocol():
-    env = gym.make("PCSGUrban-v0", suite="training").unwrapped
+    # Pedestrians on (the training suite's LB1.0 background has none).
+    env = gym.make("PCSGUrban-v0", suite="training", pedestrian_density=12.0).unwrapped
     env.reset(seed=3)
     world = env.world
     ex, ey = world.ego.position

@@ -145,7 +145,7 @@ def test_busy_junction_without_crashes_or_gridlock(control):
 
 
 def _obstacle_ahead(world, lane, s):
-    from pcsg_bench.envs.actors.scenarios import place_broken_down_car
+    from pcsg_bench.envs.scenarios.parked_obstacle import place_broken_down_car
 
     x, y, h = world.town.table.pose(lane, s)
     place_broken_down_car(world, x, y, h)

@@ -1,6 +1,7 @@
 """Signal phase plans and pedestrian walk phases."""
 
 import numpy as np
+import pytest
 
 from pcsg_bench.envs.road.signals import GREEN, RED, YELLOW, SignalController
 from tests.conftest import center_junction, tiny_town
@@ -53,3 +54,33 @@ def test_offsets_come_from_the_generator():
     b = SignalController(town, np.random.default_rng(5))
     c = SignalController(town, np.random.default_rng(6))
     assert a.offset == b.offset and a.offset != c.offset
+
+
+def test_a_scenario_override_holds_its_states_and_the_cycle_resumes_where_it_froze():
+    town = tiny_town("signal")
+    j = center_junction(town)
+    sig = SignalController(town, np.random.default_rng(2))
+    t0 = 12.3
+    tau = (t0 + sig.offset[j.id]) % j.cycle
+    key = sig.cycle_index(j.id, t0)
+    version = sig.version
+    sig.override(j.id, {"S": YELLOW, "E": GREEN}, t0)
+    assert sig.overridden(j.id) and sig.version > version
+    for t in (t0, t0 + 50.0, t0 + 500.0):  # whatever the time
+        assert [sig.state(j.id, a, t) for a in ("S", "E", "N", "W")] == [YELLOW, GREEN, RED, RED]
+    assert sig.time_to_change(j.id, "S", t0) == float("inf")
+    assert sig.cycle_index(j.id, t0) != key  # a new yellow onset
+    assert not any(sig.walk(j.arms[a].crosswalk, t0) for a in j.arms)
+    sig.override(j.id, {"S": RED}, t0 + 5.0)  # a second change keeps the first freeze point
+    t1 = t0 + 40.0
+    sig.release(j.id, t1)
+    assert not sig.overridden(j.id)
+    assert (t1 + sig.offset[j.id]) % j.cycle == pytest.approx(tau)
+    assert sig.cycle_index(j.id, t1) not in (key, sig.cycle_index(j.id, t0))
+
+
+def test_only_signalised_junctions_can_be_overridden():
+    town = tiny_town("all_way_stop")
+    sig = SignalController(town, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="no signals"):
+        sig.override(center_junction(town).id, {"S": GREEN}, 0.0)

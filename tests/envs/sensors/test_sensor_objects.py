@@ -45,7 +45,7 @@ def test_boxes_of_a_vehicle_a_pedestrian_a_cyclist_and_an_obstacle():
     ego = world.ego
     car = world.traffic.new_vehicle(APPROACH_LANE, 40.0, speed=6.5)
     place_pedestrian(world, 8.0, -4.0, math.pi / 2, 1.3)
-    # A scenario cyclist: a scripted walker turned into a bike (as S4 does).
+    # A scenario cyclist: a scripted walker turned into a bike (as VehicleTurningRoute does).
     bike = place_pedestrian(world, 25.0, 6.0, -3.0, 4.0)
     bike.kind = ActorKind.CYCLIST
     bike.LENGTH, bike.WIDTH, bike.height = CYCLIST_DIMENSIONS

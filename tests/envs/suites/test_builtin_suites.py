@@ -1,11 +1,13 @@
-"""The built-in suites: ``training-scenarios`` is ``training`` with scenarios placed on it."""
+"""The built-in suites: ``training-scenarios`` is ``training`` with LB1.0's scenarios placed on
+it; both run in LB1.0's background."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from pcsg_bench.envs.actors.scenarios import SCENARIO_TYPES
+from pcsg_bench.envs.scenarios import LB1_SCENARIOS
 from pcsg_bench.envs.suites import get_route, get_suite
+from pcsg_bench.envs.suites.suite import LB1_BACKGROUND
 
 
 def test_training_scenarios_are_the_training_routes_with_scenarios() -> None:
@@ -16,6 +18,12 @@ def test_training_scenarios_are_the_training_routes_with_scenarios() -> None:
         bare, placed = get_route(plain, i), get_route(with_scenarios, i)
         assert not bare.scenarios and placed.scenarios  # 200-600 m routes hold at least one
         np.testing.assert_array_equal(bare.dense, placed.dense)  # the same path
-        kinds |= {sc["type"] for sc in placed.scenarios}
+        kinds |= {sc["name"] for sc in placed.scenarios}
         assert get_route(with_scenarios, i) is placed  # placed once per process
-    assert kinds <= set(SCENARIO_TYPES) and len(kinds) >= 3
+    assert kinds <= set(LB1_SCENARIOS) and len(kinds) >= 5
+    assert plain.background == with_scenarios.background == LB1_BACKGROUND
+
+
+def test_smoke_keeps_the_full_world() -> None:
+    # Pedestrians on: the world's own defaults (the LB2.0-style background).
+    assert get_suite("smoke").background.pedestrian_density is None

@@ -31,8 +31,17 @@ def test_round_trip_is_exact(generated, suite_file, tmp_path):
     again = save_suite(tmp_path / "again.json", loaded)
     assert again.read_bytes() == suite_file.read_bytes()
     doc = json.loads(suite_file.read_text())
-    assert list(doc) == ["format", "version", "name", "description", "town", "routes"]
-    assert doc["version"] == 1 and doc["town"]["name"] == "gen-9"
+    assert list(doc) == [
+        "format",
+        "version",
+        "name",
+        "description",
+        "town",
+        "background",
+        "routes",
+    ]
+    assert doc["version"] == 2 and doc["town"]["name"] == "gen-9"
+    assert doc["background"] == {"vehicle_density": 6.91, "pedestrian_density": 0.0}
 
 
 def _broken(suite_file, tmp_path, edit):
@@ -47,7 +56,10 @@ def _broken(suite_file, tmp_path, edit):
     ("edit", "problem"),
     [
         (lambda d: d.pop("routes"), "missing key 'routes'"),
-        (lambda d: d.update(version=2), "version 2 is newer"),
+        (lambda d: d.update(version=3), "version 3 is newer"),
+        (lambda d: d.update(version=1), "version 1 suite files hold benchmark-v2 scenarios"),
+        (lambda d: d.pop("background"), "missing key 'background'"),
+        (lambda d: d["background"].update(vehicle_density=-1), "bad background: .* >= 0"),
         (lambda d: d.update(version="1"), "'version' must be a positive integer"),
         (lambda d: d.update(format="other"), "not a suite file"),
         (lambda d: d.update(extra=1), r"unknown keys \['extra'\]"),
@@ -58,8 +70,12 @@ def _broken(suite_file, tmp_path, edit):
         (lambda d: d["routes"][0].pop("route_id"), "bad route 0: RouteSpec: 'route_id' must be"),
         (lambda d: d["routes"][0].update(town="town05-like"), "bad route 0: its town"),
         (
-            lambda d: d["routes"][0]["scenarios"].append({"type": "S99"}),
-            "bad route 0: unknown scenario type 'S99'",
+            lambda d: d["routes"][0]["scenarios"].append({"name": "S99"}),
+            "bad route 0: unknown scenario 'S99'",
+        ),
+        (
+            lambda d: d["routes"][0]["scenarios"].append({"type": "S3", "at": 40.0}),
+            "bad route 0: scenario .* is a benchmark-v2 definition",
         ),
         (lambda d: d.update(routes=[]), "'routes' must be a non-empty list"),
         (

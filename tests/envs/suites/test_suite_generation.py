@@ -1,21 +1,15 @@
 """Generated towns and suites: deterministic, buildable, in range, with valid scenarios."""
 
-import numpy as np
 import pytest
 
-from pcsg_bench.envs.actors.scenarios import validate_scenario
 from pcsg_bench.envs.road.routes import build_route
 from pcsg_bench.envs.road.town import CONTROL_KINDS, build_town
 from pcsg_bench.envs.road.towns import get_town
+from pcsg_bench.envs.scenarios import LB1_SCENARIOS, validate_scenario
+from pcsg_bench.envs.scenarios.placement import lb1_scenarios
 from pcsg_bench.envs.suites.files import save_suite
-from pcsg_bench.envs.suites.generation import (
-    generate_suite,
-    junction_info,
-    random_town_spec,
-    road_stretches,
-    scenarios_for,
-    search_route,
-)
+from pcsg_bench.envs.suites.generation import generate_suite, random_town_spec, search_route
+from pcsg_bench.envs.suites.suite import LB1_BACKGROUND
 
 # A small generated town (4x3 grid, 8 junctions): a two-route suite takes well under a second.
 TOWN_SEED = 9
@@ -80,7 +74,10 @@ def test_generated_suite_routes_are_in_range_with_valid_scenarios(generated):
         assert LENGTH[0] <= route.length <= LENGTH[1]
         for sc in spec.scenarios:
             validate_scenario(sc, route, town)
+            assert sc["name"] in LB1_SCENARIOS
+        assert list(spec.scenarios) == lb1_scenarios(town, route)  # LB1.0's recipe
     assert any(spec.scenarios for spec in suite.routes)
+    assert suite.background == LB1_BACKGROUND
     # Spread: the routes start on different roads.
     assert len({spec.start[0] for spec in suite.routes}) == len(suite)
 
@@ -107,17 +104,8 @@ def test_generate_suite_rejects_bad_arguments():
         generate_suite(TOWN_SEED, 1, (10.0, 30.0))
 
 
-def test_route_search_and_scenario_helpers():
+def test_route_search():
     town = get_town(random_town_spec(TOWN_SEED))
     route = search_route(town, range(50), 200.0, 400.0, min_controls=2)
     assert route is not None and 200.0 <= route.length <= 400.0
     assert search_route(town, range(5), 5.0, 10.0) is None
-    passes = junction_info(town, route)
-    assert [p.index for p in passes] == list(range(len(route.junctions)))
-    assert all(p.start < p.end for p in passes)
-    for a, b, i0, i1 in road_stretches(town, route, 20.0):
-        assert b - a >= 20.0 and i0 < i1
-    specs = scenarios_for(town, route)
-    anchors = [s["at"] if "at" in s else passes[s["junction"]].start for s in specs]
-    assert anchors == sorted(anchors)
-    assert np.all(np.diff(anchors) > 60.0)
