@@ -255,10 +255,15 @@ class Expert(Agent):
         cfg = self.config
         world, route = self.world, self.route
         t = world.time
+        tail = front - self.world.ego.LENGTH - cfg.light_tail
         for k, j, arm, _conn, start, _end, violate in self._junctions:
             s_line = float(route.dense_s[start])
             d = s_line - front
-            if d < -cfg.line_passed or d > cfg.junction_range:
+            # A standing ego whose tail has not crossed the line yet still answers to its light
+            # (LB1.0's red-light test checks the tail): it waits for green rather than drive
+            # its tail over the line on red.
+            held = speed < cfg.hold_speed and tail < s_line
+            if (d < -cfg.line_passed and not held) or d > cfg.junction_range:
                 continue
             junction = self.town.junctions[j]
             if junction.control == "signal" and cfg.obey_lights and not violate:

@@ -61,6 +61,8 @@ class ExpertConfig:
         max_throttle: Throttle cap.
         junction_range: Lights and stop signs are handled from this far before their line [m].
         line_passed: Lights and stop signs are handled until the front is this far past it [m].
+        light_tail: A standing ego answers to its light until this far behind its rear has
+            crossed the line [m] (LB1.0's red-light test checks that tail).
         stopped_speed: Below this speed the ego stands at a stop sign [m/s].
         stop_sign_reach: A stop sign is served standing within ``stop_margin`` plus this of
             its line [m].
@@ -125,6 +127,7 @@ class ExpertConfig:
     # Junctions and lane changes.
     junction_range: float = 60.0
     line_passed: float = 0.5
+    light_tail: float = 1.0
     stopped_speed: float = 0.05
     stop_sign_reach: float = 3.0
     lane_change_range: float = 25.0

@@ -132,3 +132,22 @@ def test_the_evaluation_suites_hold_lb1_scenarios_only_at_lb1_density(suite, exp
     # Town05 Long: about 9 and 5.5).
     assert counts["Scenario3"] / km >= 2.0 and counts["Scenario4"] / km >= 1.0
     assert s.background.pedestrian_density == 0.0
+
+
+def test_nothing_lb1_places_stands_in_a_lane_of_the_road():
+    # Debris is flat (driven over); the vending machines stand beyond the curb; walkers and
+    # cyclists cross and go. No prop closes a lane of town05-long-like.
+    town = get_town("town05-like")
+    for rid in get_suite("town05-long-like").route_ids[:4]:
+        route = get_route("town05-long-like", rid)
+        placed = []
+        for spec in route.scenarios:
+            sc = build_scenario(spec, route, town, placed)
+            placed += sc.footprints()
+            if spec["name"] != "Scenario3":
+                continue
+            bx, by, _yaw = sc.blocker_pose
+            for hit in town.table.locate(bx, by, 6.0):
+                if town.lane_info[hit.lane].kind == "road":
+                    half = 0.5 * town.table.width[hit.lane]
+                    assert abs(hit.lateral) > half + 0.4, (rid, spec)  # its half depth: 0.45 m
