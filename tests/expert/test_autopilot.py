@@ -130,3 +130,43 @@ def test_expert_pids_are_the_agents_pid_with_the_python_mean():
     for e in errors:
         pid.step(e)
     assert pid.integral == sum(errors) / 20
+
+
+def test_a_standing_expert_with_its_tail_before_the_line_waits_for_green():
+    """LB1.0's red-light test checks the tail: standing astride the line at red, the expert
+    waits for green instead of driving its tail over the line."""
+    from pcsg_bench.agents.route_follower import RouteFollower
+    from pcsg_bench.envs.road.signals import GREEN
+
+    env = gym.make(
+        "PCSGUrban-v0",
+        suite="smoke",
+        route="smoke/signal-left",
+        vehicle_density=0.0,
+        pedestrian_density=0.0,
+    ).unwrapped
+    obs, _ = env.reset(seed=0)
+    j, arm, _ = env.route.junctions[0]
+    route, ego = env.route, env.world.ego
+    line = float(route.dense_s[route.junction_spans()[0][0]])
+    sig = env.world.signals
+    sig.override(j, {arm: GREEN}, env.world.time)
+    # Drive up and stand with the front about 1 m past the stop line (the tail 4 m before it).
+    follower = RouteFollower(3.0, stop_at=line + 1.0 - 0.5 * ego.LENGTH)
+    follower.bind(env)
+    for _ in range(600):
+        obs, *_ = env.step(follower.act(obs))
+        if env.world.time > 5.0 and ego.speed < 0.01:
+            break
+    sig.override(j, {arm: RED}, env.world.time)
+    expert = Expert()
+    expert.bind(env)
+    expert.reset(route.public_info())
+    for _ in range(30):
+        obs, *_ = env.step(expert.act(obs))
+    assert ego.speed < 0.05 and expert.reason in ("red_light", "yellow_light")
+    sig.override(j, {arm: GREEN}, env.world.time)
+    for _ in range(30):
+        obs, _r, _te, _tr, info = env.step(expert.act(obs))
+        assert not [e for e in info["events"] if e["type"] == "red_light"]
+    assert ego.speed > 0.5  # it goes on green
