@@ -214,7 +214,7 @@ class Scenario:
         """Whether the ego's progress has reached the trigger."""
         return progress.s >= self.at
 
-    def start(self) -> None:
+    def start(self, progress: RouteProgress) -> None:
         """The trigger: set the scenario going."""
 
     def update(self, progress: RouteProgress) -> None:

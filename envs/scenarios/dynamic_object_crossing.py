@@ -57,19 +57,19 @@ class DynamicObjectCrossing(Scenario):
     def plan(self) -> None:
         town = self.town
         ref = self.reference()
-        n, start, lane = 1, START_DISTANCE, ref
+        n, start, outer = 1, START_DISTANCE, ref  # outer: the last lane stepped onto
         while True:
-            nxt = right_of(town, lane)
+            nxt = right_of(town, outer)
             n += 1
             if nxt is None:
                 break
             start += LANE_STEP_DISTANCE
-            lane = nxt
+            outer = nxt
         stop_at_junction = town.lane_info[ref.lane].kind != "connector"  # "patches false junctions"
         others = self.others
         for _attempt in range(SPAWN_ATTEMPTS):
-            base = along_lane(town, lane, start, stop_at_junction)
-            wx, wy = base.shifted(WALKER_OFFSET * lane.width)
+            base = along_lane(town, outer, start, stop_at_junction)
+            wx, wy = base.shifted(WALKER_OFFSET * outer.width)
             yaw = base.heading + math.pi / 2  # facing across the road, to the left
             bx = ref.x + BLOCKER_SHIFT * (wx - ref.x)
             by = ref.y + BLOCKER_SHIFT * (wy - ref.y)
@@ -98,7 +98,7 @@ class DynamicObjectCrossing(Scenario):
             "release_distance": round(self.release_distance, 2),
         }
 
-    def start(self) -> None:
+    def start(self, progress) -> None:
         """The walker and the blocker appear (they were hidden underground until now)."""
         world = self.world
         bx, by, byaw = self.blocker_pose

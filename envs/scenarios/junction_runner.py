@@ -74,7 +74,7 @@ class JunctionRunner(Scenario):
         if not runner_candidates(town, route, k, self.move, self.control == "signal"):
             raise ScenarioSetupError(f"{self.name}: no movement at junction {k} crosses the ego's")
 
-    def start(self) -> None:
+    def start(self, progress) -> None:
         """Release the runner, timed to meet the ego in the middle of the conflict zone."""
         world, town = self.world, self.town
         k = self.spec["junction"]
@@ -83,7 +83,7 @@ class JunctionRunner(Scenario):
         )[0]
         cfg = self.config
         speed = float(self.spec.get("speed", cfg.speed))
-        ego_dist = self._junction_start() - self.progress_s
+        ego_dist = self._junction_start() - progress.s
         v_ego = max(world.ego.speed, cfg.min_ego_speed)
         t_meet = (ego_dist + 0.5 * (zone.start + zone.end)) / v_ego
         lane = town.lane_info[runner_conn].predecessors[0]
@@ -96,10 +96,6 @@ class JunctionRunner(Scenario):
         v.ignores_rules = True
         self._clear_spawn_area(v)
         self.actors = [v]
-
-    def reached(self, progress) -> bool:
-        self.progress_s = progress.s
-        return progress.s >= self.at
 
     def _clear_spawn_area(self, runner) -> None:
         """Remove background vehicles the runner would appear inside (solids never overlap)."""

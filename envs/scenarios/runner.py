@@ -52,7 +52,7 @@ class ScenarioRunner:
                     continue
                 sc.triggered = True
                 sc.triggered_at = self.world.time
-                sc.start()
+                sc.start(progress)
             sc.update(progress)
 
 

@@ -85,7 +85,7 @@ class SignalJunctionCrossingRoute(Scenario):
                 f"{'left turn' if self.spec['name'] == 'Scenario8' else 'right turn'}"
             )
 
-    def start(self) -> None:
+    def start(self, progress) -> None:
         self.step = 1
         self.junction = None
         self.first_distance: float | None = None

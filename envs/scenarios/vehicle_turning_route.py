@@ -72,19 +72,19 @@ class VehicleTurningRoute(Scenario):
         exit_i = self._junction_exit(ref.x, ref.y)
         x, y, _h, _i = route_pose(route, float(route.dense_s[exit_i]))
         exit_point = lane_point(town, route, x, y, float(route.dense_s[exit_i]))
-        lane = along_lane(town, exit_point, AFTER_JUNCTION, stop_at_junction=False)
-        n = 0
+        outer = along_lane(town, exit_point, AFTER_JUNCTION, stop_at_junction=False)
+        n = 0  # get_right_driving_lane: every step right counts, the sidewalk's too
         while True:
             n += 1
-            nxt = right_of(town, lane)
+            nxt = right_of(town, outer)
             if nxt is None:
                 break
-            lane = nxt
+            outer = nxt
         added = float(n)
         length, width, _height = CYCLIST_DIMENSIONS
         for _attempt in range(SPAWN_ATTEMPTS):
-            base = along_lane(town, lane, added, stop_at_junction=False)
-            cx, cy = base.shifted(lane.width)
+            base = along_lane(town, outer, added, stop_at_junction=False)
+            cx, cy = base.shifted(outer.width)
             yaw = base.heading + math.pi / 2
             if not blocked(town, Footprint(cx, cy, yaw, 0.5 * length, 0.5 * width), self.others):
                 break
@@ -116,7 +116,7 @@ class VehicleTurningRoute(Scenario):
     def describe(self) -> dict:
         return {**super().describe(), "release_distance": round(self.release_distance, 2)}
 
-    def start(self) -> None:
+    def start(self, progress) -> None:
         """The cyclist appears at the curb (hidden underground until now), hand brake on."""
         world = self.world
         cx, cy, yaw = self.pose
