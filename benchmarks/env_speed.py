@@ -6,7 +6,10 @@ routes by a route follower. Baseline: ``intersection-v0`` at 10 Hz simulation an
 default (Kinematics) observation and random actions. Blocks of both are interleaved and the
 medians compared, so machine noise affects both alike. The last line is one JSON object.
 
-Usage: ``python benchmarks/env_speed.py [--steps 1500] [--repeats 3]``
+With ``--lb1`` the routes run as the evaluation suites do (benchmark version 3): LB1.0's
+scenarios placed on them and LB1.0's background (6.91 vehicles per km of lane, no pedestrians).
+
+Usage: ``python benchmarks/env_speed.py [--steps 1500] [--repeats 3] [--lb1]``
 """
 
 from __future__ import annotations
@@ -27,17 +30,20 @@ import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
 from pcsg_bench.envs.road.routes import RouteSpec
 from pcsg_bench.envs.suites import RouteSuite, register_suite
+from pcsg_bench.envs.suites.suite import LB1_BACKGROUND
 
 SUITE = "bench-town05-long-random"
 
 
-def register_bench_suite() -> None:
+def register_bench_suite(lb1: bool = False) -> None:
     specs = tuple(
         RouteSpec(f"bench/{i}", "town05-like", seed=900 + i, min_length=1000.0, max_length=2000.0)
         for i in range(6)
     )
+    extra = {"with_scenarios": True, "background": LB1_BACKGROUND} if lb1 else {}
     register_suite(
-        RouteSuite(SUITE, "long random routes in town05-like (benchmarks)", specs), overwrite=True
+        RouteSuite(SUITE, "long random routes in town05-like (benchmarks)", specs, **extra),
+        overwrite=True,
     )
 
 
@@ -74,8 +80,11 @@ def main() -> None:
     )
     parser.add_argument("--steps", type=int, default=1500, help="env steps per timed block")
     parser.add_argument("--repeats", type=int, default=3, help="interleaved blocks of each env")
+    parser.add_argument(
+        "--lb1", action="store_true", help="LB1.0's scenarios and background (benchmark v3)"
+    )
     args = parser.parse_args()
-    register_bench_suite()
+    register_bench_suite(args.lb1)
     ours = gym.make("PCSGUrban-v0", suite=SUITE)
     state = {"seed": 0}
     state["obs"], _ = ours.reset(seed=0)
