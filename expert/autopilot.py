@@ -44,7 +44,9 @@ __all__ = ["HAZARDS", "Expert", "ExpertConfig"]
 HAZARDS = ("vehicle", "pedestrian", "red_light", "stop_sign")
 VEHICLE_HAZARD, PEDESTRIAN_HAZARD, RED_LIGHT_HAZARD, STOP_SIGN_HAZARD = range(len(HAZARDS))
 MERGED_LATERAL = 0.5  # [m] a move across lanes is over within this of the new lane's centre
-EXPERT_VERSION = "2"  # 2: state-only forecasts (pcsg_bench.expert.forecast)
+# 2: state-only forecasts (pcsg_bench.expert.forecast); 3: the junction approach speed, firmer
+# yellows, the flicker and tail holds at manipulated lights (benchmark version 3).
+EXPERT_VERSION = "3"
 
 # The ego's progress is searched among the dense route points this far behind / ahead of the last.
 PROGRESS_BACK = 3
