@@ -26,8 +26,9 @@ OUT = Path(__file__).resolve().parent.parent / "docs" / "images"
 SUITE = "town05-long-like"
 ROUTE = "town05-long-like/00"
 SEED = 0
-# The expert waits at a red light before turning right: a bus, a car and a pedestrian in view.
-FRAME = 913
+# LB1.0's scenarios in view: a DynamicObjectCrossing walker steps out beside its vending machine,
+# ControlLoss debris lies on the lane ahead, a bus waits at the junction.
+FRAME = 137
 SENSORS = "paper"
 AGENT = "expert"
 SENSOR_PICTURES = ("camera", "lidar_bev", "topdown")
