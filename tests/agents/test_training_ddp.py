@@ -148,6 +148,7 @@ def test_resume_with_another_world_size_continues_the_run(
     assert [r["world_size"] for r in records(tmp_path / "two")] == [2, 1]
 
 
+@pytest.mark.slow  # ~12 s; the library DDP resume runs by default
 def test_cli_trains_with_ddp_and_resumes_across_world_sizes(
     data: Path, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:

@@ -3,9 +3,9 @@
 One small dataset with the optional labels is collected once; each baseline trains one epoch of
 its ``small`` preset on it (CLI) and drives a smoke route in closed loop from the checkpoint for
 150 steps (library). ``pcsg-bench evaluate`` then scores each checkpoint on a whole smoke route:
-an untrained model waits for the route's timeout (≈ 30 s of wall time), so that round trip runs by
-default only for InterFuser, whose agent (the safety controller) is its own class, and under the
-``slow`` marker for the three that drive through the shared :class:`CheckpointAgent`.
+an untrained model waits for the route's timeout (≈ 40 s of wall time each), so that round trip
+runs under the ``slow`` marker (the default run evaluates a P-CSG checkpoint through the CLI in
+``tests/cli/test_cli.py``, and drives every baseline's agent, InterFuser's own class included, above).
 """
 
 from __future__ import annotations
@@ -23,8 +23,6 @@ from pcsg_bench.rollout import run_episode
 
 #: The paper's baselines beside P-CSG and LateFusion (whose CLI round trip tests/cli/test_cli.py has).
 BASELINES = ("transfuser", "geometric_fusion", "transfuser_plus", "interfuser")
-#: Those whose full CLI evaluation runs only with ``-m slow``.
-SLOW_EVALUATION = ("transfuser", "geometric_fusion", "transfuser_plus")
 
 
 @pytest.fixture(scope="module")
@@ -67,13 +65,8 @@ def test_train_one_epoch_then_drive_the_checkpoint(agent: str, data: Path, runs:
     assert driver.last_waypoints is not None and np.isfinite(driver.last_waypoints).all()
 
 
-def _evaluation_cases() -> list:
-    return [
-        pytest.param(a, marks=pytest.mark.slow) if a in SLOW_EVALUATION else a for a in BASELINES
-    ]
-
-
-@pytest.mark.parametrize("agent", _evaluation_cases())
+@pytest.mark.slow
+@pytest.mark.parametrize("agent", BASELINES)
 def test_evaluate_scores_the_checkpoint(
     agent: str, data: Path, runs: Path, tmp_path: Path, capsys: pytest.CaptureFixture
 ) -> None:

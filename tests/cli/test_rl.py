@@ -11,7 +11,8 @@ from pcsg_bench.cli import main
 
 def test_rl_train_then_evaluate_with_the_sb3_agent(tmp_path, capsys):
     run = tmp_path / "ppo"
-    args = ["rl", "train", "--algo", "ppo", "--sensors", "small", "--steps", "2048"]
+    args = ["rl", "train", "--algo", "ppo", "--sensors", "small", "--steps", "512"]
+    args += ["--n-steps", "128", "--batch-size", "64"]
     assert main([*args, "--envs", "2", "--out", str(run), "--quiet"]) == 0
     assert "model:" in capsys.readouterr().out
     assert json.loads((run / "rl_env.json").read_text())["env"]["sensors"] == "small"

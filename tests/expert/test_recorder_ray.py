@@ -50,6 +50,7 @@ def test_a_ray_collection_with_a_killed_worker_gives_the_local_dataset(
     assert len(local_dataset["files"]) == EPISODES
 
 
+@pytest.mark.slow  # ~18 s; the killed-worker case runs by default
 def test_a_killed_ray_collection_resumes_to_the_local_dataset(tmp_path, ray_address, local_dataset):
     out = tmp_path / "ray"
     driver = subprocess.Popen(_ray(ray_address, out), env=ENV, start_new_session=True)

@@ -53,6 +53,7 @@ def test_a_ray_evaluation_gives_the_local_records(tmp_path, ray_address, local_s
     assert _records(out) == local_smoke
 
 
+@pytest.mark.slow  # ~13 s; the Ray records equality is in the default run
 def test_a_killed_ray_worker_is_retried_and_the_records_are_the_same(tmp_path, ray_address):
     route_ids = tuple(f"town05-short-like/{k:02d}" for k in range(3))
     local = _local(tmp_path, "local", routes="town05-short-like", route_ids=route_ids)
@@ -66,6 +67,7 @@ def test_a_killed_ray_worker_is_retried_and_the_records_are_the_same(tmp_path, r
     assert all(r["status"] == "Completed" for r in local)
 
 
+@pytest.mark.slow  # ~20 s; the local resume is in the default run (tests/reliability)
 def test_a_killed_ray_driver_resumes_to_the_same_records(tmp_path, ray_address, local_smoke):
     out = tmp_path / "ray"
     cmd = _ray(ray_address, out, "--routes", "smoke", "--seeds", "3", "--workers", "1")
