@@ -7,6 +7,17 @@ Longitudinal: desired speed v̂ = 2·‖w1 − w0‖ (= ‖w1 − w0‖ / 0.5 s)
 speed / v̂ > 1.1; otherwise throttle = speed PID (5.0/0.5/1.0) on clip(v̂ − speed, 0, 0.25),
 clipped to [0, 0.75]; throttle is 0 while braking.
 
+Deviations from TransFuser's controller (``docs/agents.md`` §Controller), each a closed-loop
+defect of the original at a standstill or at the brake threshold:
+
+* No steering error while standing (speed < ``standstill_speed``) or when the aim point is closer
+  than ``min_aim_distance``: a standing model predicts waypoints around the rear axle, whose angle
+  is arbitrary (±150° measured), and steering locked at ±1 for a whole stop fills the turn PID's
+  integral; the car then jumps out of its lane when it moves off.
+* The turn PID is reset when the car moves off again, so no error from before the stop remains.
+* Brake hysteresis: a brake for overspeed (speed / v̂ > ``brake_ratio``) is held until the speed is
+  down to ``brake_release_ratio`` × v̂, instead of alternating brake and throttle about the threshold.
+
 Frames: waypoints are in our ego frame (x forward, y LEFT), while the action's steer follows CARLA
 (POSITIVE = RIGHT). The angle to the aim point measured clockwise from forward is
 atan2(−y, x), so a point to the right (y < 0) gives a positive error and a positive steer.
@@ -100,6 +111,11 @@ class ControllerConfig:
         brake_ratio: Brake when speed / desired speed exceeds this [-].
         clip_delta: Upper clip of the speed error fed to the speed PID [m/s].
         max_throttle: Throttle cap [-].
+        standstill_speed: Below this speed the steering error is 0 and the car counts as
+            standing (the turn PID resets when it moves off again) [m/s].
+        min_aim_distance: An aim point closer than this gives no steering error [m].
+        brake_release_ratio: An overspeed brake is held until speed / v̂ falls to this [-];
+            ``brake_ratio`` turns it off (TransFuser's behaviour).
     """
 
     turn_kp: float = 1.25
@@ -115,6 +131,9 @@ class ControllerConfig:
     brake_ratio: float = 1.1
     clip_delta: float = 0.25
     max_throttle: float = 0.75
+    standstill_speed: float = 0.1
+    min_aim_distance: float = 0.5
+    brake_release_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         if self.turn_n < 2 or self.speed_n < 2:
@@ -123,6 +142,13 @@ class ControllerConfig:
             raise ValueError(f"ControllerConfig.waypoint_dt must be > 0 s: {self.waypoint_dt}")
         if self.brake_speed < 0 or not self.brake_ratio > 0 or self.clip_delta < 0:
             raise ValueError("ControllerConfig brake_speed/clip_delta >= 0 and brake_ratio > 0")
+        if self.standstill_speed < 0 or self.min_aim_distance < 0:
+            raise ValueError("ControllerConfig standstill_speed and min_aim_distance must be >= 0")
+        if not 0 < self.brake_release_ratio <= self.brake_ratio:
+            raise ValueError(
+                "ControllerConfig.brake_release_ratio must be in (0, brake_ratio]: "
+                f"{self.brake_release_ratio}"
+            )
         if not 0 <= self.max_throttle <= 1:
             raise ValueError(
                 f"ControllerConfig.max_throttle must be in [0, 1]: {self.max_throttle}"
@@ -146,12 +172,16 @@ class WaypointController:
         self.turn_pid = PIDController(c.turn_kp, c.turn_ki, c.turn_kd, c.turn_n)
         self.speed_pid = PIDController(c.speed_kp, c.speed_ki, c.speed_kd, c.speed_n)
         self.last: dict[str, float] = {}
+        self._standing = True
+        self._overspeed_brake = False
 
     def reset(self) -> None:
         """Forget both PIDs' history (call at the start of every route)."""
         self.turn_pid.reset()
         self.speed_pid.reset()
         self.last = {}
+        self._standing = True
+        self._overspeed_brake = False
 
     def desired_speed(self, waypoints: np.ndarray) -> float:
         """The waypoints' desired speed v̂ = ‖w1 − w0‖ / waypoint_dt [m/s]."""
@@ -189,9 +219,7 @@ class WaypointController:
         if not np.isfinite(wp).all() or not math.isfinite(speed):
             raise ValueError("waypoints and speed must be finite")
         c = self.config
-        aim = 0.5 * (wp[0] + wp[1])
-        # Clockwise angle from forward: positive when the aim point is to the right (y < 0).
-        angle = math.degrees(math.atan2(-aim[1], aim[0])) / STEER_ERROR_SCALE
+        angle = self._steer_error(wp, speed)
         steer = float(np.clip(self.turn_pid.step(angle), -1.0, 1.0))
 
         desired = self.desired_speed(wp)
@@ -203,10 +231,33 @@ class WaypointController:
             if not math.isfinite(target_speed):
                 raise ValueError(f"target_speed must be finite, got {target_speed}")
             desired = min(desired, max(float(target_speed), 0.0))
-        brake = desired < c.brake_speed or desired <= 0.0 or speed / desired > c.brake_ratio
+        brake = desired < c.brake_speed or desired <= 0.0 or self._overspeed(speed / desired)
         delta = float(np.clip(desired - speed, 0.0, c.clip_delta))
         throttle = float(np.clip(self.speed_pid.step(delta), 0.0, c.max_throttle))
         if brake:
             throttle = 0.0
         self.last = {"aim_angle": angle, "desired_speed": desired, "brake": float(brake)}
         return np.array([steer, throttle, 1.0 if brake else 0.0], dtype=np.float32)
+
+    def _steer_error(self, wp: np.ndarray, speed: float) -> float:
+        """The turn PID's error: the angle to the aim point / 90°, 0 while standing or aimed short.
+
+        Moving off after a stop resets the turn PID (see the module docstring).
+        """
+        c = self.config
+        standing = speed < c.standstill_speed
+        if self._standing and not standing:
+            self.turn_pid.reset()
+        self._standing = standing
+        aim = 0.5 * (wp[0] + wp[1])
+        if standing or math.hypot(aim[0], aim[1]) < c.min_aim_distance:
+            return 0.0
+        # Clockwise angle from forward: positive when the aim point is to the right (y < 0).
+        return math.degrees(math.atan2(-aim[1], aim[0])) / STEER_ERROR_SCALE
+
+    def _overspeed(self, ratio: float) -> bool:
+        """Overspeed brake with hysteresis: on above ``brake_ratio``, off at ``brake_release_ratio``."""
+        c = self.config
+        limit = c.brake_release_ratio if self._overspeed_brake else c.brake_ratio
+        self._overspeed_brake = ratio > limit
+        return self._overspeed_brake

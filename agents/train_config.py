@@ -35,8 +35,9 @@ BEST_METRICS = ("loss", "waypoint_l1")
 LAMBDAS = ("lambda_red", "lambda_speed", "lambda_stop")
 #: Devices a run can train on (``TrainConfig.device``).
 DEVICES = ("cpu", "cuda")
-#: Arithmetic of the forward pass (``TrainConfig.precision``): float32, or bfloat16 autocast.
-PRECISIONS = ("fp32", "bf16")
+#: Arithmetic of the forward pass (``TrainConfig.precision``): float32, bfloat16 autocast, or
+#: "auto" = bf16 where the device computes it natively (:mod:`pcsg_bench.agents.precision`).
+PRECISIONS = ("fp32", "bf16", "auto")
 #: Ablation switches of a run, applied in this order to the model preset.
 ABLATION_SWITCHES = ("no_csg", "no_penalty")
 
@@ -67,6 +68,11 @@ class TrainConfig(DictConfig):
         best_metric: Which validation quantity selects ``best/``: "loss" (total loss) or
             "waypoint_l1" [m]; lower is better.
         exclude_flagged: Leave out episodes whose expert committed an infraction [bool].
+        turn_threshold: A frame whose label waypoint at +2 s lies more than this sideways is a
+            turning frame (:mod:`pcsg_bench.agents.turn_frames`) [m].
+        turn_weight: Weight of a turning frame in the waypoint L1 (the others weigh 1; the loss
+            is the weighted mean) [-]; 1 = TransFuser's plain mean. Turns are ≈ 10 % of the
+            expert's frames and a plain mean under-predicts them (``docs/agents.md`` §Turns).
         model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
             after the preset and ablations; validated by the model config.
         seed: Seed of the initialisation, shuffling and any stochastic layer [-].
@@ -84,8 +90,9 @@ class TrainConfig(DictConfig):
         precision: Arithmetic of the training and validation forward passes: "fp32", or
             "bf16" = bfloat16 autocast of the convolutions and matrix products (weights, the
             optimiser and the loss stay float32). bf16 is about 1.3× faster on a CPU with native
-            bfloat16 (AMX / AVX-512 BF16, as the reference machine) and on recent GPUs, slower
-            elsewhere; the checkpoint is float32 and the agent drives in float32.
+            bfloat16 (AMX / AVX-512 BF16) and on recent GPUs, and about 10× slower where it is
+            emulated (an AVX2-only CPU); "auto" picks bf16 only where it is native (the run
+            records the choice). The checkpoint is float32 and the agent drives in float32.
         sync_batch_norm: Under DDP, normalise batch norms with the statistics of the global
             batch (exactly one process's maths; on the CPU it costs two small all-reduces per
             layer and step) [bool]; off = each process's own share (faster, the TransFuser
@@ -110,6 +117,8 @@ class TrainConfig(DictConfig):
     val_towns: tuple[str, ...] | None = None
     best_metric: str = "loss"
     exclude_flagged: bool = False
+    turn_threshold: float = 1.5
+    turn_weight: float = 3.0
     model_overrides: dict[str, Any] = field(default_factory=dict)
     seed: int = 0
     num_workers: int = 0
@@ -162,6 +171,12 @@ class TrainConfig(DictConfig):
             )
         if not (math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
+        if not (math.isfinite(self.turn_threshold) and self.turn_threshold > 0):
+            raise ValueError(f"TrainConfig.turn_threshold must be > 0 m, got {self.turn_threshold}")
+        if not (math.isfinite(self.turn_weight) and self.turn_weight > 0):
+            raise ValueError(
+                f"TrainConfig.turn_weight must be finite and > 0, got {self.turn_weight}"
+            )
         if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
             raise ValueError(f"TrainConfig.weight_decay must be >= 0, got {self.weight_decay}")
         for name in LAMBDAS:

@@ -79,6 +79,7 @@ and the run computes what one process computes on the same batches:
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import json
 import logging
@@ -103,10 +104,12 @@ from pcsg_bench.agents.ddp_launch import launch_local
 from pcsg_bench.agents.distributed import Ranks, process_group, rank_env, resolve_device
 from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
+from pcsg_bench.agents.precision import resolve_precision
 from pcsg_bench.agents.sharded_batches import ShardedBatchSampler
 from pcsg_bench.agents.sync_batch_norm import convert_sync_batch_norm
 from pcsg_bench.agents.train_config import TrainConfig, build_model_config  # also re-exported
 from pcsg_bench.agents.training_log import TensorBoardLog
+from pcsg_bench.agents.turn_frames import WAYPOINT_WEIGHT, TurnL1, waypoint_weights
 from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.core.locks import output_lock
 from pcsg_bench.dataset import load_dataset_info, split_by_town
@@ -150,10 +153,16 @@ METRIC_KEYS = (
     "train_penalty_red_light",
     "train_penalty_stop_sign",
     "train_penalty_speed",
+    "train_waypoint_l1_turn",
+    "train_waypoint_l1_straight",
+    "train_turn_frames",
     "train_terms",
     "val_samples",
     "val_loss",
     "val_waypoint_l1",
+    "val_waypoint_l1_turn",
+    "val_waypoint_l1_straight",
+    "val_turn_frames",
     "val_light_accuracy",
     "val_stop_accuracy",
     "val_penalty_red_light",
@@ -363,7 +372,7 @@ def _validate(
     has_heads: bool,
     progress: bool,
     ranks: Ranks,
-    precision: str,
+    config: TrainConfig,
 ) -> dict[str, Any]:
     """Validation metrics over ``loader`` (eval mode, no gradients); ``None`` without one.
 
@@ -375,21 +384,22 @@ def _validate(
         return {**{k: None for k in METRIC_KEYS if k.startswith("val_")}, "val_samples": 0}
     model, loss_fn = run.model, run.loss_fn
     model.eval()
-    terms = _Mean()
+    terms, turns = _Mean(), TurnL1(config.turn_threshold)
     light_ok = stop_ok = 0
     with torch.no_grad():
         for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
             batch = _to_device(batch, ranks.device)
-            out = precision_forward(model, batch, precision)
-            _, t = loss_fn(out, batch)
+            out = precision_forward(model, batch, config.precision)
+            _, t = loss_fn(out, batch)  # unweighted: validation reports the plain mean L1
             n = int(batch["rgb"].shape[0])
             terms.add(t, n)
+            turns.add(out["waypoints"], batch["waypoints"])
             if has_heads:
                 light_ok += int(
                     (out["traffic_light"].argmax(1) == batch["traffic_light"].long()).sum()
                 )
                 stop_ok += int((out["stop_sign"].argmax(1) == batch["stop_sign"].long()).sum())
-    parts = ranks.gather((terms, light_ok, stop_ok))
+    parts = ranks.gather((terms, light_ok, stop_ok, turns))
     terms = _Mean.merged([p[0] for p in parts])
     light_ok, stop_ok = sum(p[1] for p in parts), sum(p[2] for p in parts)
     m = terms.means()
@@ -398,6 +408,7 @@ def _validate(
         "val_samples": n,
         "val_loss": m.get("total"),
         "val_waypoint_l1": m.get("waypoint_l1"),
+        **TurnL1.merged([p[3] for p in parts]).metrics("val"),
         "val_light_accuracy": light_ok / n if has_heads and n else None,
         "val_stop_accuracy": stop_ok / n if has_heads and n else None,
         "val_penalty_red_light": m.get("penalty_red_light"),
@@ -483,6 +494,9 @@ def train(config: TrainConfig) -> Path:
             ``out`` without ``resume``, a resume whose config or split differs, a non-finite
             loss, an unavailable device, or ``ddp`` > 1 under torchrun.
     """
+    config = dataclasses.replace(
+        config, precision=resolve_precision(config.precision, config.device)
+    )
     if config.ddp == 1:
         return _train_process(config)
     if rank_env() is not None:
@@ -566,9 +580,7 @@ def _train(config: TrainConfig, ranks: Ranks) -> Path:
             record: dict[str, Any] = {"epoch": epoch, "lr": config.lr}
             record["world_size"] = ranks.world_size
             record.update(_train_epoch(run, train_loader, epoch, config, ranks))
-            record.update(
-                _validate(run, val_loader, kind.has_heads, progress, ranks, config.precision)
-            )
+            record.update(_validate(run, val_loader, kind.has_heads, progress, ranks, config))
             source = "val" if val_loader is not None else "train"
             # Every rank takes rank 0's record, so all agree on is_best and the best so far.
             record = ranks.from_main(record)
@@ -830,7 +842,7 @@ def _train_epoch(
     run.model.train()
     batches: ShardedBatchSampler = loader.sampler
     global_sizes = batches.global_batch_sizes()
-    terms = _Mean()
+    terms, turns = _Mean(), TurnL1(config.turn_threshold)
     t0 = time.perf_counter()
     bar = tqdm(
         loader,
@@ -841,6 +853,10 @@ def _train_epoch(
     )
     for step, batch in enumerate(bar):
         batch = _to_device(batch, ranks.device)
+        if config.turn_weight != 1.0:
+            batch[WAYPOINT_WEIGHT] = waypoint_weights(
+                batch["waypoints"], config.turn_threshold, config.turn_weight
+            )
         outputs = precision_forward(run.net, batch, config.precision)
         loss, t = run.loss_fn(outputs, batch)
         if not math.isfinite(t["total"]):
@@ -854,8 +870,9 @@ def _train_epoch(
         (loss if weight == 1.0 else loss * weight).backward()
         run.optimizer.step()
         terms.add(t, n)
+        turns.add(outputs["waypoints"], batch["waypoints"])
         bar.set_postfix(loss=f"{t['total']:.3f}", l1=f"{t['waypoint_l1']:.3f}")
-    parts = ranks.gather((terms, time.perf_counter() - t0))
+    parts = ranks.gather((terms, time.perf_counter() - t0, turns))
     terms = _Mean.merged([p[0] for p in parts])
     train_time = max(p[1] for p in parts)
     tm = terms.means()
@@ -868,6 +885,7 @@ def _train_epoch(
         "train_penalty_red_light": tm.get("penalty_red_light"),
         "train_penalty_stop_sign": tm.get("penalty_stop_sign"),
         "train_penalty_speed": tm.get("penalty_speed"),
+        **TurnL1.merged([p[2] for p in parts]).metrics("train"),
         "train_terms": tm,
     }
 

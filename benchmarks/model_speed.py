@@ -29,6 +29,7 @@ from pcsg_bench.agents.backbones import count_parameters
 from pcsg_bench.agents.model_config import MODEL_PRESETS, ModelConfig
 from pcsg_bench.agents.model_kinds import MODEL_KINDS
 from pcsg_bench.agents.pcsg.synthetic import synthetic_batch
+from pcsg_bench.agents.precision import cpu_has_native_bf16, resolve_precision
 from pcsg_bench.agents.train_config import PRECISIONS
 from pcsg_bench.agents.training import precision_forward
 from pcsg_bench.dataset.schema import EXTRA_LABELS
@@ -96,10 +97,15 @@ def main() -> None:
     p.add_argument("--paper-repeats", type=int, default=3, help="timed inference runs")
     p.add_argument("--rounds", type=int, default=3, help="measurements per figure (best kept)")
     p.add_argument(
-        "--precision", default="fp32", choices=PRECISIONS, help="training forward arithmetic"
+        "--precision",
+        default="fp32",
+        choices=PRECISIONS,
+        help="training forward arithmetic (auto: bf16 only where the CPU has it natively)",
     )
     args = p.parse_args()
-    result: dict[str, float | int] = {}
+    args.precision = resolve_precision(args.precision, "cpu")
+    print(f"precision: {args.precision} (native bf16 on this CPU: {cpu_has_native_bf16()})")
+    result: dict[str, float | int | str] = {"precision": args.precision}
     for kind_name in args.models:
         kind = MODEL_KINDS[kind_name]
         for preset in args.presets:

@@ -26,7 +26,9 @@ __all__ = ["PCSGUrbanEnv", "ResetNeededError", "RewardConfig", "UrbanEnvConfig"]
 MAX_SPEED_OBS = 40.0  # [m/s] upper bound of the speed measurement
 TARGET_RANGE = 200.0  # [m] the target point is clipped to ±TARGET_RANGE
 # TransFuser's route planner: goals within GOAL_REACHED of the ego are popped, looking at most
-# GOAL_LOOKAHEAD route metres ahead.
+# GOAL_LOOKAHEAD route metres ahead. A goal the ego has passed (behind its rear axle, within
+# GOAL_LOOKAHEAD) is popped too: a car that cuts or widens a turn by more than GOAL_REACHED would
+# otherwise keep a target behind it, and a learned driver turns back to it.
 GOAL_REACHED = 4.0  # [m]
 GOAL_LOOKAHEAD = 50.0  # [m]
 ACTION_SIZE = 3  # [steer, throttle, brake]
@@ -339,10 +341,12 @@ class PCSGUrbanEnv(gym.Env):
 
     # -------------------------------------------------------------------- observation
     def _target(self) -> tuple[np.ndarray, int]:
-        """Next sparse goal (TransFuser's route planner: pop goals within 4 m, look ≤ 50 m ahead)."""
+        """Next sparse goal (TransFuser's route planner: pop goals within 4 m, look ≤ 50 m ahead;
+        also pop a passed goal, see GOAL_LOOKAHEAD)."""
         route = self.route
         sparse = route.sparse
-        ex, ey = self.world.ego.position
+        ego = self.world.ego
+        ex, ey = ego.position
         best, travelled = self._goal, 0.0
         for k in range(self._goal + 1, len(sparse)):
             travelled += float(np.hypot(*(sparse[k] - sparse[k - 1])))
@@ -351,6 +355,12 @@ class PCSGUrbanEnv(gym.Env):
             if math.hypot(sparse[k][0] - ex, sparse[k][1] - ey) <= GOAL_REACHED:
                 best = k
         self._goal = min(best, max(len(sparse) - 2, 0))
+        axle, forward = ego.rear_axle, (math.cos(ego.heading), math.sin(ego.heading))
+        while self._goal < len(sparse) - 2:
+            dx, dy = sparse[self._goal + 1] - axle
+            if dx * forward[0] + dy * forward[1] >= 0 or math.hypot(dx, dy) > GOAL_LOOKAHEAD:
+                break
+            self._goal += 1
         k = min(self._goal + 1, len(sparse) - 1)
         return sparse[k], int(route.sparse_option[k])
 

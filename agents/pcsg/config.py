@@ -37,6 +37,12 @@ NUM_STOP_CLASSES = 2
 #: Measurements vector: speed [m/s], last steer, last throttle, last brake.
 NUM_MEASUREMENTS = 4
 
+#: What the waypoint branch reads of the measurements vector: "speed" (the speed only; the last
+#: controls are zeroed) or "paper" (all four: speed and the last steer, throttle and brake).
+MEASUREMENT_INPUTS = ("speed", "paper")
+#: The mask each choice applies to the measurements vector.
+MEASUREMENT_MASKS = {"speed": (1.0, 0.0, 0.0, 0.0), "paper": (1.0, 1.0, 1.0, 1.0)}
+
 #: GRU step inputs: "sum" (waypoint + target point) or "concat" ([waypoint, target]).
 GRU_INPUTS = ("sum", "concat")
 #: Reductions of the L1 waypoint loss: "mean" absolute error or the paper's per-frame "sum".
@@ -82,6 +88,12 @@ class PCSGConfig(ModelConfig):
         feature_dim: Size of each shared/unique feature vector [-]; paper 128.
         fusion_hidden: Hidden layer sizes of the MLP reducing the fused vector to the GRU state.
         gru_hidden: GRU hidden state size [-]; paper 64.
+        measurements: What the waypoint branch reads of the 4 measurements: "speed" (default;
+            speed only, as TransFuser 2021) or "paper" (speed and the last steer, throttle and
+            brake, the paper's Fig. 2). The paper's inputs close a loop through the agent's own
+            controls: one braking step reads as "holding", and the model stops for good
+            (``docs/agents.md`` §Measurements). Checkpoints written before this field existed
+            read all four (``from_dict`` fills in "paper").
         num_waypoints: Predicted waypoints T, 0.5 s apart [-]; the labels contract has 4.
         gru_input: GRU step input: "sum" = current waypoint + target point (paper/TransFuser,
             GRUCell(2→H)) or "concat" = [waypoint, target] (GRUCell(4→H)).
@@ -123,6 +135,7 @@ class PCSGConfig(ModelConfig):
     feature_dim: int = 128
     fusion_hidden: tuple[int, ...] = (256, 128)
     gru_hidden: int = 64
+    measurements: str = "speed"
     num_waypoints: int = 4
     gru_input: str = "sum"
     waypoint_features: str = "csg"
@@ -180,6 +193,7 @@ class PCSGConfig(ModelConfig):
         self._check_at_least(0, "branch_hidden", "seg_upsamples")
         self._check_sizes("fusion_hidden")
         self._check_choice("gru_input", GRU_INPUTS)
+        self._check_choice("measurements", MEASUREMENT_INPUTS)
         self._check_choice("waypoint_features", ("csg", "encoder"))
         self._check_choice("waypoint_l1", WAYPOINT_L1_REDUCTIONS)
         self._check_weights(*LOSS_WEIGHTS)
@@ -191,6 +205,14 @@ class PCSGConfig(ModelConfig):
                 f"got {self.seg_class_weights}"
             )
         self._check_penalty_per_waypoint()
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> PCSGConfig:
+        """As :meth:`DictConfig.from_dict`; a config stored before ``measurements`` existed
+        (which fed all four measurements) gets ``measurements="paper"``."""
+        if "measurements" not in data:
+            data = {**data, "measurements": "paper"}
+        return super().from_dict(data)
 
     def label_features(self) -> tuple[str, ...]:
         """The base labels, plus both segmentations while cross semantics generation is on."""

@@ -25,6 +25,10 @@ from pcsg_bench.agents.dense_grid import dense_labels
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig, compute_penalties, red_light_penalty
 
+#: Optional batch entry (B,) weighting each frame's waypoint L1 (the training run's turn weighting,
+#: :mod:`pcsg_bench.agents.turn_frames`); absent = every frame weighs 1.
+WAYPOINT_WEIGHT = "waypoint_weight"
+
 #: Names of the reported terms (``total`` is the weighted sum actually optimised).
 TERM_NAMES = (
     "waypoint_l1",
@@ -51,7 +55,10 @@ def label_tensor(labels: Mapping[str, Any], key: str, device: torch.device) -> t
 
 
 def waypoint_l1_loss(
-    pred: torch.Tensor, target: torch.Tensor, reduction: str = "mean"
+    pred: torch.Tensor,
+    target: torch.Tensor,
+    reduction: str = "mean",
+    weights: torch.Tensor | None = None,
 ) -> torch.Tensor:
     r"""L1 waypoint loss.
 
@@ -60,6 +67,8 @@ def waypoint_l1_loss(
         target: (B, T, 2) expert waypoints [m].
         reduction: "mean" = mean absolute error over all elements; "sum" = the paper's
             :math:`\sum_t \lVert w_t - w_t^{gt} \rVert_1` per frame, averaged over the batch.
+        weights: Optional (B,) frame weights >= 0: the batch average becomes the weighted
+            mean :math:`\sum_i q_i e_i / \sum_i q_i` of the frames' errors (None = plain mean).
 
     Returns:
         Scalar loss [m].
@@ -68,12 +77,21 @@ def waypoint_l1_loss(
         raise ValueError(
             f"waypoint label shape {tuple(target.shape)} != prediction {tuple(pred.shape)}"
         )
+    if reduction not in ("mean", "sum"):
+        raise ValueError(f"waypoint L1 reduction must be 'mean' or 'sum', got {reduction!r}")
     err = (pred - target.to(pred.dtype)).abs()
-    if reduction == "mean":
-        return err.mean()
-    if reduction == "sum":
-        return err.sum(dim=(1, 2)).mean()
-    raise ValueError(f"waypoint L1 reduction must be 'mean' or 'sum', got {reduction!r}")
+    if weights is None:
+        return err.mean() if reduction == "mean" else err.sum(dim=(1, 2)).mean()
+    per_frame = err.mean(dim=(1, 2)) if reduction == "mean" else err.sum(dim=(1, 2))
+    q = weights.to(per_frame.device, per_frame.dtype).reshape(-1)
+    if q.shape[0] != per_frame.shape[0]:
+        raise ValueError(f"{q.shape[0]} waypoint weights for a batch of {per_frame.shape[0]}")
+    return (q * per_frame).sum() / q.sum().clamp_min(1e-12)
+
+
+def frame_weights(labels: Mapping[str, Any], device: torch.device) -> torch.Tensor | None:
+    """The batch's :data:`WAYPOINT_WEIGHT` entry as a tensor, or None when it has none."""
+    return label_tensor(labels, WAYPOINT_WEIGHT, device) if WAYPOINT_WEIGHT in labels else None
 
 
 def stand_still_targets(
@@ -150,7 +168,8 @@ def imitation_loss(
         KeyError: A penalty is on but its labels are missing.
     """
     target = label_tensor(labels, "waypoints", pred.device)
-    total = config.w_waypoints * waypoint_l1_loss(pred, target, config.waypoint_l1)
+    weights = frame_weights(labels, pred.device)
+    total = config.w_waypoints * waypoint_l1_loss(pred, target, config.waypoint_l1, weights)
     terms = {"waypoint_l1": float((pred - target).abs().mean().detach())}
     have_penalty_labels = all(k in labels for k in ("traffic_light", "stop_sign", "stop_line"))
     lambdas = (config.lambda_red, config.lambda_speed, config.lambda_stop)
@@ -213,7 +232,7 @@ class PCSGLoss:
         target = label_tensor(labels, "waypoints", dev).to(pred.dtype)
         if cfg.red_light_stop_target:
             target = stand_still_targets(target, labels, cfg.penalty)
-        wp = waypoint_l1_loss(pred, target, cfg.waypoint_l1)
+        wp = waypoint_l1_loss(pred, target, cfg.waypoint_l1, frame_weights(labels, dev))
         terms: dict[str, float] = {"waypoint_l1": float((pred - target).abs().mean().detach())}
         total = cfg.w_waypoints * wp
 

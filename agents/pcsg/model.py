@@ -8,7 +8,8 @@ Architecture (paper Fig. 2, §III-B/C; sizes for ``PCSGConfig.paper()``):
   (B, 4, Hb, Wb); LiDAR-shared → front-view segmentation logits on the camera grid (B, 4, H, W);
   the loss aligns RGB-shared with LiDAR-shared (L2).
 * RGB-unique → traffic-light head (4 classes) and stop-sign head (2 classes).
-* Waypoint branch: concat(four features, 4 measurements) → MLP → 64 = GRU initial state;
+* Waypoint branch: concat(four features, 4 measurements) → MLP → 64 = GRU initial state; with
+  ``measurements="speed"`` (the default) the last steer/throttle/brake entries are zeroed;
   GRUCell(2 → 64) starting at (0, 0); each step's input is current waypoint + target point;
   Linear(64 → 2) predicts the delta, accumulated: w_t = w_{t−1} + δw_t, T = 4.
 
@@ -38,6 +39,7 @@ from torch import nn
 from pcsg_bench.agents.backbones import ResNet
 from pcsg_bench.agents.dense_grid import dense_grid, upsample
 from pcsg_bench.agents.pcsg.config import (
+    MEASUREMENT_MASKS,
     NUM_LIGHT_CLASSES,
     NUM_MEASUREMENTS,
     NUM_SEG_CLASSES,
@@ -201,6 +203,12 @@ class PCSG(nn.Module):
         self.register_buffer(
             "rgb_std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False
         )
+        # Not persistent: the mask follows the config, so checkpoints keep their state keys.
+        self.register_buffer(
+            "measurement_mask",
+            torch.tensor(MEASUREMENT_MASKS[config.measurements]).view(1, NUM_MEASUREMENTS),
+            persistent=False,
+        )
         self.rgb_encoder = ResNet(config.rgb_depth, in_channels=3, width=config.rgb_width)
         self.lidar_encoder = ResNet(
             config.lidar_depth, in_channels=config.lidar_channels, width=config.lidar_width
@@ -268,7 +276,7 @@ class PCSG(nn.Module):
         rgb = normalize_rgb(batch["rgb"].to(dev), self.rgb_mean, self.rgb_std)
         rgb = rgb.contiguous(memory_format=cl)
         lidar = batch["lidar_bev"].to(dev, torch.float32).contiguous(memory_format=cl)
-        meas = batch["measurements"].to(dev, torch.float32)
+        meas = batch["measurements"].to(dev, torch.float32) * self.measurement_mask
         target = batch["target_point"].to(dev, torch.float32)
 
         f_rgb = self.rgb_encoder.features(rgb)

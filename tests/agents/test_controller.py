@@ -105,3 +105,50 @@ def test_reset_restores_initial_behaviour() -> None:
     assert not np.array_equal(first, second)  # integral and derivative changed
     ctrl.reset()
     assert np.array_equal(ctrl.control(wp, 2.0), first)
+
+
+def _straight(step: float, lateral: float = 0.0) -> np.ndarray:
+    """Four waypoints ``step`` m apart ahead, ``lateral`` m to the left per step."""
+    return np.array([[step * k, lateral * k] for k in range(1, 5)], dtype=np.float64)
+
+
+def test_no_steering_while_standing_even_with_waypoints_behind_the_axle() -> None:
+    # A standing model predicts waypoints around the rear axle (measured: (−0.16, +0.08) m),
+    # an aim angle of about 150°: TransFuser's controller locks the steering for the whole stop.
+    behind = np.array([[-0.16, 0.08], [-0.15, 0.09], [-0.16, 0.08], [-0.15, 0.08]])
+    ctrl = WaypointController()
+    steers = [float(ctrl.control(behind, speed=0.0)[0]) for _ in range(50)]
+    assert steers == [0.0] * 50
+    assert ctrl.turn_pid.integral == 0.0
+
+
+def test_no_steering_for_an_aim_point_closer_than_half_a_metre() -> None:
+    ctrl = WaypointController()
+    near = np.array([[0.2, 0.2], [0.4, 0.3], [0.6, 0.4], [0.8, 0.5]])  # aim ≈ (0.3, 0.25) m
+    assert float(ctrl.control(near, speed=2.0)[0]) == 0.0
+    assert float(ctrl.control(_straight(1.0, 0.5), speed=2.0)[0]) < 0.0  # left, far enough
+
+
+def test_moving_off_after_a_stop_resets_the_turn_pid() -> None:
+    ctrl, fresh = WaypointController(), WaypointController()
+    for _ in range(15):
+        ctrl.control(_straight(2.0, -1.0), speed=4.0)  # a long right turn fills the integral
+    assert ctrl.turn_pid.integral > 0.1
+    ctrl.control(_straight(0.0), speed=0.0)  # one standing step
+    fresh.control(_straight(0.0), speed=0.0)
+    left = _straight(2.0, 0.5)
+    assert ctrl.control(left, speed=1.0)[0] == fresh.control(left, speed=1.0)[0]
+
+
+def test_an_overspeed_brake_holds_until_the_desired_speed() -> None:
+    wp = _straight(2.5)  # desired speed 5 m/s
+    ctrl = WaypointController()
+    assert ctrl.control(wp, speed=5.3)[2] == 0.0  # ratio 1.06: below the 1.1 threshold
+    assert ctrl.control(wp, speed=5.6)[2] == 1.0  # 1.12: brake
+    assert ctrl.control(wp, speed=5.3)[2] == 1.0  # 1.06: held (TransFuser would throttle)
+    assert ctrl.control(wp, speed=4.9)[2] == 0.0  # 0.98: released
+    assert ctrl.control(wp, speed=5.3)[2] == 0.0
+    transfuser = WaypointController(ControllerConfig(brake_release_ratio=1.1))
+    assert [transfuser.control(wp, speed=v)[2] for v in (5.6, 5.3)] == [1.0, 0.0]
+    with pytest.raises(ValueError, match="brake_release_ratio"):
+        ControllerConfig(brake_release_ratio=1.2)

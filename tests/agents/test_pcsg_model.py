@@ -101,7 +101,7 @@ def test_waypoints_accumulate_deltas_from_origin() -> None:
                     model.rgb_unique(model.rgb_encoder.features(_rgb(model, obs))),
                     model.lidar_shared(model.lidar_encoder.features(obs["lidar_bev"])),
                     model.lidar_unique(model.lidar_encoder.features(obs["lidar_bev"])),
-                    obs["measurements"],
+                    obs["measurements"] * model.measurement_mask,  # the speed only
                 ],
                 1,
             )
@@ -256,3 +256,31 @@ def test_small_model_overfits_64_frames() -> None:
 def test_replace_keeps_validation() -> None:
     with pytest.raises(ValueError, match="lambda_red"):
         dataclasses.replace(PCSGConfig.small(), lambda_red=-0.1)
+
+
+@pytest.mark.parametrize("csg", [True, False])
+def test_the_default_model_does_not_read_its_own_last_controls(csg: bool) -> None:
+    # The paper's inputs close a loop: one braking step reads as "standing and holding".
+    cfg = PCSGConfig.small(csg=csg)
+    model = PCSG(cfg).eval()
+    obs, _ = batch(cfg, 3)
+    other = dict(obs, measurements=obs["measurements"].clone())
+    other["measurements"][:, 1:] = torch.tensor([0.7, 0.0, 1.0])  # steer, throttle, brake
+    faster = dict(obs, measurements=obs["measurements"].clone())
+    faster["measurements"][:, 0] += 3.0
+    with torch.no_grad():
+        wp, wp_other, wp_faster = (model(b)["waypoints"] for b in (obs, other, faster))
+    assert torch.equal(wp, wp_other)
+    assert not torch.allclose(wp, wp_faster)  # the speed is still read
+    paper = PCSG(dataclasses.replace(cfg, measurements="paper")).eval()
+    with torch.no_grad():
+        assert not torch.allclose(paper(obs)["waypoints"], paper(other)["waypoints"])
+
+
+def test_a_config_stored_before_the_measurements_field_reads_all_four() -> None:
+    stored = PCSGConfig.small().to_dict()
+    del stored["measurements"]
+    assert PCSGConfig.from_dict(stored).measurements == "paper"
+    assert PCSGConfig.small().measurements == "speed"
+    with pytest.raises(ValueError, match="measurements"):
+        PCSGConfig.small(measurements="controls")

@@ -100,6 +100,11 @@ def test_smoke_run_writes_checkpoints_metrics_and_plot(tiny_data: Path, tmp_path
     for key in ("val_penalty_red_light", "val_penalty_stop_sign", "val_penalty_speed"):
         assert rec[key] >= 0.0
     assert rec["val_waypoint_l1"] > 0 and rec["is_best"] and rec["best_value"] == rec["val_loss"]
+    # The L1 split into turning and straight frames averages back to the whole L1.
+    n_turn = rec["val_turn_frames"]
+    parts = [(rec["val_waypoint_l1_turn"], n_turn), (rec["val_waypoint_l1_straight"], 16 - n_turn)]
+    whole = sum(v * n for v, n in parts if n) / 16
+    assert whole == pytest.approx(rec["val_waypoint_l1"], rel=1e-5)
     assert set(rec["val_terms"]) >= {"seg_front", "seg_topdown", "align", "traffic_light"}
     assert (run / "loss_curve.png").read_bytes()[:8] == PNG_MAGIC
     assert list((run / "tb").glob("events.out.tfevents.*"))  # TensorBoard beside metrics.jsonl

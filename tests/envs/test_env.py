@@ -128,3 +128,20 @@ def test_step_before_reset_is_an_error():
     env = gym.make("PCSGUrban-v0", suite="smoke").unwrapped
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(3))
+
+
+def test_a_passed_goal_is_popped_even_beyond_the_reach_radius():
+    # A car that widens a turn passes its goal more than 4 m away: the target must not stay behind.
+    env = gym.make("PCSGUrban-v0", suite="smoke", route=0).unwrapped
+    env.reset(seed=0)
+    sparse, ego = env.route.sparse, env.world.ego
+    direction = (sparse[2] - sparse[1]) / np.linalg.norm(sparse[2] - sparse[1])
+    normal = np.array([-direction[1], direction[0]])
+    ego.heading = float(np.arctan2(direction[1], direction[0]))
+    # The rear axle 2 m past goal 1 and 6 m beside it (GOAL_REACHED is 4 m).
+    ego.position = sparse[1] + 6.0 * normal + (2.0 + ego.spec.rear_axle_offset) * direction
+    assert np.linalg.norm(ego.rear_axle - sparse[1]) > 4.0
+    tp = env._observation()["target_point"]
+    assert tp[0] > 0, f"target behind the car: {tp}"
+    expected = (sparse[2] - ego.rear_axle) @ direction
+    assert tp[0] == pytest.approx(expected, abs=1e-3)

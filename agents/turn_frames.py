@@ -1,0 +1,88 @@
+"""Turning frames: their share of the waypoint loss and their own validation error.
+
+A frame is *turning* when its expert waypoint at +2 s (the last label) lies more than
+``threshold`` metres to the side (``|y| > 1.5 m`` by default, ``TrainConfig.turn_threshold``).
+They are about a tenth of the expert's frames, so a plain mean L1 lets a model under-predict every
+turn: the shipped P-CSG of benchmark version 2 predicted |y(2 s)| = 1.40 m where the labels had
+2.57 m, and in closed loop it left the road in the turns (``docs/agents.md`` §Turns).
+
+* :func:`waypoint_weights`: a per-frame weight for the L1 loss (``turn_weight`` on turning frames,
+  1 elsewhere), which the losses read as the :data:`WAYPOINT_WEIGHT` entry of the batch;
+* :class:`TurnL1`: the mean L1 over turning frames and over the others, the validation metric
+  ``val_waypoint_l1_turn`` / ``val_waypoint_l1_straight`` of ``metrics.jsonl``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from pcsg_bench.agents.pcsg.loss import WAYPOINT_WEIGHT
+
+__all__ = ["WAYPOINT_WEIGHT", "TurnL1", "turning", "waypoint_weights"]
+
+
+def turning(waypoints: torch.Tensor, threshold: float) -> torch.Tensor:
+    """Bool (B,): the frames whose last label waypoint lies more than ``threshold`` m sideways.
+
+    Args:
+        waypoints: (B, T, 2) label waypoints [m], ego frame (y left).
+        threshold: Lateral offset of the last waypoint above which a frame turns [m].
+    """
+    return waypoints[:, -1, 1].abs() > threshold
+
+
+def waypoint_weights(waypoints: torch.Tensor, threshold: float, turn_weight: float) -> torch.Tensor:
+    """Float (B,): ``turn_weight`` on turning frames, 1 on the others."""
+    ones = torch.ones(waypoints.shape[0], dtype=torch.float32, device=waypoints.device)
+    return torch.where(turning(waypoints, threshold), ones * float(turn_weight), ones)
+
+
+@dataclass
+class TurnL1:
+    """Running sums of the per-frame mean L1, split into turning and straight frames.
+
+    Attributes:
+        threshold: See :func:`turning` [m].
+        turn_sum: Sum of the turning frames' mean absolute errors [m].
+        turn_n: Turning frames seen [-].
+        straight_sum: Sum of the other frames' mean absolute errors [m].
+        straight_n: Other frames seen [-].
+    """
+
+    threshold: float
+    turn_sum: float = 0.0
+    turn_n: int = 0
+    straight_sum: float = 0.0
+    straight_n: int = 0
+
+    def add(self, pred: torch.Tensor, target: torch.Tensor) -> None:
+        """Add a batch of (B, T, 2) predictions and labels [m]."""
+        err = (pred.detach().float() - target.float()).abs().mean(dim=(1, 2))
+        turn = turning(target, self.threshold)
+        self.turn_sum += float(err[turn].sum())
+        self.turn_n += int(turn.sum())
+        self.straight_sum += float(err[~turn].sum())
+        self.straight_n += int((~turn).sum())
+
+    @classmethod
+    def merged(cls, parts: list[TurnL1]) -> TurnL1:
+        """The sums of several ranks' parts (same threshold)."""
+        total = cls(parts[0].threshold)
+        for p in parts:
+            total.turn_sum += p.turn_sum
+            total.turn_n += p.turn_n
+            total.straight_sum += p.straight_sum
+            total.straight_n += p.straight_n
+        return total
+
+    def metrics(self, prefix: str) -> dict[str, float | int | None]:
+        """``{prefix}_waypoint_l1_turn``, ``…_straight`` (None without such frames), ``…_turn_frames``."""
+        return {
+            f"{prefix}_waypoint_l1_turn": self.turn_sum / self.turn_n if self.turn_n else None,
+            f"{prefix}_waypoint_l1_straight": (
+                self.straight_sum / self.straight_n if self.straight_n else None
+            ),
+            f"{prefix}_turn_frames": self.turn_n,
+        }

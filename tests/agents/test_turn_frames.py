@@ -1,0 +1,57 @@
+"""Turning frames: which frames turn, their loss weight, and the split L1 of ``metrics.jsonl``."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from pcsg_bench.agents.pcsg.loss import waypoint_l1_loss
+from pcsg_bench.agents.turn_frames import TurnL1, turning, waypoint_weights
+
+
+def _frames(last_y: list[float]) -> torch.Tensor:
+    """(B, 4, 2) waypoints 2 m apart ahead whose lateral offset grows to ``last_y`` at +2 s."""
+    x = torch.tensor([2.0, 4.0, 6.0, 8.0])
+    return torch.stack([torch.stack([x, torch.linspace(0.25, 1.0, 4) * y], dim=1) for y in last_y])
+
+
+def test_a_frame_turns_when_its_last_waypoint_lies_beyond_the_threshold() -> None:
+    wp = _frames([0.0, 1.4, -1.6, 2.5, -0.3])
+    assert turning(wp, 1.5).tolist() == [False, False, True, True, False]
+    assert waypoint_weights(wp, 1.5, 4.0).tolist() == [1.0, 1.0, 4.0, 4.0, 1.0]
+
+
+def test_the_weighted_loss_moves_the_l1_optimum_onto_the_rare_turns() -> None:
+    # Nine straight frames and one turn; a model that can only predict one trajectory for all.
+    labels = _frames([0.0] * 9 + [3.0])
+    weights = waypoint_weights(labels, 1.5, 10.0)
+
+    def loss(y: float, w: torch.Tensor | None) -> float:
+        pred = _frames([y]).expand_as(labels)
+        return float(waypoint_l1_loss(pred, labels, "mean", w))
+
+    assert loss(0.0, None) < loss(3.0, None)  # the plain mean keeps the straight answer
+    assert loss(3.0, weights) < loss(0.0, weights)  # weighted, the turn wins
+    # Weights of one change nothing; the weighted mean of equal errors is that error.
+    assert loss(1.0, torch.ones(10)) == pytest.approx(loss(1.0, None))
+    with pytest.raises(ValueError, match="weights"):
+        waypoint_l1_loss(labels, labels, "mean", torch.ones(3))
+
+
+def test_turn_l1_known_sums_and_merge() -> None:
+    labels = _frames([0.0, 2.0, -3.0])
+    pred = labels.clone()
+    pred[0] += 0.5  # straight frame: every coordinate 0.5 m off
+    pred[1] += 1.0  # turning frames: 1 m and 0 m off
+    a = TurnL1(1.5)
+    a.add(pred, labels)
+    assert a.metrics("val") == {
+        "val_waypoint_l1_turn": pytest.approx(0.5),
+        "val_waypoint_l1_straight": pytest.approx(0.5),
+        "val_turn_frames": 2,
+    }
+    b = TurnL1(1.5)
+    b.add(labels[:1], labels[:1])  # one straight frame without error
+    merged = TurnL1.merged([a, b]).metrics("train")
+    assert merged["train_waypoint_l1_straight"] == pytest.approx(0.25)
+    assert TurnL1(1.5).metrics("val")["val_waypoint_l1_turn"] is None
