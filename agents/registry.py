@@ -23,6 +23,7 @@ __all__ = ["AGENTS", "agent_factory", "agent_names", "make_agent", "register_age
 AGENTS: dict[str, str] = {
     "expert": "pcsg_bench.expert.autopilot:Expert",
     "no-rules": "pcsg_bench.expert.autopilot:no_rules_expert",
+    "expert_waypoints": "pcsg_bench.expert.labeller:ExpertWaypointAgent",
     "random": "pcsg_bench.agents.random_agent:RandomAgent",
     "route_follower": "pcsg_bench.agents.route_follower:RouteFollower",
     "pcsg": "pcsg_bench.agents.driving:PCSGAgent",

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 from collections.abc import Mapping
@@ -283,6 +284,40 @@ class PCSGUrbanEnv(gym.Env):
         self._prev_completion_m = 0.0
         obs = self._observation()
         return obs, self._info([], {k: 0.0 for k in self._reward_names()})
+
+    def fork(self) -> PCSGUrbanEnv:
+        """An independent copy of the running episode, without sensors (e.g. for the expert to
+        drive ahead from this exact state: ``pcsg_bench.expert.labeller``); see :meth:`fork_with`.
+        """
+        return self.fork_with()[0]
+
+    def fork_with(self, *attached: Any) -> tuple[PCSGUrbanEnv, tuple[Any, ...]]:
+        """:meth:`fork`, copying ``attached`` objects along: a privileged agent bound to this env
+        comes back bound to the fork (its state copied as it stands).
+
+        Stepping the fork never changes this env: everything that changes during an episode is
+        copied. What never does is shared: the town (its lanes, junctions and pedestrian
+        network, cached per town by ``get_town``), the tables the world, the traffic and the
+        pedestrians derive from it at reset (the static layout and its grid, the junction-arm
+        index, the walkers' path tables), the route, the suite and the spaces. The fork observes no
+        sensors (measurements, target point and command only), so a step costs what a step of
+        a sensorless env costs. Its random generators continue where this env's stand, so the
+        fork's future equals this env's under the same actions.
+
+        Raises:
+            ResetNeededError: Before the first reset.
+        """
+        if self.world is None:
+            raise ResetNeededError("fork() needs a running episode: call reset() first")
+        world = self.world
+        static: list[Any] = [world.town, *vars(world.town).values(), world.road.network]
+        static += [self.route, self.suite, self.spec, self.observation_space, self.action_space]
+        static += [world.pedestrians.cum, world.pedestrians.cw_lanes, world.pedestrians.edge_len]
+        static += [world.layout, world._layout_grid, world._arm_index]  # built once per world
+        memo: dict[int, Any] = {id(o): o for o in static}
+        memo[id(self.sensor_suite)] = None  # the fork renders nothing
+        fork, copies = copy.deepcopy((self, attached), memo)
+        return fork, copies
 
     def _setup_scenarios(self) -> None:
         """Attach the route's scenarios to the world (see :mod:`pcsg_bench.envs.scenarios`)."""

@@ -12,8 +12,15 @@ offline RL each frame also holds the ``action`` executed at its step and the ``r
 paid over the steps from it to the next recorded frame (dataset format version 3).
 
 Options the field uses: DART-style noise on the *executed* controls (``noise``) while the labels
-stay the clean expert's, and an imperfect expert that occasionally runs a light or a stop sign
-(``rule_violation_rate``).
+stay the clean expert's, an imperfect expert that occasionally runs a light or a stop sign
+(``rule_violation_rate``), and *recovery views* (``recovery_rate``, after TransFuser++'s
+shift/rotation augmentation): a frame observed from the ego pose shifted sideways by up to
+``recovery_shift`` and rotated by up to ``recovery_yaw``. Its camera, LiDAR and every
+pose-dependent label (segmentations, stop line, target point, and the ``waypoints``: the expert's
+true future in the shifted frame, which so lead back to where the expert drives) are those of the
+shifted pose, rendered exactly; the light and stop-sign states, the measurements, the expert's
+control and ``pose`` stay the true ones. A CARLA stack can only warp one camera image for this;
+here the renderer draws any pose.
 
 Episodes are planned deterministically from the seed (episode k: the suite's k-th route of the
 chosen towns, cycling, with seed ``seed * 1_000_003 + k``). Workers (local processes, or Ray
@@ -33,10 +40,12 @@ runs, a collection holds the exclusive lock of its folder
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import sys
 from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
 from dataclasses import asdict, dataclass
 from itertools import count, islice
 from pathlib import Path
@@ -63,8 +72,13 @@ N_WAYPOINTS = 4  # +0.5 ... +2.0 s
 ENV_HZ = 10.0  # PCSGUrban-v0's step rate
 SEED_STRIDE = 1_000_003  # episode k of a collection with seed n has reset seed n × stride + k
 NOISE_STREAM = 7  # the DART noise generator of an episode is seeded with (reset seed, this)
+RECOVERY_STREAM = 11  # the recovery views' generator: (reset seed, this)
 PLAN_CHUNK_PER_WORKER = 8  # episodes planned (and queued) per worker at a time: bounded memory
 EPISODE_ID = re.compile(r"^e(\d+)-")  # the plan index at the front of an episode id
+# Recovery views stay within a lane's reach of the true pose: farther, the labels (the light and
+# stop sign of the true lane) would no longer be those of what the camera shows.
+MAX_RECOVERY_SHIFT = 2.0  # [m]
+MAX_RECOVERY_YAW = 30.0  # [deg]
 
 
 @dataclass(frozen=True)
@@ -95,6 +109,13 @@ class CollectConfig:
         pedestrian_density: Pedestrians per sidewalk-km (``None``: the env default).
         extra_labels: Also record the extra labels ``depth``, ``boxes``, ``density_map`` and
             ``is_junction`` (``docs/contracts.md`` §Labels; TransFuser+ and InterFuser targets).
+        recovery_rate: Fraction of the recorded frames observed from a recovery view: the
+            ego pose shifted sideways and rotated, the sensors and every pose-dependent label
+            (waypoints, target point, segmentations, stop line) in that view [-]; 0 = none,
+            TransFuser++ uses 0.5.
+        recovery_shift: A recovery view's sideways shift of the rear axle is uniform in
+            ± this [m].
+        recovery_yaw: Its rotation is uniform in ± this [deg].
     """
 
     out: str
@@ -114,6 +135,9 @@ class CollectConfig:
     vehicle_density: float | None = None
     pedestrian_density: float | None = None
     extra_labels: bool = False
+    recovery_rate: float = 0.0
+    recovery_shift: float = 1.0
+    recovery_yaw: float = 5.0
 
     def __post_init__(self) -> None:
         from pcsg_bench.envs.sensors import get_sensor_preset
@@ -131,6 +155,16 @@ class CollectConfig:
         if not 0.0 <= self.rule_violation_rate <= 1.0:
             raise ValueError(
                 f"rule_violation_rate must be in [0, 1], got {self.rule_violation_rate}"
+            )
+        if not 0.0 <= self.recovery_rate <= 1.0:
+            raise ValueError(f"recovery_rate must be in [0, 1], got {self.recovery_rate}")
+        if not 0.0 <= self.recovery_shift <= MAX_RECOVERY_SHIFT:
+            raise ValueError(
+                f"recovery_shift must be in [0, {MAX_RECOVERY_SHIFT}] m, got {self.recovery_shift}"
+            )
+        if not 0.0 <= self.recovery_yaw <= MAX_RECOVERY_YAW:
+            raise ValueError(
+                f"recovery_yaw must be in [0, {MAX_RECOVERY_YAW}] deg, got {self.recovery_yaw}"
             )
         get_sensor_preset(self.sensors)
         suite = get_suite(self.suite)
@@ -200,6 +234,31 @@ def _ego_pose(world) -> np.ndarray:
     return np.array([rx, ry, world.ego.heading], dtype=np.float64)
 
 
+@contextmanager
+def _ego_at(ego, pose: np.ndarray) -> Iterator[None]:
+    """Place the ego's rear axle at ``pose`` (x, y, heading) for the block, then put it back."""
+    position, heading = ego.position, ego.heading
+    offset = ego.spec.rear_axle_offset
+    ego.heading = float(pose[2])
+    ego.position = np.array(pose[:2], dtype=np.float64) + offset * np.array(
+        [math.cos(pose[2]), math.sin(pose[2])]
+    )
+    try:
+        yield
+    finally:
+        ego.position, ego.heading = position, heading
+
+
+def _reframed(point: np.ndarray, pose: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """An ego-frame point of ``pose`` in the ego frame of ``view`` (float32, as observed)."""
+    from pcsg_bench.envs.road.frame import ego_to_world, world_to_ego
+    from pcsg_bench.envs.urban_env import TARGET_RANGE
+
+    world = ego_to_world(np.asarray(point, np.float64)[None], pose[:2], float(pose[2]))
+    moved = world_to_ego(world, view[:2], float(view[2]))[0]
+    return np.clip(moved, -TARGET_RANGE, TARGET_RANGE).astype(np.float32)
+
+
 class _FrameRecorder:
     """The action and step hooks of one recorded episode (:func:`pcsg_bench.rollout.run_episode`).
 
@@ -222,8 +281,10 @@ class _FrameRecorder:
         self.expert = expert
         self.sensors = SensorSuite(config.sensors)
         self.noise_rng = np.random.default_rng([seed, NOISE_STREAM])
+        self.view_rng = np.random.default_rng([seed, RECOVERY_STREAM])
         self.frames: list[dict] = []
-        self.poses: list[np.ndarray] = []
+        self.poses: list[np.ndarray] = []  # the ego's true poses
+        self.view_poses: list[np.ndarray] = []  # the poses the frames were observed from
         self._step = 0
 
     def on_action(self, env, obs: dict, clean: np.ndarray) -> np.ndarray:
@@ -248,16 +309,35 @@ class _FrameRecorder:
 
     def _record(self, base, obs: dict, clean: np.ndarray, executed: np.ndarray) -> None:
         frame = dict(obs)
-        frame.update(self.sensors.observe(base.world))
-        frame.update(self.sensors.labels(base.world, base.criteria, extra=self.config.extra_labels))
+        pose = _ego_pose(base.world)
+        view = self._view_pose(pose)
+        with _ego_at(base.world.ego, view) if view is not pose else nullcontext():
+            frame.update(self.sensors.observe(base.world))
+            frame.update(
+                self.sensors.labels(base.world, base.criteria, extra=self.config.extra_labels)
+            )
+        if view is not pose:
+            frame["target_point"] = _reframed(obs["target_point"], pose, view)
         frame["control"] = clean.astype(np.float32)
         frame["hazards"] = self.expert.hazards.copy()
-        pose = _ego_pose(base.world)
         frame["pose"] = pose.astype(np.float32)
         frame["action"] = executed.astype(np.float32)
         frame["reward"] = 0.0  # the rewards of this and the next steps, until the next frame
         self.frames.append(frame)
         self.poses.append(pose)
+        self.view_poses.append(view)
+
+    def _view_pose(self, pose: np.ndarray) -> np.ndarray:
+        """``pose`` itself, or (at ``recovery_rate``) a recovery view of it: shifted, rotated."""
+        c = self.config
+        # Three draws per frame whatever the outcome: the views do not depend on earlier ones.
+        u, shift, yaw = self.view_rng.uniform(-1.0, 1.0, size=3)
+        if 0.5 * (u + 1.0) >= c.recovery_rate:
+            return pose
+        heading = float(pose[2])
+        left = np.array([-math.sin(heading), math.cos(heading)])
+        x, y = pose[:2] + shift * c.recovery_shift * left
+        return np.array([x, y, heading + math.radians(yaw * c.recovery_yaw)])
 
     def kept_frames(self) -> list[dict]:
         """The frames with a complete future, each with its ``waypoints``."""
@@ -265,7 +345,7 @@ class _FrameRecorder:
 
         kept = []
         for i in range(max(len(self.frames) - N_WAYPOINTS, 0)):
-            pose = self.poses[i]
+            pose = self.view_poses[i]  # a recovery view's labels lead back to the true future
             future = np.array([p[:2] for p in self.poses[i + 1 : i + 1 + N_WAYPOINTS]])
             self.frames[i]["waypoints"] = world_to_ego(
                 future, (pose[0], pose[1]), float(pose[2])
@@ -324,6 +404,11 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
         "outside_route_lanes_pct": summary["outside_route_lanes_pct"],
         "steps": result.steps,
     }
+    if config.recovery_rate > 0:
+        # The recovery views among the kept frames (the last N_WAYPOINTS are not stored).
+        n = max(len(recorder.frames) - N_WAYPOINTS, 0)
+        views = zip(recorder.view_poses[:n], recorder.poses[:n], strict=True)
+        meta["recovery_frames"] = sum(v is not p for v, p in views)
     return frames, meta
 
 

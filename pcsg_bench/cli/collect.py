@@ -44,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench collect --suite training --episodes 20 --out data/small --resume",
             "pcsg-bench collect --suite training --frames 200000 --out /shared/data/big --backend ray --ray-address auto --workers 64",
             "pcsg-bench collect --suite training --episodes 20 --out data/extra --extra-labels",
+            "pcsg-bench collect --suite training-scenarios --frames 30000 --out data/recovery "
+            "--recovery-rate 0.5",
         ],
         _cmd_collect,
     )

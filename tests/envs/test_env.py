@@ -145,3 +145,32 @@ def test_a_passed_goal_is_popped_even_beyond_the_reach_radius():
     assert tp[0] > 0, f"target behind the car: {tp}"
     expected = (sparse[2] - ego.rear_axle) @ direction
     assert tp[0] == pytest.approx(expected, abs=1e-3)
+
+
+def _drive(env, steps: int) -> list[bytes]:
+    trace = []
+    for k in range(steps):
+        obs, _r, term, trunc, _info = env.step(np.array([0.1 * np.sin(k / 7), 0.6, 0.0]))
+        ego = env.world.ego
+        trace.append(np.array([*ego.position, ego.heading, *obs["target_point"]]).tobytes())
+        if term or trunc:
+            break
+    return trace
+
+
+def test_a_fork_continues_the_episode_and_never_touches_the_original():
+    def started():
+        env = gym.make("PCSGUrban-v0", suite="town05-short-like", route=0).unwrapped
+        env.reset(seed=3)
+        _drive(env, 40)
+        return env
+
+    env, twin = started(), started()
+    fork = env.fork()
+    assert fork.sensor_suite is None and fork.world.town is env.world.town
+    ahead = _drive(fork, 120)  # the fork drives ahead (traffic, scenarios, criteria and all) ...
+    own = _drive(twin, 120)
+    assert _drive(env, 120) == own  # ... the original is as if it had never been forked
+    assert ahead == own  # and the fork's future under the same actions is the env's own
+    with pytest.raises(gym.error.ResetNeeded):
+        gym.make("PCSGUrban-v0", suite="smoke").unwrapped.fork()

@@ -119,3 +119,38 @@ def test_a_frame_holds_the_executed_action_and_the_rewards_paid_until_the_next_f
     np.testing.assert_array_equal(frames["action"], np.array(actions[::RECORD_EVERY][:n]))
     np.testing.assert_array_equal(frames["action"], frames["control"])  # no noise: the same
     assert frames["reward"].sum() > 0
+
+
+def test_recovery_views_render_a_shifted_pose_whose_labels_lead_back():
+    base = CollectConfig(out="unused", suite="smoke", episodes=1, sensors="small")
+    plan = plan_episodes(base, 1)[0]
+    a, meta_a = record_episode(base, plan)
+    # Every frame shifted sideways, none rotated: its labels are the true ones moved by the shift.
+    shifted = CollectConfig(
+        out="unused", suite="smoke", episodes=1, sensors="small", recovery_rate=1.0, recovery_yaw=0
+    )
+    b, meta_b = record_episode(shifted, plan)
+    assert "recovery_frames" not in meta_a and meta_b["recovery_frames"] == len(b["pose"])
+    # The views are observations only: the expert drove exactly the same episode.
+    for name in ("pose", "control", "measurements", "action", "reward", "traffic_light"):
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    moved = b["waypoints"] - a["waypoints"]  # (N, 4, 2): (0, −shift) for all four waypoints
+    shift = -moved[:, :1, 1]
+    np.testing.assert_allclose(moved[..., 0], 0.0, atol=1e-3)
+    np.testing.assert_allclose(moved[..., 1], -np.repeat(shift, 4, axis=1), atol=1e-3)
+    np.testing.assert_allclose(b["target_point"] - a["target_point"], moved[:, 0], atol=1e-3)
+    assert np.all(np.abs(shift) <= 1.0 + 1e-4) and np.std(shift) > 0.3  # uniform in ±1 m
+    assert not np.array_equal(a["rgb"], b["rgb"]) and not np.array_equal(
+        a["seg_topdown"], b["seg_topdown"]
+    )
+    # Half the frames at the default rate, rotated too; the rest are the plain frames.
+    half = CollectConfig(
+        out="unused", suite="smoke", episodes=1, sensors="small", recovery_rate=0.5
+    )
+    c, meta_c = record_episode(half, plan)
+    plain = np.all(c["target_point"] == a["target_point"], axis=1)
+    assert meta_c["recovery_frames"] == int((~plain).sum())
+    assert 0.3 < meta_c["recovery_frames"] / len(plain) < 0.7
+    np.testing.assert_array_equal(c["rgb"][plain], a["rgb"][plain])
+    with pytest.raises(ValueError, match="recovery_shift"):
+        CollectConfig(out="x", suite="smoke", episodes=1, recovery_shift=3.0)
