@@ -57,6 +57,17 @@ class ExpertLabeller:
         self._action = np.asarray(self.expert.act(obs), dtype=np.float64)
         return self._action
 
+    @property
+    def action(self) -> np.ndarray:
+        """The expert's control in the state last :meth:`observe`-d.
+
+        Raises:
+            RuntimeError: Before :meth:`observe`.
+        """
+        if self._action is None:
+            raise RuntimeError("ExpertLabeller.action needs observe(obs) first")
+        return self._action
+
     def waypoints(self) -> np.ndarray:
         """(4, 2) float32: the expert's rear-axle positions +0.5 … +2.0 s from the state last
         :meth:`observe`-d, in its ego frame (x forward, y left) — a recorded frame's label.
@@ -68,13 +79,12 @@ class ExpertLabeller:
         Raises:
             RuntimeError: Before :meth:`observe`.
         """
-        if self._action is None:
-            raise RuntimeError("ExpertLabeller.waypoints() needs observe(obs) first")
+        action = self.action
         ego = self.env.world.ego
         origin, heading = ego.rear_axle, float(ego.heading)
         fork, (expert,) = self.env.fork_with(self.expert)
         poses: list[np.ndarray] = []
-        action, ended = self._action, 0
+        ended = 0
         for step in range(1, RECORD_EVERY * N_WAYPOINTS + 1):
             if not ended:
                 obs, _r, term, trunc, _info = fork.step(action)

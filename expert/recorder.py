@@ -22,6 +22,13 @@ shifted pose, rendered exactly; the light and stop-sign states, the measurements
 control and ``pose`` stay the true ones. A CARLA stack can only warp one camera image for this;
 here the renderer draws any pose.
 
+On-policy relabelling (``policy``, DAgger): a trained checkpoint drives instead of the expert,
+β-mixed with it (:mod:`pcsg_bench.expert.on_policy`); the expert shadows the episode and labels
+every recorded state *from that state* (:mod:`pcsg_bench.expert.labeller`): ``waypoints`` are
+its next 2 s from there, ``control`` and ``hazards`` its own. With ``critical_only`` only the
+states where the learner's decision departs from the expert's are kept (DA-RB). Each episode's
+metadata records who drove (``policy``) and how often the expert's control was executed.
+
 Episodes are planned deterministically from the seed (episode k: the suite's k-th route of the
 chosen towns, cycling, with seed ``seed * 1_000_003 + k``). Workers (local processes, or Ray
 tasks with ``backend="ray"``, :mod:`pcsg_bench.core.parallel`) record and encode disjoint
@@ -78,6 +85,8 @@ EPISODE_ID = re.compile(r"^e(\d+)-")  # the plan index at the front of an episod
 # Recovery views stay within a lane's reach of the true pose: farther, the labels (the light and
 # stop sign of the true lane) would no longer be those of what the camera shows.
 MAX_RECOVERY_SHIFT = 2.0  # [m]
+# The recorder's private per-frame flags (not dataset features).
+_RECOVERY, _CRITICAL = "_recovery", "_critical"
 MAX_RECOVERY_YAW = 30.0  # [deg]
 
 
@@ -116,6 +125,14 @@ class CollectConfig:
         recovery_shift: A recovery view's sideways shift of the rear axle is uniform in
             ± this [m].
         recovery_yaw: Its rotation is uniform in ± this [deg].
+        policy: Checkpoint directory of a learner that drives instead of the expert (on-policy
+            relabelling: the expert labels the learner's states); None = the expert drives.
+        policy_agent: The agent that drives ``policy`` (a registered name, e.g. "pcsg").
+        beta: With ``policy``: probability per step that the expert's control is executed
+            instead of the learner's (DAgger's β) [-].
+        critical_only: With ``policy``: keep only the critical states, where the learner's
+            brake or desired speed departs from the expert's (DA-RB) [bool].
+        critical_speed: Desired-speed difference above which a state is critical [m/s].
     """
 
     out: str
@@ -138,6 +155,11 @@ class CollectConfig:
     recovery_rate: float = 0.0
     recovery_shift: float = 1.0
     recovery_yaw: float = 5.0
+    policy: str | None = None
+    policy_agent: str = "pcsg"
+    beta: float = 0.0
+    critical_only: bool = False
+    critical_speed: float = 1.0
 
     def __post_init__(self) -> None:
         from pcsg_bench.envs.sensors import get_sensor_preset
@@ -166,6 +188,16 @@ class CollectConfig:
             raise ValueError(
                 f"recovery_yaw must be in [0, {MAX_RECOVERY_YAW}] deg, got {self.recovery_yaw}"
             )
+        if not 0.0 <= self.beta <= 1.0:
+            raise ValueError(f"beta must be in [0, 1], got {self.beta}")
+        if self.policy is None and (self.beta > 0 or self.critical_only):
+            raise ValueError("beta and critical_only need a policy (a checkpoint to drive)")
+        if self.policy is not None:
+            object.__setattr__(self, "policy", os.fspath(self.policy))
+            if not Path(self.policy).is_dir():
+                raise ValueError(f"policy checkpoint not found: {self.policy}")
+        if not self.critical_speed > 0:
+            raise ValueError(f"critical_speed must be > 0 m/s, got {self.critical_speed}")
         get_sensor_preset(self.sensors)
         suite = get_suite(self.suite)
         if self.towns is not None:
@@ -234,6 +266,24 @@ def _ego_pose(world) -> np.ndarray:
     return np.array([rx, ry, world.ego.heading], dtype=np.float64)
 
 
+def _on_policy_driver(config: CollectConfig, expert, seed: int):
+    """The learner-driven :class:`OnPolicyDriver` of an episode, or None when the expert drives."""
+    if config.policy is None:
+        return None
+    from pcsg_bench.agents.registry import make_agent
+    from pcsg_bench.expert.labeller import ExpertLabeller
+    from pcsg_bench.expert.on_policy import OnPolicyDriver
+
+    learner = make_agent(config.policy_agent, checkpoint=config.policy)
+    return OnPolicyDriver(
+        learner,
+        ExpertLabeller(expert),
+        beta=config.beta,
+        seed=seed,
+        critical_speed=config.critical_speed,
+    )
+
+
 @contextmanager
 def _ego_at(ego, pose: np.ndarray) -> Iterator[None]:
     """Place the ego's rear axle at ``pose`` (x, y, heading) for the block, then put it back."""
@@ -274,11 +324,12 @@ class _FrameRecorder:
         seed: The episode's reset seed (seeds the noise).
     """
 
-    def __init__(self, config: CollectConfig, expert, seed: int) -> None:
+    def __init__(self, config: CollectConfig, expert, seed: int, driver=None) -> None:
         from pcsg_bench.envs.sensors.suite import SensorSuite
 
         self.config = config
         self.expert = expert
+        self.driver = driver  # an OnPolicyDriver: the expert labels each state from there
         self.sensors = SensorSuite(config.sensors)
         self.noise_rng = np.random.default_rng([seed, NOISE_STREAM])
         self.view_rng = np.random.default_rng([seed, RECOVERY_STREAM])
@@ -318,6 +369,12 @@ class _FrameRecorder:
             )
         if view is not pose:
             frame["target_point"] = _reframed(obs["target_point"], pose, view)
+        frame[_RECOVERY] = view is not pose
+        if self.driver is not None:
+            labels = self.driver.labeller.waypoints()  # the expert's 2 s from this state
+            frame["waypoints"] = _reframed(labels, pose, view) if view is not pose else labels
+            frame[_CRITICAL] = self.driver.critical
+            clean = self.driver.expert_control
         frame["control"] = clean.astype(np.float32)
         frame["hazards"] = self.expert.hazards.copy()
         frame["pose"] = pose.astype(np.float32)
@@ -340,7 +397,13 @@ class _FrameRecorder:
         return np.array([x, y, heading + math.radians(yaw * c.recovery_yaw)])
 
     def kept_frames(self) -> list[dict]:
-        """The frames with a complete future, each with its ``waypoints``."""
+        """The frames kept, each with its ``waypoints`` (and the recorder's private flags)."""
+        if self.driver is not None:  # labelled by the expert when recorded: all complete
+            return [f for f in self.frames if f[_CRITICAL] or not self.config.critical_only]
+        return self._frames_with_a_future()
+
+    def _frames_with_a_future(self) -> list[dict]:
+        """Without a driver, frame t's waypoints are the recorded poses of frames t+1 … t+4."""
         from pcsg_bench.envs.road.frame import world_to_ego
 
         kept = []
@@ -375,11 +438,22 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
         pedestrian_density=config.pedestrian_density,
     )
     expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
-    recorder = _FrameRecorder(config, expert, plan.seed)
+    driver = _on_policy_driver(config, expert, plan.seed)
+    if driver is not None:  # the learner sees its sensors at every step
+        env.close()
+        env = gym.make(
+            "PCSGUrban-v0",
+            suite=config.suite,
+            route=plan.route_id,
+            vehicle_density=config.vehicle_density,
+            pedestrian_density=config.pedestrian_density,
+            sensors=driver.sensors,
+        )
+    recorder = _FrameRecorder(config, expert, plan.seed, driver)
     try:
         result = run_episode(
             env,
-            expert,
+            driver or expert,
             plan.seed,
             on_step=recorder.on_step,
             on_action=recorder.on_action,
@@ -388,7 +462,11 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
     finally:
         env.close()
     features = dataset_features(config.sensors, extra_labels=config.extra_labels, rewards=True)
-    frames = stack_frames(recorder.kept_frames(), features)
+    kept = recorder.kept_frames()
+    private = (_RECOVERY, _CRITICAL)
+    frames = stack_frames(
+        [{k: v for k, v in f.items() if k not in private} for f in kept], features
+    )
     summary = result.summary
     meta = {
         "town": env.unwrapped.route.town,
@@ -405,10 +483,16 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
         "steps": result.steps,
     }
     if config.recovery_rate > 0:
-        # The recovery views among the kept frames (the last N_WAYPOINTS are not stored).
-        n = max(len(recorder.frames) - N_WAYPOINTS, 0)
-        views = zip(recorder.view_poses[:n], recorder.poses[:n], strict=True)
-        meta["recovery_frames"] = sum(v is not p for v, p in views)
+        meta["recovery_frames"] = sum(bool(f[_RECOVERY]) for f in kept)
+    if driver is not None:
+        meta["policy"] = {
+            "agent": config.policy_agent,
+            "checkpoint": config.policy,
+            "beta": config.beta,
+            "expert_steps": driver.expert_steps,
+            "critical_frames": sum(bool(f[_CRITICAL]) for f in recorder.frames),
+            "recorded_frames": len(recorder.frames),
+        }
     return frames, meta
 
 

@@ -46,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench collect --suite training --episodes 20 --out data/extra --extra-labels",
             "pcsg-bench collect --suite training-scenarios --frames 30000 --out data/recovery "
             "--recovery-rate 0.5",
+            "pcsg-bench collect --suite training-scenarios --frames 10000 --out data/dagger1 "
+            "--policy runs/pcsg/best --beta 0.3",
         ],
         _cmd_collect,
     )
