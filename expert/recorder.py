@@ -430,25 +430,16 @@ def record_episode(config: CollectConfig, plan: EpisodePlan) -> tuple[dict[str, 
     from pcsg_bench.expert.autopilot import Expert
     from pcsg_bench.rollout import run_episode
 
+    expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
+    driver = _on_policy_driver(config, expert, plan.seed)
     env = gym.make(
         "PCSGUrban-v0",
         suite=config.suite,
         route=plan.route_id,
         vehicle_density=config.vehicle_density,
         pedestrian_density=config.pedestrian_density,
+        sensors=driver.sensors if driver is not None else None,  # a learner sees every step
     )
-    expert = Expert(violation_rate=config.rule_violation_rate, seed=plan.seed)
-    driver = _on_policy_driver(config, expert, plan.seed)
-    if driver is not None:  # the learner sees its sensors at every step
-        env.close()
-        env = gym.make(
-            "PCSGUrban-v0",
-            suite=config.suite,
-            route=plan.route_id,
-            vehicle_density=config.vehicle_density,
-            pedestrian_density=config.pedestrian_density,
-            sensors=driver.sensors,
-        )
     recorder = _FrameRecorder(config, expert, plan.seed, driver)
     try:
         result = run_episode(
