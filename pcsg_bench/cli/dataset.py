@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench dataset info data/small",
             "pcsg-bench dataset verify data/small",
             "pcsg-bench dataset export data/small --format minari --out pcsg/training-small-v0",
+            "pcsg-bench dataset merge data/expert data/dagger1 --out data/expert+dagger1",
         ],
     )
     dinfo = add_command(
@@ -41,6 +42,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         _cmd_dataset_verify,
     )
     dverify.add_argument("dir", help="dataset directory")
+    dmerge = add_command(
+        dsub,
+        "merge",
+        "one dataset holding the episodes of several (hard links; e.g. expert + on-policy data)",
+        [
+            "pcsg-bench dataset merge data/expert data/dagger1 --out data/expert+dagger1",
+            "pcsg-bench collect --suite training-scenarios --frames 10000 --policy runs/pcsg/best "
+            "--seed 1 --out data/dagger1",
+        ],
+        _cmd_dataset_merge,
+    )
+    dmerge.add_argument("dirs", nargs="+", help="the dataset directories to merge (two or more)")
+    dmerge.add_argument("--out", required=True, help="the new dataset directory")
     _register_export(dsub)
 
 
@@ -82,6 +96,17 @@ def _cmd_dataset_info(args: argparse.Namespace) -> None:
     print(dataset_info(args.dir))
     if args.verify:
         _cmd_dataset_verify(args)
+
+
+def _cmd_dataset_merge(args: argparse.Namespace) -> None:
+    from pcsg_bench.dataset.merge import merge_datasets
+
+    try:
+        info = merge_datasets(args.dirs, args.out)
+    except (ValueError, FileExistsError) as e:
+        raise CLIError(str(e)) from e
+    totals = info["totals"]
+    print(f"{args.out}: {totals['episodes']} episodes, {totals['frames']} frames")
 
 
 def _cmd_dataset_verify(args: argparse.Namespace) -> None:
