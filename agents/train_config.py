@@ -75,6 +75,9 @@ class TrainConfig(DictConfig):
             expert's frames and a plain mean under-predicts them (``docs/agents.md`` §Turns).
         model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
             after the preset and ablations; validated by the model config.
+        init: Checkpoint directory whose weights start the run (a warm start: a DAgger
+            iteration from the previous model); it must be of the same agent, preset and model
+            options. None = initialised from ``seed``. The optimiser starts fresh.
         seed: Seed of the initialisation, shuffling and any stochastic layer [-].
         num_workers: DataLoader worker processes [-]; 0 loads in the training process (fastest
             on the 2-core reference machine: workers compete with the two compute threads).
@@ -120,6 +123,7 @@ class TrainConfig(DictConfig):
     turn_threshold: float = 1.5
     turn_weight: float = 3.0
     model_overrides: dict[str, Any] = field(default_factory=dict)
+    init: str | None = None
     seed: int = 0
     num_workers: int = 0
     shuffle_pool: int = 8
@@ -171,6 +175,10 @@ class TrainConfig(DictConfig):
             )
         if not (math.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"TrainConfig.lr must be finite and > 0, got {self.lr}")
+        if self.init is not None:
+            object.__setattr__(self, "init", os.fspath(self.init))
+            if not os.path.isfile(os.path.join(self.init, "config.json")):
+                raise ValueError(f"TrainConfig.init: no checkpoint at {self.init}")
         if not (math.isfinite(self.turn_threshold) and self.turn_threshold > 0):
             raise ValueError(f"TrainConfig.turn_threshold must be > 0 m, got {self.turn_threshold}")
         if not (math.isfinite(self.turn_weight) and self.turn_weight > 0):

@@ -99,7 +99,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Sampler, SequentialSampler
 from tqdm import tqdm
 
-from pcsg_bench.agents.checkpoint import save_checkpoint
+from pcsg_bench.agents.checkpoint import load_checkpoint, read_checkpoint_config, save_checkpoint
 from pcsg_bench.agents.ddp_launch import launch_local
 from pcsg_bench.agents.distributed import Ranks, process_group, rank_env, resolve_device
 from pcsg_bench.agents.model_config import ModelConfig
@@ -802,6 +802,8 @@ def _build_run(
     if resumed is not None:
         model.load_state_dict(resumed["model"], strict=True)
         optimizer.load_state_dict(resumed["optimizer"])  # moves the state to the parameters
+    elif config.init is not None:
+        _warm_start(model, config, kind, model_config)
     net = model
     if ranks.distributed:
         device_ids = [ranks.device] if ranks.device.type == "cuda" else None
@@ -812,6 +814,20 @@ def _build_run(
         run.start_epoch = int(resumed["epoch"]) + 1
         run.best_value, run.best_epoch = float(resumed["best_value"]), int(resumed["best_epoch"])
     return run
+
+
+def _warm_start(
+    model: nn.Module, config: TrainConfig, kind: ModelKind, model_config: ModelConfig
+) -> None:
+    """Start from the weights of ``config.init`` (a checkpoint of the same kind and config)."""
+    init_kind, init_config, _meta = read_checkpoint_config(config.init)
+    if init_kind != kind.name or init_config != model_config:
+        raise ValueError(
+            f"init checkpoint {config.init} is a {init_kind} model with another config than this "
+            "run's; a warm start needs the same agent, preset and model options"
+        )
+    init_model, _config, _meta = load_checkpoint(config.init)
+    model.load_state_dict(init_model.state_dict(), strict=True)
 
 
 def _checkpoint_metadata(config: TrainConfig, data: _Data) -> dict[str, Any]:

@@ -273,3 +273,22 @@ def test_clear_errors(tiny_data: Path, tmp_path: Path) -> None:
     rec = json.loads((tmp_path / "r6" / "metrics.jsonl").read_text())
     assert rec["val_samples"] == 0 and rec["val_loss"] is None
     assert rec["best_value"] == rec["train_loss"] and best.is_dir()
+
+
+def test_a_warm_start_begins_from_the_init_checkpoints_weights(
+    tiny_data: Path, tmp_path: Path
+) -> None:
+    a = train(cfg(tiny_data, tmp_path / "a", agent="late_fusion", seed=0)).parent
+    # Another seed, a vanishing learning rate: the weights stay those of the init checkpoint.
+    b = train(
+        cfg(tiny_data, tmp_path / "b", agent="late_fusion", seed=1, lr=1e-12, init=str(a / "last"))
+    )
+    fresh = train(cfg(tiny_data, tmp_path / "c", agent="late_fusion", seed=1, lr=1e-12)).parent
+    wa, wb, wc = weights(a / "last"), weights(b.parent / "last"), weights(fresh / "last")
+    params = [k for k in wa if "running" not in k and "num_batches" not in k]
+    assert all(torch.allclose(wa[k], wb[k], atol=1e-6) for k in params)
+    assert not all(torch.allclose(wa[k], wc[k], atol=1e-6) for k in params)
+    with pytest.raises(ValueError, match="warm start"):
+        train(cfg(tiny_data, tmp_path / "d", agent="pcsg", init=str(a / "last")))
+    with pytest.raises(ValueError, match="no checkpoint"):
+        cfg(tiny_data, tmp_path / "e", init=str(tmp_path / "nothing"))
