@@ -67,7 +67,8 @@ class TrainConfig(DictConfig):
             is then chosen on the training loss).
         best_metric: Which validation quantity selects ``best/``: "loss" (total loss) or
             "waypoint_l1" [m]; lower is better.
-        exclude_flagged: Leave out episodes whose expert committed an infraction [bool].
+        exclude_flagged: Leave out episodes whose expert committed an infraction (on-policy
+            episodes, driven by a learner, stay: their labels are the expert's) [bool].
         turn_threshold: A frame whose label waypoint at +2 s lies more than this sideways is a
             turning frame (:mod:`pcsg_bench.agents.turn_frames`) [m].
         turn_weight: Weight of a turning frame in the waypoint L1 (the others weigh 1; the loss

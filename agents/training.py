@@ -670,7 +670,10 @@ def _open_dataset(config: TrainConfig, kind: ModelKind) -> _Data:
             f"dataset {config.data} lacks feature(s) {missing} needed for training{hint}"
         )
     if config.exclude_flagged:
-        info = {**info, "episodes": [e for e in info["episodes"] if not e.get("flagged")]}
+        # The expert's failures only: an on-policy episode's infractions are the learner's,
+        # labelled by the expert with how to avoid them (what relabelling is for).
+        kept = [e for e in info["episodes"] if not e.get("flagged") or "policy" in e]
+        info = {**info, "episodes": kept}
     if not info["episodes"]:
         raise ValueError(f"dataset {config.data} has no episodes to train on")
     towns = sorted({e["town"] for e in info["episodes"]})

@@ -7,7 +7,7 @@ exit with status 2 (:mod:`~pcsg_bench.cli.errors`); ``--debug`` shows the traceb
 One module per command group adds its sub-commands (``register``) and holds their handlers:
 :mod:`~pcsg_bench.cli.routes`, :mod:`~pcsg_bench.cli.drive`, :mod:`~pcsg_bench.cli.suite`,
 :mod:`~pcsg_bench.cli.evaluate` (with ``leaderboard``), :mod:`~pcsg_bench.cli.collect`,
-:mod:`~pcsg_bench.cli.train`, :mod:`~pcsg_bench.cli.rl`, :mod:`~pcsg_bench.cli.render`, :mod:`~pcsg_bench.cli.dataset`.
+:mod:`~pcsg_bench.cli.train`, :mod:`~pcsg_bench.cli.dagger`, :mod:`~pcsg_bench.cli.rl`, :mod:`~pcsg_bench.cli.render`, :mod:`~pcsg_bench.cli.dataset`.
 Commands with a config dataclass (``collect``, ``evaluate``, ``train``) take their flags from it
 (:mod:`~pcsg_bench.cli.config_flags`), so every default lives in the dataclass.
 """
@@ -26,6 +26,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 
 from pcsg_bench.cli import (
     collect,
+    dagger,
     dataset,
     drive,
     evaluate,
@@ -50,7 +51,19 @@ from pcsg_bench.cli.paths import new_folders, remove_empty
 __all__ = ["CLIError", "build_parser", "command_name", "main"]
 
 #: The command groups, in the order ``pcsg-bench --help`` lists them.
-COMMAND_GROUPS = (routes, drive, suite, evaluate, collect, train, reproduce, rl, render, dataset)
+COMMAND_GROUPS = (
+    routes,
+    drive,
+    suite,
+    evaluate,
+    collect,
+    train,
+    dagger,
+    reproduce,
+    rl,
+    render,
+    dataset,
+)
 #: Flags that name outputs: a folder they create is removed again if the command fails early.
 OUTPUT_FLAGS = ("out", "video")
 
