@@ -68,3 +68,20 @@ def test_bad_checkpoints_are_one_line_errors(tmp_path):
         SB3Agent(tmp_path)
     with pytest.raises(TypeError):
         SB3Agent()  # the checkpoint is required
+
+
+def test_the_readme_names_import_from_the_package_lazily():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, pcsg_bench.rl as rl; assert 'stable_baselines3' not in sys.modules; "
+        "from pcsg_bench.rl import make_rl_env, RLEnvConfig, RLWrapper; "
+        "env = make_rl_env(RLEnvConfig(sensors=None)); env.reset(seed=0); print('ok')"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "ok"
+    import pcsg_bench.rl as rl
+
+    with pytest.raises(AttributeError, match="no attribute"):
+        rl.make_env  # noqa: B018
