@@ -154,6 +154,12 @@ class ControllerConfig:
                 f"ControllerConfig.max_throttle must be in [0, 1]: {self.max_throttle}"
             )
 
+    @classmethod
+    def transfuser(cls) -> ControllerConfig:
+        """TransFuser 2021's controller exactly: without this module's three deviations (it
+        steers while standing and at any aim point, and releases an overspeed brake at once)."""
+        return cls(standstill_speed=0.0, min_aim_distance=0.0, brake_release_ratio=cls.brake_ratio)
+
     def to_dict(self) -> dict:
         """JSON-serialisable dict."""
         return asdict(self)

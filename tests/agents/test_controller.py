@@ -148,7 +148,13 @@ def test_an_overspeed_brake_holds_until_the_desired_speed() -> None:
     assert ctrl.control(wp, speed=5.3)[2] == 1.0  # 1.06: held (TransFuser would throttle)
     assert ctrl.control(wp, speed=4.9)[2] == 0.0  # 0.98: released
     assert ctrl.control(wp, speed=5.3)[2] == 0.0
-    transfuser = WaypointController(ControllerConfig(brake_release_ratio=1.1))
+    transfuser = WaypointController(ControllerConfig.transfuser())
     assert [transfuser.control(wp, speed=v)[2] for v in (5.6, 5.3)] == [1.0, 0.0]
     with pytest.raises(ValueError, match="brake_release_ratio"):
         ControllerConfig(brake_release_ratio=1.2)
+
+
+def test_the_transfuser_controller_steers_standing_as_transfuser_does() -> None:
+    behind = np.array([[-0.16, 0.08], [-0.15, 0.09], [-0.16, 0.08], [-0.15, 0.08]])
+    ctrl = WaypointController(ControllerConfig.transfuser())
+    assert abs(float(ctrl.control(behind, speed=0.0)[0])) == 1.0  # full lock at a standstill

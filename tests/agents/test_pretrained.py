@@ -11,6 +11,7 @@ import pytest
 
 from pcsg_bench.agents import load_pretrained
 from pcsg_bench.agents import pretrained as pretrained_module
+from pcsg_bench.agents.controller import ControllerConfig
 from pcsg_bench.agents.driving import PCSGAgent
 from pcsg_bench.agents.pretrained import PRETRAINED, pretrained_checkpoint
 from pcsg_bench.agents.registry import make_agent
@@ -88,6 +89,8 @@ def test_the_shipped_pcsg_scores_what_results_records(tmp_path) -> None:
         out=str(tmp_path / "again"),
         route_ids=(first.route_id,),
         seeds=1,
+        # The recorded runs predate the controller's deviations from TransFuser's (issue 27).
+        agent_kwargs={"controller": ControllerConfig.transfuser()},
     )
     again = {
         (r.route_id, r.seed): r for r in load_results(evaluate(config, progress=False)).records
@@ -97,4 +100,5 @@ def test_the_shipped_pcsg_scores_what_results_records(tmp_path) -> None:
     for record in (rerun, expected):
         record["meta"].pop("duration_system")  # wall clock
         record.pop("index")  # the run's place in its plan (here a plan of one)
+        record.pop("agent")  # the label: the controller override is named in it
     assert rerun == expected
