@@ -152,6 +152,14 @@ class Ranks:
         dist.all_gather_object(values, value)
         return values
 
+    def sum(self, values: torch.Tensor) -> torch.Tensor:
+        """The element-wise sum of ``values`` over the ranks (``values`` itself for one)."""
+        if not self.distributed:
+            return values
+        total = values.clone()
+        dist.all_reduce(total)
+        return total
+
     def from_main(self, value: _T) -> _T:
         """Rank 0's ``value`` on every rank (so all take the same decision)."""
         if not self.distributed:

@@ -874,7 +874,7 @@ def _train_epoch(
         batch = _to_device(batch, ranks.device)
         if config.turn_weight != 1.0:
             batch[WAYPOINT_WEIGHT] = waypoint_weights(
-                batch["waypoints"], config.turn_threshold, config.turn_weight
+                batch["waypoints"], config.turn_threshold, config.turn_weight, ranks.sum
             )
         outputs = precision_forward(run.net, batch, config.precision)
         loss, t = run.loss_fn(outputs, batch)

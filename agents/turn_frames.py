@@ -7,13 +7,15 @@ turn: the shipped P-CSG of benchmark version 2 predicted |y(2 s)| = 1.40 m where
 2.57 m, and in closed loop it left the road in the turns (``docs/agents.md`` §Turns).
 
 * :func:`waypoint_weights`: a per-frame weight for the L1 loss (``turn_weight`` on turning frames,
-  1 elsewhere), which the losses read as the :data:`WAYPOINT_WEIGHT` entry of the batch;
+  1 elsewhere, scaled to mean 1 over the global batch), which the losses read as the
+  :data:`WAYPOINT_WEIGHT` entry of the batch;
 * :class:`TurnL1`: the mean L1 over turning frames and over the others, the validation metric
   ``val_waypoint_l1_turn`` / ``val_waypoint_l1_straight`` of ``metrics.jsonl``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import torch
@@ -33,10 +35,24 @@ def turning(waypoints: torch.Tensor, threshold: float) -> torch.Tensor:
     return waypoints[:, -1, 1].abs() > threshold
 
 
-def waypoint_weights(waypoints: torch.Tensor, threshold: float, turn_weight: float) -> torch.Tensor:
-    """Float (B,): ``turn_weight`` on turning frames, 1 on the others."""
+def waypoint_weights(
+    waypoints: torch.Tensor,
+    threshold: float,
+    turn_weight: float,
+    total: Callable[[torch.Tensor], torch.Tensor] | None = None,
+) -> torch.Tensor:
+    """Float (B,): ``turn_weight`` on turning frames, 1 on the others, scaled to mean 1.
+
+    The loss then averages ``q_i · e_i`` — the weighted mean of the frames' errors. Under DDP the
+    mean weight must be the global batch's, not each rank's share's, for the run to equal one
+    process: ``total`` sums a tensor over the ranks (:meth:`Ranks.sum`; None = one process).
+    """
     ones = torch.ones(waypoints.shape[0], dtype=torch.float32, device=waypoints.device)
-    return torch.where(turning(waypoints, threshold), ones * float(turn_weight), ones)
+    q = torch.where(turning(waypoints, threshold), ones * float(turn_weight), ones)
+    sums = torch.stack([q.sum(), ones.sum()])
+    if total is not None:
+        sums = total(sums)
+    return q * (sums[1] / sums[0].clamp_min(1e-12))
 
 
 @dataclass

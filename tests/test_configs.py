@@ -14,6 +14,7 @@ REQUIRED = {
     "EvalConfig": {"agent", "out"},
     "CollectConfig": {"out"},
     "TrainConfig": {"data", "out"},
+    "DaggerConfig": {"data", "init", "out"},
     "RLTrainConfig": {"out"},
     "SensorPreset": {"name"},
 }

@@ -67,8 +67,10 @@ def waypoint_l1_loss(
         target: (B, T, 2) expert waypoints [m].
         reduction: "mean" = mean absolute error over all elements; "sum" = the paper's
             :math:`\sum_t \lVert w_t - w_t^{gt} \rVert_1` per frame, averaged over the batch.
-        weights: Optional (B,) frame weights >= 0: the batch average becomes the weighted
-            mean :math:`\sum_i q_i e_i / \sum_i q_i` of the frames' errors (None = plain mean).
+        weights: Optional (B,) frame weights >= 0 multiplying each frame's error before the
+            batch mean, :math:`\frac{1}{B} \sum_i q_i e_i` (None = all 1). Training normalises
+            them to mean 1 over the global batch (:func:`~pcsg_bench.agents.turn_frames.waypoint_weights`),
+            which makes this the weighted mean there, under DDP too.
 
     Returns:
         Scalar loss [m].
@@ -86,7 +88,7 @@ def waypoint_l1_loss(
     q = weights.to(per_frame.device, per_frame.dtype).reshape(-1)
     if q.shape[0] != per_frame.shape[0]:
         raise ValueError(f"{q.shape[0]} waypoint weights for a batch of {per_frame.shape[0]}")
-    return (q * per_frame).sum() / q.sum().clamp_min(1e-12)
+    return (q * per_frame).mean()
 
 
 def frame_weights(labels: Mapping[str, Any], device: torch.device) -> torch.Tensor | None:

@@ -18,7 +18,11 @@ def _frames(last_y: list[float]) -> torch.Tensor:
 def test_a_frame_turns_when_its_last_waypoint_lies_beyond_the_threshold() -> None:
     wp = _frames([0.0, 1.4, -1.6, 2.5, -0.3])
     assert turning(wp, 1.5).tolist() == [False, False, True, True, False]
-    assert waypoint_weights(wp, 1.5, 4.0).tolist() == [1.0, 1.0, 4.0, 4.0, 1.0]
+    q = waypoint_weights(wp, 1.5, 4.0)  # 1, 1, 4, 4, 1 scaled to mean 1
+    assert q.tolist() == pytest.approx([x * 5 / 11 for x in (1.0, 1.0, 4.0, 4.0, 1.0)])
+    # Under DDP the scale is the global batch's: here a second rank's 5 straight frames.
+    global_q = waypoint_weights(wp, 1.5, 4.0, total=lambda t: t + torch.tensor([5.0, 5.0]))
+    assert global_q.tolist() == pytest.approx([x * 10 / 16 for x in (1.0, 1.0, 4.0, 4.0, 1.0)])
 
 
 def test_the_weighted_loss_moves_the_l1_optimum_onto_the_rare_turns() -> None:
