@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -33,6 +33,7 @@ __all__ = [
     "GeometricFusionAgent",
     "LateFusionAgent",
     "PCSGAgent",
+    "PrivilegedStudentAgent",
     "TransFuserAgent",
     "TransFuserPlusAgent",
 ]
@@ -86,6 +87,11 @@ class CheckpointAgent(Agent):
                 f"(or {path / 'last'})"
             )
         kind, _, _ = read_checkpoint_config(path)  # cheap check before loading the weights
+        if kind == PrivilegedStudentAgent.expected_kind and not self.privileged:
+            raise ValueError(
+                f"checkpoint {path} holds a privileged student, which reads the env's labels: "
+                "drive it with the 'privileged' agent"
+            )
         if self.expected_kind is not None and kind != self.expected_kind:
             raise ValueError(
                 f"checkpoint {path} holds a {kind!r} model, but {type(self).__name__} drives "
@@ -215,3 +221,27 @@ class TransFuserPlusAgent(CheckpointAgent):
     """Drives a TransFuser+ checkpoint (``--agent transfuser_plus --checkpoint RUN/best``)."""
 
     expected_kind: ClassVar[str | None] = "transfuser_plus"
+
+
+class PrivilegedStudentAgent(CheckpointAgent):
+    """Drives a privileged student (``--agent privileged --checkpoint RUN/best``).
+
+    Privileged: each step its raster's inputs (``seg_topdown``, ``traffic_light``,
+    ``stop_sign``, ``stop_line``: :data:`~pcsg_bench.agents.privileged.RASTER_INPUTS`) are the
+    env's labels of the current state (``PCSGUrbanEnv.labels``), as the dataset recorded them.
+    """
+
+    expected_kind: ClassVar[str | None] = "privileged"
+    privileged = True
+
+    def bind(self, env: Any) -> None:
+        self.env = env
+
+    def _batch(self, obs: dict) -> dict[str, torch.Tensor]:
+        from pcsg_bench.agents.privileged import RASTER_INPUTS
+
+        batch = super()._batch(obs)
+        labels = self.env.labels()
+        for key in RASTER_INPUTS:
+            batch[key] = torch.from_numpy(np.ascontiguousarray(labels[key]))[None]
+        return batch

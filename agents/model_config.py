@@ -131,8 +131,9 @@ class ModelConfig(DictConfig):
         if not isinstance(penalty, PenaltyConfig):
             raise ValueError(f"{name}.penalty must be a PenaltyConfig, got {penalty!r}")
         self.sensors  # noqa: B018 - validates the preset name (ValueError listing valid names)
-        self._check_choice("rgb_depth", RESNET_DEPTHS)
-        self._check_choice("lidar_depth", RESNET_DEPTHS)
+        for depth in ("rgb_depth", "lidar_depth", "depth"):  # the encoders the model has
+            if hasattr(self, depth):
+                self._check_choice(depth, RESNET_DEPTHS)
 
     def _check_penalty_per_waypoint(self) -> None:
         """The red-light penalty needs one weight per predicted waypoint."""

@@ -19,6 +19,7 @@ from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.loss import PCSGLoss
 from pcsg_bench.agents.pcsg.model import PCSG
+from pcsg_bench.agents.privileged import PrivilegedConfig, PrivilegedStudent
 from pcsg_bench.agents.transfuser import (
     GeometricFusion,
     GeometricFusionConfig,
@@ -98,6 +99,15 @@ MODEL_KINDS: dict[str, ModelKind] = {
             TransFuserPlusLoss,
             has_csg=False,
             has_heads=True,
+        ),
+        ModelKind(
+            "privileged",
+            "Privileged student",
+            PrivilegedConfig,
+            PrivilegedStudent,
+            LateFusionLoss,  # the same objective: L1 waypoints (+ optional penalties)
+            has_csg=False,
+            has_heads=False,
         ),
         ModelKind(
             "interfuser",

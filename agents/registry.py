@@ -31,6 +31,7 @@ AGENTS: dict[str, str] = {
     "transfuser": "pcsg_bench.agents.driving:TransFuserAgent",
     "geometric_fusion": "pcsg_bench.agents.driving:GeometricFusionAgent",
     "transfuser_plus": "pcsg_bench.agents.driving:TransFuserPlusAgent",
+    "privileged": "pcsg_bench.agents.driving:PrivilegedStudentAgent",
     "interfuser": "pcsg_bench.agents.interfuser.agent:InterFuserAgent",
     "sb3": "pcsg_bench.rl.agent:SB3Agent",
 }

@@ -29,8 +29,9 @@ __all__ = [
 
 #: The model kinds a run can train (``TrainConfig.agent``).
 AGENT_KINDS = tuple(MODEL_KINDS)
-#: Quantities that can select the best checkpoint (lower is better).
-BEST_METRICS = ("loss", "waypoint_l1")
+#: Quantities that can select the best checkpoint: the validation "loss" and "waypoint_l1" (lower
+#: is better), or the closed-loop "driving_score" of ``eval_every`` (higher is better).
+BEST_METRICS = ("loss", "waypoint_l1", "driving_score")
 #: The penalty weights a run may override (``TrainConfig.lambda_*``).
 LAMBDAS = ("lambda_red", "lambda_speed", "lambda_stop")
 #: Devices a run can train on (``TrainConfig.device``).
@@ -65,8 +66,9 @@ class TrainConfig(DictConfig):
         val_towns: Towns whose episodes form the validation set; None = the last dataset town
             in alphabetical order (needs >= 2 towns); () = no validation (the best checkpoint
             is then chosen on the training loss).
-        best_metric: Which validation quantity selects ``best/``: "loss" (total loss) or
-            "waypoint_l1" [m]; lower is better.
+        best_metric: Which quantity selects ``best/``: the validation "loss" (total loss) or
+            "waypoint_l1" [m], lower is better; or "driving_score" [%], the closed-loop score of
+            ``eval_every``, higher is better (it needs ``eval_every`` > 0).
         exclude_flagged: Leave out episodes whose expert committed an infraction (on-policy
             episodes, driven by a learner, stay: their labels are the expert's) [bool].
         turn_threshold: A frame whose label waypoint at +2 s lies more than this sideways is a
@@ -76,6 +78,15 @@ class TrainConfig(DictConfig):
             expert's frames and a plain mean under-predicts them (``docs/agents.md`` §Turns).
         model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
             after the preset and ablations; validated by the model config.
+        eval_every: Drive the epoch's model on ``eval_suite`` every this many epochs (and after
+            the last) and log its driving score, route completion and infraction penalty
+            (``eval_*`` in ``metrics.jsonl``; ``RUN/eval/epoch-NNNN/results.json`` in the
+            leaderboard layout) [epochs]; 0 = never (:mod:`pcsg_bench.agents.closed_loop_eval`).
+        eval_suite: Route suite of those evaluations (evaluation seed 0, as ``pcsg-bench
+            evaluate --seeds 1`` drives it).
+        eval_routes: The first this many routes of ``eval_suite`` [-]; 0 = all of them.
+        eval_workers: Route runs driven at once during an evaluation [-] (processes; training
+            waits for them).
         init: Checkpoint directory whose weights start the run (a warm start: a DAgger
             iteration from the previous model); it must be of the same agent, preset and model
             options. None = initialised from ``seed``. The optimiser starts fresh.
@@ -124,6 +135,10 @@ class TrainConfig(DictConfig):
     turn_threshold: float = 1.5
     turn_weight: float = 3.0
     model_overrides: dict[str, Any] = field(default_factory=dict)
+    eval_every: int = 0
+    eval_suite: str = "smoke"
+    eval_routes: int = 0
+    eval_workers: int = 1
     init: str | None = None
     seed: int = 0
     num_workers: int = 0
@@ -151,11 +166,11 @@ class TrainConfig(DictConfig):
             raise ValueError(
                 f"TrainConfig.preset must be one of {MODEL_PRESETS}, got {self.preset!r}"
             )
-        for name in ("epochs", "batch_size", "shuffle_pool", "ddp"):
+        for name in ("epochs", "batch_size", "shuffle_pool", "ddp", "eval_workers"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"TrainConfig.{name} must be an integer >= 1, got {v!r}")
-        for name in ("seed", "num_workers"):
+        for name in ("seed", "num_workers", "eval_every", "eval_routes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"TrainConfig.{name} must be an integer >= 0, got {v!r}")
@@ -214,6 +229,7 @@ class TrainConfig(DictConfig):
             raise ValueError(
                 f"TrainConfig.best_metric must be one of {BEST_METRICS}, got {self.best_metric!r}"
             )
+        self._check_eval()
         if not isinstance(self.model_overrides, Mapping):
             raise ValueError("TrainConfig.model_overrides must be a dict of model config fields")
         object.__setattr__(self, "model_overrides", dict(self.model_overrides))
@@ -221,6 +237,24 @@ class TrainConfig(DictConfig):
             json.dumps(self.model_overrides, allow_nan=False)
         except (TypeError, ValueError) as e:
             raise ValueError(f"TrainConfig.model_overrides must be JSON-serialisable: {e}") from e
+
+    def _check_eval(self) -> None:
+        """The closed-loop evaluation fields: a known suite with enough routes."""
+        from pcsg_bench.envs.suites import get_suite
+
+        if self.best_metric == "driving_score" and not self.eval_every:
+            raise ValueError(
+                "TrainConfig.best_metric 'driving_score' needs closed-loop evaluations: set "
+                "eval_every (e.g. 1)"
+            )
+        if not self.eval_every:
+            return
+        n = len(get_suite(self.eval_suite).routes)  # raises naming the valid suites
+        if self.eval_routes > n:
+            raise ValueError(
+                f"TrainConfig.eval_routes = {self.eval_routes}, but suite {self.eval_suite!r} "
+                f"has {n} routes"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serialisable dict of every field (``val_towns`` as a list, as JSON reads it)."""

@@ -19,7 +19,8 @@ Run directory ``out``::
     metrics.jsonl       one JSON object per finished epoch (keys: :data:`METRIC_KEYS`)
     tb/                 the same per epoch as TensorBoard scalars (``tensorboard --logdir RUN/tb``)
     loss_curve.png      training/validation loss and validation waypoint L1 per epoch
-    best/               checkpoint of the epoch with the lowest ``best_metric`` (config.json + model.pt)
+    best/               checkpoint of the epoch with the best ``best_metric`` (config.json + model.pt)
+    eval/epoch-NNNN/    closed-loop evaluations (``eval_every``; :mod:`~pcsg_bench.agents.closed_loop_eval`)
     last/               checkpoint of the last finished epoch
     training_state.pt   everything ``resume`` needs: weights, optimizer, epoch, best so far, history
 
@@ -100,6 +101,7 @@ from torch.utils.data import DataLoader, Sampler, SequentialSampler
 from tqdm import tqdm
 
 from pcsg_bench.agents.checkpoint import load_checkpoint, read_checkpoint_config, save_checkpoint
+from pcsg_bench.agents.closed_loop_eval import EVAL_KEYS, Evaluator, eval_due, evaluate_epoch
 from pcsg_bench.agents.ddp_launch import launch_local
 from pcsg_bench.agents.distributed import Ranks, process_group, rank_env, resolve_device
 from pcsg_bench.agents.model_config import ModelConfig
@@ -169,6 +171,7 @@ METRIC_KEYS = (
     "val_penalty_stop_sign",
     "val_penalty_speed",
     "val_terms",
+    *EVAL_KEYS,
     "best_value",
     "is_best",
 )
@@ -183,6 +186,7 @@ RESUMABLE_CHANGES = (
     "resume",
     "num_workers",
     "progress",
+    "eval_workers",
     "threads",
     "device",
     "ddp",
@@ -472,7 +476,7 @@ def _config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[
 # ------------------------------------------------------------------------------- the loop
 
 
-def train(config: TrainConfig) -> Path:
+def train(config: TrainConfig, evaluator: Evaluator | None = None) -> Path:
     """Train a model as described in the module docstring.
 
     With ``config.ddp`` = N > 1 it starts N local DDP processes (:func:`launch_local`) and waits
@@ -480,6 +484,9 @@ def train(config: TrainConfig) -> Path:
 
     Args:
         config: The run's parameters.
+        evaluator: What drives the epochs' models when ``config.eval_every`` is set
+            (:mod:`pcsg_bench.agents.closed_loop_eval`; ``pcsg-bench train`` passes
+            ``CheckpointEvaluator.from_train_config(config)``); rank 0 alone calls it.
 
     Returns:
         The best checkpoint directory ``<out>/best`` (load it with ``load_checkpoint`` or drive
@@ -497,15 +504,20 @@ def train(config: TrainConfig) -> Path:
     config = dataclasses.replace(
         config, precision=resolve_precision(config.precision, config.device)
     )
+    if config.eval_every and evaluator is None:
+        raise ValueError(
+            "TrainConfig.eval_every needs an evaluator that drives the checkpoints: pass "
+            "pcsg_bench.leaderboard.checkpoint_eval.CheckpointEvaluator.from_train_config(config)"
+        )
     if config.ddp == 1:
-        return _train_process(config)
+        return _train_process(config, evaluator)
     if rank_env() is not None:
         raise ValueError(
             f"ddp = {config.ddp} starts its own processes, but this one was started by torchrun "
             "(WORLD_SIZE is set): leave --ddp out; torchrun's --nproc_per_node sets the processes"
         )
     _check_ddp_devices(config)
-    launch_local(_train_process, config.ddp, (config,))
+    launch_local(_train_process, config.ddp, (config, evaluator))
     return Path(config.out) / BEST_DIR
 
 
@@ -519,7 +531,7 @@ def _check_ddp_devices(config: TrainConfig) -> None:
         )
 
 
-def _train_process(config: TrainConfig) -> Path:
+def _train_process(config: TrainConfig, evaluator: Evaluator | None = None) -> Path:
     """One process of a run (the only one, or one DDP rank): threads, process group, lock."""
     env = rank_env()
     world = 1 if env is None else env.world_size
@@ -539,12 +551,12 @@ def _train_process(config: TrainConfig) -> Path:
         with process_group(env, config.device) as ranks:
             lock = output_lock(config.out, "training run") if ranks.is_main else None
             with lock or contextlib.nullcontext():
-                return _train(config, ranks)
+                return _train(config, ranks, evaluator)
     finally:
         torch.set_num_threads(old_threads)
 
 
-def _train(config: TrainConfig, ranks: Ranks) -> Path:
+def _train(config: TrainConfig, ranks: Ranks, evaluator: Evaluator | None = None) -> Path:
     """The body of :func:`train`, top to bottom (the caller manages threads, group and lock)."""
     out = Path(config.out)
     kind = get_model_kind(config.agent)
@@ -581,10 +593,17 @@ def _train(config: TrainConfig, ranks: Ranks) -> Path:
             record["world_size"] = ranks.world_size
             record.update(_train_epoch(run, train_loader, epoch, config, ranks))
             record.update(_validate(run, val_loader, kind.has_heads, progress, ranks, config))
-            source = "val" if val_loader is not None else "train"
+            record.update(dict.fromkeys(EVAL_KEYS))
+            if ranks.is_main and evaluator is not None and eval_due(config, epoch):
+                meta = {**meta_base, "epoch": epoch}
+                record.update(
+                    evaluate_epoch(evaluator, run.model, data.model_config, meta, out, epoch)
+                )
             # Every rank takes rank 0's record, so all agree on is_best and the best so far.
             record = ranks.from_main(record)
-            record = run.add_record(record, record[f"{source}_{config.best_metric}"])
+            record = run.add_record(
+                record, *_selection_value(record, config, val_loader is not None)
+            )
             if ranks.is_main:
                 _write_epoch(out, run, data, {**meta_base, "epoch": epoch, "metrics": record}, tb)
                 _save_state(out / STATE_FILE, run, epoch, config, data.split, ranks.world_size)
@@ -639,8 +658,16 @@ class _Run:
     best_value: float = math.inf
     best_epoch: int = 0
 
-    def add_record(self, record: dict[str, Any], value: float | None) -> dict[str, Any]:
+    def add_record(
+        self, record: dict[str, Any], value: float | None, sign: float = 1.0
+    ) -> dict[str, Any]:
         """Mark the epoch best if ``value`` improves on the best so far; keep its record.
+
+        Args:
+            record: The epoch's metrics.
+            value: Its selection value, lower is better (None: this epoch cannot be best).
+            sign: ``value`` times ``sign`` is the metric reported as ``best_value`` (-1 for a
+                driving score, selected as its negative).
 
         Returns:
             The record with ``best_value`` and ``is_best``, keys in :data:`METRIC_KEYS` order.
@@ -648,11 +675,23 @@ class _Run:
         is_best = value is not None and math.isfinite(value) and value < self.best_value
         if is_best:
             self.best_value, self.best_epoch = float(value), record["epoch"]
-        record["best_value"] = _finite_or_none(self.best_value)
+        best = _finite_or_none(self.best_value)
+        record["best_value"] = None if best is None else sign * best
         record["is_best"] = bool(is_best)
         record = {k: record[k] for k in METRIC_KEYS}
         self.history.append(record)
         return record
+
+
+def _selection_value(
+    record: Mapping[str, Any], config: TrainConfig, validates: bool
+) -> tuple[float | None, float]:
+    """The epoch's value of ``best_metric`` as lower-is-better, and the sign that reports it."""
+    if config.best_metric == "driving_score":
+        ds = record["eval_driving_score"]  # None where the epoch was not evaluated
+        return (None if ds is None else -float(ds)), -1.0
+    source = "val" if validates else "train"
+    return record[f"{source}_{config.best_metric}"], 1.0
 
 
 def _open_dataset(config: TrainConfig, kind: ModelKind) -> _Data:
@@ -952,5 +991,10 @@ def _log_epoch(record: dict[str, Any], epochs: int) -> None:
     log.info(
         f"epoch {record['epoch']}/{epochs}: train loss {record['train_loss']:.4f}, "
         f"{val_txt}, {record['train_samples_per_s'] or 0:.0f} samples/s"
+        + (
+            f", driving score {record['eval_driving_score']:.1f} %"
+            if record["eval_driving_score"] is not None
+            else ""
+        )
         + (" (best)" if record["is_best"] else "")
     )

@@ -1,7 +1,8 @@
 """TensorBoard event files of a training run, beside ``metrics.jsonl``.
 
 Every numeric value of an epoch's record is written as a scalar at step = epoch:
-``train_loss`` → ``train/loss``, ``val_waypoint_l1`` → ``val/waypoint_l1``, other keys under
+``train_loss`` → ``train/loss``, ``val_waypoint_l1`` → ``val/waypoint_l1``, ``eval_driving_score``
+→ ``eval/driving_score``, other keys under
 ``epoch/`` (``epoch/lr``, ``epoch/train_samples_per_s`` stays ``train/samples_per_s``). A resumed
 run opens a new event file in the same folder and continues at its next epoch; TensorBoard
 shows both files as one run. ``tensorboard --logdir RUN/tb``.
@@ -33,7 +34,7 @@ def scalar_tags(record: Mapping[str, Any]) -> dict[str, float]:
         if key in _NOT_SCALARS:
             continue
         prefix, _, rest = key.partition("_")
-        tag = f"{prefix}/{rest}" if prefix in ("train", "val") and rest else f"epoch/{key}"
+        tag = f"{prefix}/{rest}" if prefix in ("train", "val", "eval") and rest else f"epoch/{key}"
         items = value.items() if isinstance(value, Mapping) else [(None, value)]
         for sub, v in items:
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):

@@ -56,6 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench train --agent transfuser --data data/small --out runs/transfuser",
             "pcsg-bench train --agent interfuser --data data/extra --out runs/interfuser",
             "pcsg-bench train --agent pcsg --data data/small --epochs 20 --out runs/pcsg --resume",
+            "pcsg-bench train --agent pcsg --data data/small --eval-every 2 --eval-suite "
+            "town05-short-like --eval-routes 4 --best-metric driving_score --out runs/pcsg-ds",
             "pcsg-bench train --agent pcsg --data data/small --precision bf16 --batch-size 64 "
             "--out runs/pcsg-bf16",
             "pcsg-bench train --agent pcsg --data data/small --ddp 2 --threads 1 --out runs/pcsg-ddp",
@@ -100,7 +102,12 @@ def _cmd_train(args: argparse.Namespace) -> None:
         raise CLIError(
             f"--data {config.data} is not a dataset folder (make one with pcsg-bench collect)"
         )
-    best = train(config)
+    evaluator = None
+    if config.eval_every:
+        from pcsg_bench.leaderboard.checkpoint_eval import CheckpointEvaluator
+
+        evaluator = CheckpointEvaluator.from_train_config(config)
+    best = train(config, evaluator)
     if process_rank() != 0:
         return  # under torchrun: rank 0 reports
     print(f"best checkpoint: {best}")

@@ -292,3 +292,56 @@ def test_a_warm_start_begins_from_the_init_checkpoints_weights(
         train(cfg(tiny_data, tmp_path / "d", agent="pcsg", init=str(a / "last")))
     with pytest.raises(ValueError, match="no checkpoint"):
         cfg(tiny_data, tmp_path / "e", init=str(tmp_path / "nothing"))
+
+
+class _ScriptedEvaluator:
+    """Driving scores by epoch, as a closed-loop evaluator would return them."""
+
+    def __init__(self, scores: dict[int, float]) -> None:
+        self.scores, self.calls = scores, []
+
+    def __call__(self, checkpoint: Path, out: Path):
+        from pcsg_bench.agents.closed_loop_eval import ClosedLoopScores
+
+        _, _, meta = load_checkpoint(checkpoint)  # a loadable checkpoint of the epoch
+        assert not out.exists()
+        out.mkdir(parents=True)
+        (out / "results.json").write_text("{}")
+        self.calls.append(meta["epoch"])
+        ds = self.scores[meta["epoch"]]
+        return ClosedLoopScores(
+            driving_score=ds, route_completion=2 * ds, infraction_penalty=0.5, runs=3
+        )
+
+
+def test_closed_loop_evaluations_select_best_by_driving_score(tiny_data: Path, tmp_path: Path):
+    run = tmp_path / "run"
+    evaluator = _ScriptedEvaluator({2: 40.0, 3: 20.0})
+    config = cfg(tiny_data, run, epochs=3, eval_every=2, best_metric="driving_score")
+    train(config, evaluator)
+    assert evaluator.calls == [2, 3]  # every 2nd epoch, and the last
+    recs = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["eval_driving_score"] for r in recs] == [None, 40.0, 20.0]
+    assert recs[1]["eval_route_completion"] == 80.0 and recs[1]["eval_runs"] == 3
+    assert [r["is_best"] for r in recs] == [False, True, False]
+    assert recs[2]["best_value"] == 40.0  # reported as the driving score, higher is better
+    assert load_checkpoint(run / "best")[2]["epoch"] == 2
+    assert sorted(p.name for p in (run / "eval").iterdir()) == ["epoch-0002", "epoch-0003"]
+    # Resumed for one more epoch: the best so far (epoch 2's 40 %) still has to be beaten.
+    more = _ScriptedEvaluator({4: 30.0})
+    train(
+        cfg(tiny_data, run, epochs=4, eval_every=2, best_metric="driving_score", resume=True), more
+    )
+    last = json.loads((run / "metrics.jsonl").read_text().splitlines()[-1])
+    assert more.calls == [4] and not last["is_best"] and last["best_value"] == 40.0
+
+
+def test_closed_loop_evaluation_needs_an_evaluator_and_a_suite(tiny_data: Path, tmp_path: Path):
+    with pytest.raises(ValueError, match="needs an evaluator"):
+        train(cfg(tiny_data, tmp_path / "run", eval_every=1))
+    with pytest.raises(ValueError, match="needs closed-loop evaluations"):
+        cfg(tiny_data, tmp_path / "run", best_metric="driving_score")
+    with pytest.raises(ValueError, match="has 2 routes"):
+        cfg(tiny_data, tmp_path / "run", eval_every=1, eval_suite="smoke", eval_routes=3)
+    with pytest.raises(ValueError, match="no-such-suite"):
+        cfg(tiny_data, tmp_path / "run", eval_every=1, eval_suite="no-such-suite")

@@ -186,11 +186,19 @@ def test_collect_dataset_info_train_and_evaluate_a_checkpoint(tmp_path, capsys):
                 str(run),
                 "--val-towns",
                 "--no-progress",
+                "--eval-every",
+                "1",
+                "--eval-routes",
+                "1",
+                "--best-metric",
+                "driving_score",
             ]
         )
         == 0
     )
     assert (run / "best" / "config.json").exists()
+    assert (run / "eval" / "epoch-0001" / "results.json").is_file()
+    assert [p.name for p in (run / "eval").iterdir()] == ["epoch-0001"]  # no temporary left
     assert (
         main(
             [
@@ -211,6 +219,10 @@ def test_collect_dataset_info_train_and_evaluate_a_checkpoint(tmp_path, capsys):
         == 0
     )
     assert "pcsg" in capsys.readouterr().out
+    # The closed-loop score logged in training is the evaluation's, route smoke/signal-left, seed 0.
+    logged = json.loads((run / "metrics.jsonl").read_text())["eval_driving_score"]
+    evaluated = json.loads((tmp_path / "ev" / "results.json").read_text())["_checkpoint"]
+    assert logged == evaluated["global_record"]["scores"]["score_composed"]
     assert (
         main(["train", "--agent", "pcsg", "--data", str(tmp_path / "missing"), "--out", str(run)])
         == 2
