@@ -115,7 +115,8 @@ class EpisodeStatsCallback(BaseCallback):
 
 
 class DrivingEvalCallback(_EveryNSteps):
-    """Drive ``episodes`` routes of ``suite`` every ``every`` steps; keep the best model by DS.
+    """Drive ``episodes`` routes of ``suite`` every ``every`` steps and at the end of training;
+    keep the best model by DS (so a run shorter than ``every`` still has ``best/``).
 
     Route ``i`` of the suite (cyclically) is driven with reset seed ``seed + i``, the same
     routes and seeds each time, so evaluations compare. Each evaluation is logged
@@ -137,11 +138,14 @@ class DrivingEvalCallback(_EveryNSteps):
         self.env_config, self.algo = env_config, algo
         self.best = _best_score(run / EVALUATIONS_FILE)
         self._env = None
+        self._evaluated_at: int | None = None
 
     def fire(self) -> None:
         self.evaluate()
 
     def _on_training_end(self) -> None:
+        if self._evaluated_at != self.num_timesteps:  # the final model, unless just evaluated
+            self.evaluate()
         if self._env is not None:
             self._env.close()
 
@@ -168,6 +172,7 @@ class DrivingEvalCallback(_EveryNSteps):
         means = {k: float(np.mean([s[k] for s in scores])) for k in scores[0]}
         for key, value in means.items():
             self.logger.record(f"eval/{key}", value)
+        self._evaluated_at = self.num_timesteps
         entry = {"step": self.num_timesteps, **means}
         with open(self.run / EVALUATIONS_FILE, "a") as f:
             f.write(json.dumps(entry) + "\n")

@@ -33,7 +33,7 @@ class RLTrainConfig(DictConfig):
             (measured in docs/rl.md).
         suite: Route suite the training episodes draw from.
         eval_suite: Route suite of the periodic evaluation (driving score, route completion).
-        eval_every: Evaluate every this many steps [steps]; 0 = never.
+        eval_every: Evaluate every this many steps and at the end of the run [steps]; 0 = never.
         eval_episodes: Episodes (routes) per evaluation.
         checkpoint_every: Save a checkpoint every this many steps [steps]; 0 = only at the end.
         seed: Seed of the policy, the envs (env i resets with seed + i) and the evaluation.

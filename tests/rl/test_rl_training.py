@@ -52,6 +52,14 @@ def test_a_run_writes_models_checkpoints_logs_and_evaluations(ppo_run):
     assert steps[-1] == 256
 
 
+def test_a_run_shorter_than_eval_every_is_evaluated_at_its_end_and_has_a_best_model(tmp_path):
+    out = tmp_path / "short"
+    train_rl(_config(out, steps=128, eval_every=10_000, eval_episodes=1))
+    evaluations = (out / "evaluations.jsonl").read_text().splitlines()
+    assert [json.loads(e)["step"] for e in evaluations] == [128]
+    assert (out / "best" / "model.zip").is_file()
+
+
 def test_the_zip_itself_records_the_rl_view(ppo_run):
     (ppo_run / "rl_env.json").rename(ppo_run / "rl_env.json.bak")
     try:
