@@ -16,9 +16,10 @@ import re
 
 __all__ = ["HASH_CHARS", "MAX_SLUG_CHARS", "safe_file_name", "safe_id_file_name"]
 
-#: Characters kept in a file name; every run of others becomes one ``-``. ``@`` is kept so that
-#: default run labels (``pcsg@best``) stay readable: it is valid on every common file system.
-_UNSAFE_RUN = re.compile(r"[^A-Za-z0-9._@-]+")
+#: Characters kept in a file name; every run of others becomes one ``-``. ``@`` (of default run
+#: labels, ``pcsg@best``) is not kept: shells, URLs and some sync tools treat it specially, so
+#: ``pcsg@best`` becomes ``pcsg-best-<hash>``.
+_UNSAFE_RUN = re.compile(r"[^A-Za-z0-9._-]+")
 
 #: Longest slug kept before the hash [characters] (file systems allow 255 bytes per name).
 MAX_SLUG_CHARS = 64
@@ -30,7 +31,7 @@ HASH_CHARS = 8
 def safe_file_name(name: str) -> str:
     """A file-name component for ``name``: itself when safe, else a slug plus a short hash.
 
-    Safe means: only letters, digits, ``.``, ``_``, ``@`` and ``-``, not starting with ``.`` or ``-``
+    Safe means: only letters, digits, ``.``, ``_`` and ``-``, not starting with ``.`` or ``-``
     (so never ``.``, ``..``, a hidden file or an option-like name), at most
     :data:`MAX_SLUG_CHARS` characters.
 

@@ -34,6 +34,14 @@ INFRACTION_STYLE: Mapping[str, tuple[str, str, str]] = {
 }
 """Per infraction key: (colour, matplotlib marker, legend label) used on the route maps."""
 
+#: The events that end a route: drawn first, larger, so that an infraction at the same place
+#: (a collision where the car then got blocked) stays visible on top of them.
+ROUTE_ENDINGS = ("route_timeout", "vehicle_blocked")
+#: Margin around the route (and its events) of a zoomed map, as a fraction of its larger side.
+MAP_MARGIN = 0.15
+#: The smallest margin [m without a background; px with one].
+MIN_MAP_MARGIN = 20.0
+
 
 def agg_figure(width: float, height: float) -> Any:
     """A matplotlib Figure drawn by the Agg canvas (no pyplot, no global backend)."""
@@ -105,9 +113,8 @@ def plot_route_map(
     route_p, pts_p = to_plot(route), to_plot(pts)
     ax = _route_map_axes(img)
     ax.plot(route_p[:, 0], route_p[:, 1], "-", color="#2ca02c", lw=2, label="Route", zorder=2)
-    ax.plot(*route_p[0], "o", color="#2ca02c", ms=9, mec="k", label="Start", zorder=3)
-    ax.plot(*route_p[-1], "s", color="#2ca02c", ms=9, mec="k", label="Goal", zorder=3)
-    for kind in INFRACTION_STYLE:
+    order = [*ROUTE_ENDINGS, *(k for k in INFRACTION_STYLE if k not in ROUTE_ENDINGS)]
+    for z, kind in enumerate(order):
         sel = [i for i, (k, _, _) in enumerate(parsed) if k == kind]
         if not sel:
             continue
@@ -117,18 +124,38 @@ def plot_route_map(
             pts_p[sel, 1],
             c=colour,
             marker=marker,
-            s=90,
+            s=170 if kind in ROUTE_ENDINGS else 90,
             edgecolors="white",
             linewidths=0.8,
             label=f"{label} ({len(sel)})",
-            zorder=4,
+            zorder=4 + 0.01 * z,
         )
+    # Start and goal on top, hollow: an event under them stays visible.
+    for xy, marker, label in ((route_p[0], "o", "Start"), (route_p[-1], "s", "Goal")):
+        ax.plot(*xy, marker, mfc="none", mec="#2ca02c", mew=2.5, ms=13, label=label, zorder=5)
+    _zoom(ax, np.concatenate([route_p, pts_p]), flip_y=img is not None)
     ax.set_title(title)
-    ax.legend(loc="best", fontsize=8, framealpha=0.85)
+    # Beside the map, never over the route.
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.85)
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
     ax.figure.savefig(out)
     return out
+
+
+def _zoom(ax: Any, xy: np.ndarray, flip_y: bool) -> None:
+    """Limit ``ax`` to the bounding box of ``xy`` (the route and its events) plus a margin."""
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    margin = max(MAP_MARGIN * float((hi - lo).max()), MIN_MAP_MARGIN)
+    width, height = hi - lo + 2 * margin
+    # The figure takes the view's aspect (the map 7 in on its longer side, the legend beside it).
+    scale = 7.0 / max(width, height)
+    ax.figure.set_size_inches(width * scale + 2.2, height * scale + 0.6)
+    ax.set_xlim(lo[0] - margin, hi[0] + margin)
+    if flip_y:  # image rows grow downwards
+        ax.set_ylim(hi[1] + margin, lo[1] - margin)
+    else:
+        ax.set_ylim(lo[1] - margin, hi[1] + margin)
 
 
 def _map_view(

@@ -7,9 +7,15 @@ import pytest
 from pcsg_bench.core.file_names import HASH_CHARS, safe_file_name, safe_id_file_name
 
 
-@pytest.mark.parametrize("name", ["pcsg", "pcsg@best", "late_fusion-v2", "a.b"])
+@pytest.mark.parametrize("name", ["pcsg", "pcsg_best", "late_fusion-v2", "a.b"])
 def test_safe_names_are_kept(name: str) -> None:
     assert safe_file_name(name) == name
+
+
+def test_a_default_run_label_loses_its_at_sign_and_stays_distinct() -> None:
+    safe = safe_file_name("pcsg@best")
+    assert "@" not in safe and safe.startswith("pcsg-best-")
+    assert safe != safe_file_name("pcsg-best") and safe != safe_file_name("pcsg@last")
 
 
 def test_a_label_with_separators_and_colons_becomes_one_safe_component() -> None:

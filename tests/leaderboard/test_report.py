@@ -232,6 +232,26 @@ def test_plot_route_map_with_and_without_background(tmp_path):
         )
 
 
+def test_a_route_map_is_zoomed_to_its_route_and_events(tmp_path):
+    import cv2
+
+    # A 1000 px town whose far half is pure blue; the route lies in its first 120 px.
+    bg = np.full((1000, 1000, 3), 200, np.uint8)
+    bg[:, 500:] = (255, 0, 0)  # BGR blue
+    route = np.array([[0.0, 0.0], [50.0, 0.0], [50.0, 40.0]])
+    events = [{"type": "vehicle_blocked", "position": [50.0, 40.0]}]
+
+    def world_to_pixel(xy: np.ndarray) -> np.ndarray:
+        return np.column_stack([xy[:, 0] * 2.0 + 10.0, 100.0 - xy[:, 1] * 2.0])
+
+    out = plot_route_map(tmp_path / "zoom.png", bg, world_to_pixel, route, events, "route 0")
+    img = cv2.imread(str(out))
+    blue = (img[..., 0] > 240) & (img[..., 1] < 15) & (img[..., 2] < 15)
+    assert not blue.any()  # the far half of the town is not drawn
+    grey = (np.abs(img.astype(int) - 200) <= 2).all(axis=-1)
+    assert grey.mean() > 0.2  # the route's part of the town fills the map
+
+
 def write_run(folder, agent: str, runs, *, label=None, checkpoint=None):
     """A results folder of ``agent`` with one RC-50 record per (route, seed) of ``runs``."""
     records = [rec(i, agent, seed, rid, 50.0) for i, (rid, seed) in enumerate(runs)]
