@@ -114,6 +114,7 @@ from pcsg_bench.agents.training_log import TensorBoardLog
 from pcsg_bench.agents.turn_frames import WAYPOINT_WEIGHT, TurnL1, waypoint_weights
 from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.core.locks import output_lock
+from pcsg_bench.core.resume_note import note_nothing_to_resume
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.schema import EXTRA_LABELS
 from pcsg_bench.dataset.torch_dataset import DrivingDataset, FrameBatches
@@ -751,15 +752,15 @@ def _check_run_directory(config: TrainConfig, out: Path, split: dict) -> dict | 
 def _check_unfinished_first_epoch(config: TrainConfig, out: Path, split: dict) -> None:
     """A run directory without a training state: a run killed in epoch 1 may restart.
 
+    ``out`` without any run (no ``train_config.json`` either) starts a new run, with a note.
+
     Raises:
-        FileNotFoundError: ``out`` holds no run (no ``train_config.json`` either).
         ValueError: Its ``train_config.json`` is unreadable, or of another config or split.
     """
     description = out / TRAIN_CONFIG_FILE
     if not description.is_file():
-        raise FileNotFoundError(
-            f"nothing to resume: no {STATE_FILE} or {TRAIN_CONFIG_FILE} in run directory {out}"
-        )
+        note_nothing_to_resume(out, "training run", f"no {STATE_FILE} or {TRAIN_CONFIG_FILE}")
+        return
     try:
         recorded = json.loads(description.read_text(encoding="utf-8"))
         old_config, old_split = dict(recorded["train"]), recorded["split"]

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from pcsg_bench.core.atomic import atomic_write_bytes
+from pcsg_bench.core.resume_note import note_nothing_to_resume
 
 __all__ = ["DEFAULT_FRAMES", "DaggerConfig", "dagger"]
 
@@ -217,6 +218,8 @@ def _open_state(config: DaggerConfig, out: Path) -> dict[str, Any]:
         return state
     if out.exists() and any(out.iterdir()) and not config.resume:
         raise FileExistsError(f"{out} is not empty: choose a new folder for the DAgger run")
+    if config.resume:
+        note_nothing_to_resume(out, "DAgger run", f"no {STATE_FILE}")
     out.mkdir(parents=True, exist_ok=True)
     state = {"config": settings, "iterations": {}}
     atomic_write_bytes(stored, _json(state))

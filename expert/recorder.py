@@ -61,6 +61,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
+from pcsg_bench.core.resume_note import note_nothing_to_resume
 
 if TYPE_CHECKING:
     from pcsg_bench.dataset import DatasetWriter, EncodedEpisode
@@ -542,10 +543,13 @@ def _collect_locked(config: CollectConfig, out: Path, progress: bool) -> dict:
     from pcsg_bench.dataset import DatasetWriter
     from pcsg_bench.expert.autopilot import EXPERT_VERSION
 
-    if any(p.name not in LOCK_FILES for p in out.iterdir()) and not config.resume:
+    holds = any(p.name not in LOCK_FILES for p in out.iterdir())
+    if holds and not config.resume:
         raise FileExistsError(
             f"{out} is not empty: pass --resume to continue that collection, or choose --out"
         )
+    if config.resume and not holds:
+        note_nothing_to_resume(out, "collection")
     writer = DatasetWriter(
         out,
         env_id="PCSGUrban-v0",

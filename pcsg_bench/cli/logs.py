@@ -62,12 +62,28 @@ def log_level(args: argparse.Namespace) -> int:
     return logging.INFO
 
 
+class _StderrHandler(logging.StreamHandler):
+    """A stream handler on whatever ``sys.stderr`` is at each record (a caller, or pytest, may
+    redirect it after the first command configured logging)."""
+
+    def __init__(self) -> None:
+        super().__init__(sys.stderr)
+
+    @property
+    def stream(self):  # type: ignore[override]
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:  # the stream is always the current sys.stderr
+        pass
+
+
 def configure_logging(level: int) -> logging.Logger:
     """Send ``pcsg_bench.*`` records at ``level`` and above to stderr (once per process)."""
     logger = logging.getLogger(ROOT_LOGGER)
     logger.setLevel(level)
     if not any(getattr(h, "_pcsg_cli", False) for h in logger.handlers):
-        handler = logging.StreamHandler(sys.stderr)
+        handler = _StderrHandler()
         handler.setFormatter(_Formatter("%(message)s"))
         handler._pcsg_cli = True  # type: ignore[attr-defined]
         logger.addHandler(handler)

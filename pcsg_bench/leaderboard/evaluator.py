@@ -412,10 +412,13 @@ def _resumed_records(path: Path, runs: list[Run], resume: bool, plan: dict[str, 
             notes), records outside ``runs``, or does not load.
     """
     from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
+    from pcsg_bench.core.resume_note import note_nothing_to_resume
     from pcsg_bench.leaderboard.results import load_results, records_from_results
 
     records: dict[int, RouteRecord] = {}
     if not path.exists():
+        if resume:
+            note_nothing_to_resume(path.parent, "evaluation", f"no {path.name}")
         return _Resumed()
     if not resume:
         raise FileExistsError(

@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import functools
 import logging
+import shutil
 from pathlib import Path
 from typing import Any
 
 from pcsg_bench.core.atomic import write_json_atomic
+from pcsg_bench.core.resume_note import note_nothing_to_resume
 from pcsg_bench.rl.agent import MODEL_FILE, algorithm_class
 from pcsg_bench.rl.callbacks import (
+    EVALUATIONS_FILE,
     AtomicCheckpointCallback,
     DrivingEvalCallback,
     EpisodeStatsCallback,
@@ -35,6 +38,8 @@ __all__ = ["CONFIG_FILE", "make_training_envs", "train_rl"]
 CONFIG_FILE = "config.json"
 METRICS_FILE = "metrics.jsonl"
 TENSORBOARD_DIR = "tb"
+#: What a run killed before its first checkpoint leaves and its restart rewrites.
+RESTART_LOGS = (METRICS_FILE, TENSORBOARD_DIR, EVALUATIONS_FILE, "best")
 log = logging.getLogger(__name__)
 
 
@@ -43,8 +48,8 @@ def train_rl(config: RLTrainConfig) -> Path:
 
     Raises:
         FileExistsError: ``out`` holds a run and ``resume`` is False.
-        ValueError: ``resume`` with a config that differs from the stored one (beyond ``steps``),
-            or with nothing to resume.
+        ValueError: ``resume`` with a config that differs from the stored one (beyond
+            ``steps``). ``resume`` with nothing to resume starts a new run, with a note.
         OutputLockedError: Another process is writing into ``out``.
     """
     import torch
@@ -171,7 +176,8 @@ def _check_run_folder(config: RLTrainConfig, out: Path) -> Path | None:
             raise FileExistsError(f"{out} already holds an RL run: pass --resume to continue it")
         return None
     if not stored.exists():
-        raise ValueError(f"nothing to resume in {out}: it holds no {CONFIG_FILE}")
+        note_nothing_to_resume(out, "RL run", f"no {CONFIG_FILE}")
+        return None
     import json
 
     differences = config.resume_differences(RLTrainConfig.from_dict(json.loads(stored.read_text())))
@@ -179,7 +185,16 @@ def _check_run_folder(config: RLTrainConfig, out: Path) -> Path | None:
         raise ValueError(f"--resume with another config than {stored}: {'; '.join(differences)}")
     found = latest_checkpoint(out)
     if found is None:
-        raise ValueError(f"nothing to resume in {out}: no checkpoint was saved yet")
+        # Killed before its first checkpoint: the same run starts again from step 0, without
+        # the logs of the attempt (they would be repeated).
+        note_nothing_to_resume(out, "RL run", "no checkpoint was saved yet")
+        for name in RESTART_LOGS:
+            path = out / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            elif path.exists():
+                path.unlink()
+        return None
     return found[1]
 
 

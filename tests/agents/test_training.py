@@ -263,8 +263,6 @@ def test_clear_errors(tiny_data: Path, tmp_path: Path) -> None:
         train(cfg(tiny_data, tmp_path / "r2", preset="paper"))
     with pytest.raises(ValueError, match="unknown validation town"):
         train(cfg(tiny_data, tmp_path / "r3", val_towns=("town05-like",)))
-    with pytest.raises(FileNotFoundError, match="nothing to resume"):
-        train(cfg(tiny_data, tmp_path / "r4", resume=True))
     single = write_tiny_dataset(tmp_path / "single", towns=("town01-like",), frames=4)
     with pytest.raises(ValueError, match="at least two"):
         train(cfg(single, tmp_path / "r5"))
@@ -345,3 +343,12 @@ def test_closed_loop_evaluation_needs_an_evaluator_and_a_suite(tiny_data: Path, 
         cfg(tiny_data, tmp_path / "run", eval_every=1, eval_suite="smoke", eval_routes=3)
     with pytest.raises(ValueError, match="no-such-suite"):
         cfg(tiny_data, tmp_path / "run", eval_every=1, eval_suite="no-such-suite")
+
+
+def test_resume_of_a_missing_folder_starts_a_new_run_with_a_note(tiny_data, tmp_path, caplog):
+    fresh, resumed = tmp_path / "fresh", tmp_path / "resumed"
+    train(cfg(tiny_data, fresh))
+    with caplog.at_level("WARNING"):
+        train(cfg(tiny_data, resumed, resume=True))
+    assert "nothing to resume" in caplog.text
+    assert_same_weights(fresh / "best", resumed / "best")

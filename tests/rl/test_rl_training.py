@@ -85,9 +85,20 @@ def test_resume_continues_from_the_newest_checkpoint(tmp_path):
     assert steps == [128, 256]
 
 
-def test_resume_of_an_empty_folder_is_refused(tmp_path):
-    with pytest.raises(ValueError, match="nothing to resume"):
-        train_rl(_config(tmp_path / "none", resume=True))
+def test_resume_of_a_missing_folder_or_a_run_without_checkpoint_starts_fresh(tmp_path, caplog):
+    out = tmp_path / "none"
+    with caplog.at_level("WARNING"):
+        train_rl(_config(out, steps=128, resume=True))
+    assert "nothing to resume" in caplog.text and latest_checkpoint(out)[0] == 128
+    # A run killed before its first checkpoint: its config is there, no checkpoint.
+    for checkpoint in (out / "checkpoints").iterdir():
+        checkpoint.unlink()
+    caplog.clear()
+    with caplog.at_level("WARNING"):
+        train_rl(_config(out, steps=128, resume=True))
+    assert "no checkpoint was saved yet" in caplog.text
+    steps = [json.loads(line)["time/total_timesteps"] for line in open(out / "metrics.jsonl")]
+    assert steps == [128]  # the attempt's log was replaced, not appended to
 
 
 def test_sac_trains_and_saves_its_replay_buffer(tmp_path):
