@@ -16,6 +16,7 @@ from typing import Any
 from pcsg_bench.agents.config_dict import DictConfig
 from pcsg_bench.agents.model_config import MODEL_PRESETS, ModelConfig
 from pcsg_bench.agents.model_kinds import MODEL_KINDS, get_model_kind
+from pcsg_bench.core.bounds import MAX_EPOCHS, check_at_most
 
 __all__ = [
     "AGENT_KINDS",
@@ -170,6 +171,7 @@ class TrainConfig(DictConfig):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"TrainConfig.{name} must be an integer >= 1, got {v!r}")
+        check_at_most("TrainConfig.epochs", self.epochs, MAX_EPOCHS)
         for name in ("seed", "num_workers", "eval_every", "eval_routes"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:

@@ -26,6 +26,13 @@ from pathlib import Path
 from typing import Any
 
 from pcsg_bench.core.atomic import atomic_write_bytes
+from pcsg_bench.core.bounds import (
+    MAX_DAGGER_ITERATIONS,
+    MAX_EPISODES,
+    MAX_EPOCHS,
+    MAX_FRAMES,
+    check_at_most,
+)
 from pcsg_bench.core.resume_note import note_nothing_to_resume
 
 __all__ = ["DEFAULT_FRAMES", "DaggerConfig", "dagger"]
@@ -94,6 +101,10 @@ class DaggerConfig:
             raise ValueError(f"DaggerConfig.init: no checkpoint at {self.init}")
         if self.iterations < 1 or self.epochs < 1:
             raise ValueError("DaggerConfig.iterations and epochs must be >= 1")
+        check_at_most("DaggerConfig.iterations", self.iterations, MAX_DAGGER_ITERATIONS)
+        check_at_most("DaggerConfig.epochs", self.epochs, MAX_EPOCHS)
+        check_at_most("DaggerConfig.frames", self.frames or 0, MAX_FRAMES)
+        check_at_most("DaggerConfig.episodes", self.episodes or 0, MAX_EPISODES)
         if self.frames is not None and self.episodes is not None:
             raise ValueError("DaggerConfig: give frames or episodes, not both")
         if self.frames is None and self.episodes is None:

@@ -60,6 +60,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pcsg_bench.core.bounds import MAX_EPISODES, MAX_FRAMES, check_at_most
 from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
 from pcsg_bench.core.resume_note import note_nothing_to_resume
 
@@ -172,6 +173,8 @@ class CollectConfig:
             raise ValueError(f"episodes must be positive, got {self.episodes}")
         if self.frames is not None and self.frames <= 0:
             raise ValueError(f"frames must be positive, got {self.frames}")
+        check_at_most("episodes", self.episodes or 0, MAX_EPISODES)
+        check_at_most("frames", self.frames or 0, MAX_FRAMES)
         self.parallel()  # checks workers, backend and ray_address
         if not 0.0 <= self.noise <= 1.0:
             raise ValueError(f"noise must be in [0, 1] (action units), got {self.noise}")

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, fields
 
+from pcsg_bench.core.bounds import MAX_TOWN_GRID, check_at_most
+
 __all__ = ["CONTROL_KINDS", "TownSpec"]
 
 #: Junction controls, in the order of :attr:`TownSpec.control_weights`.
@@ -81,6 +83,8 @@ class TownSpec:
             raise ValueError(
                 "TownSpec needs columns >= 3 and rows >= 3 (the ring road and one inner line)"
             )
+        check_at_most("TownSpec.columns", self.columns, MAX_TOWN_GRID)
+        check_at_most("TownSpec.rows", self.rows, MAX_TOWN_GRID)
         if not 0 < self.block_min <= self.block_max:
             raise ValueError("TownSpec needs 0 < block_min <= block_max")
         if self.block_min < 2 * self.corner_radius + MIN_STRAIGHT_BETWEEN_CORNERS:

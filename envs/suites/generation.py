@@ -23,6 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from pcsg_bench.core.bounds import MAX_SUITE_ROUTES, check_at_most
 from pcsg_bench.envs.road.routes import Route, RouteSpec, build_route
 from pcsg_bench.envs.road.town import CONTROL_KINDS, Town, TownSpec
 from pcsg_bench.envs.road.towns import get_town
@@ -228,6 +229,7 @@ def _check_arguments(
     """``(shortest, longest, seed)`` after checking :func:`generate_suite`'s arguments."""
     if not isinstance(routes, int) or isinstance(routes, bool) or routes < 1:
         raise ValueError(f"routes must be a positive integer, got {routes!r}")
+    check_at_most("routes", routes, MAX_SUITE_ROUTES)
     try:
         lo, hi = (float(v) for v in length)
     except (TypeError, ValueError):

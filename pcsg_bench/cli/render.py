@@ -8,6 +8,7 @@ from pcsg_bench.cli.agent_checks import check_agent
 from pcsg_bench.cli.common import CLIError, add_command, non_negative_int, positive_int, seed_int
 from pcsg_bench.cli.paths import check_output
 from pcsg_bench.cli.routes import split_route
+from pcsg_bench.core.bounds import MAX_VIDEO_STEPS, check_at_most
 from pcsg_bench.envs.sensors.presets import SENSOR_PRESETS
 
 __all__ = ["register"]
@@ -74,6 +75,8 @@ def _cmd_render(args: argparse.Namespace) -> None:
             f"--out must be an .mp4 file for a video (or give --frame K for PNGs), got {args.out}"
         )
     check_output(args.out, folder=False, suffix=".mp4")
+    if args.max_steps is not None:
+        check_at_most("--max-steps", args.max_steps, MAX_VIDEO_STEPS, "steps")
     path = render_route_video(
         suite,
         route,

@@ -7,6 +7,7 @@ import os
 from dataclasses import dataclass
 
 from pcsg_bench.agents.config_dict import DictConfig
+from pcsg_bench.core.bounds import MAX_RL_STEPS, check_at_most
 from pcsg_bench.rl.agent import ALGORITHMS
 from pcsg_bench.rl.env_config import RLEnvConfig
 
@@ -105,6 +106,7 @@ class RLTrainConfig(DictConfig):
             "buffer_size",
         ):
             _check_int(name, getattr(self, name), 1)
+        check_at_most("RLTrainConfig.steps", self.steps, MAX_RL_STEPS, "steps")
         for name in ("eval_every", "checkpoint_every", "seed", "learning_starts"):
             _check_int(name, getattr(self, name), 0)
         if self.threads is not None:

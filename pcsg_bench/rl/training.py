@@ -51,11 +51,14 @@ def train_rl(config: RLTrainConfig) -> Path:
         ValueError: ``resume`` with a config that differs from the stored one (beyond
             ``steps``). ``resume`` with nothing to resume starts a new run, with a note.
         OutputLockedError: Another process is writing into ``out``.
+        ValueError: ... or SAC's replay buffer would not fit in this machine's available memory.
     """
     import torch
 
     from pcsg_bench.core.locks import output_lock
 
+    if config.algo == "sac":
+        check_buffer_memory(config)  # before the run folder exists
     threads = torch.get_num_threads()
     try:
         with output_lock(config.out, "RL training") as out:
@@ -84,6 +87,46 @@ def _train_locked(config: RLTrainConfig, out: Path) -> Path:
     path = save_model(model, env_config, config.algo, out / MODEL_FILE)
     log.info("trained %d steps: %s", model.num_timesteps, path)
     return path
+
+
+def replay_buffer_bytes(config: RLTrainConfig) -> int:
+    """Memory of a full SAC replay buffer [bytes]: every transition stores its observation and
+    the next one (SB3's ``DictReplayBuffer``), plus the action, reward and done flag."""
+    import numpy as np
+
+    from pcsg_bench.rl.observation import ObservationAdapter
+
+    space = ObservationAdapter(config.env_config()).observation_space
+    per_obs = sum(int(np.prod(s.shape)) * np.dtype(s.dtype).itemsize for s in space.spaces.values())
+    return config.buffer_size * (2 * per_obs + 4 * 4)
+
+
+def check_buffer_memory(config: RLTrainConfig) -> None:
+    """Refuse a replay buffer larger than the memory this machine has available now.
+
+    Raises:
+        ValueError: One line with both sizes (the run folder is not created).
+    """
+    need = replay_buffer_bytes(config)
+    free = available_memory()
+    if free is not None and need > free:
+        raise ValueError(
+            f"--buffer-size {config.buffer_size:,} needs {need / 2**30:.1f} GiB for SAC's replay "
+            f"buffer, this machine has {free / 2**30:.1f} GiB available: give a smaller "
+            "--buffer-size"
+        )
+
+
+def available_memory() -> int | None:
+    """``MemAvailable`` of ``/proc/meminfo`` [bytes]; None where the system does not tell."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 def _learn(

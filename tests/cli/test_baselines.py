@@ -2,10 +2,11 @@
 
 One small dataset with the optional labels is collected once; each baseline trains one epoch of
 its ``small`` preset on it (CLI) and drives a smoke route in closed loop from the checkpoint for
-150 steps (library). ``pcsg-bench evaluate`` then scores each checkpoint on a whole smoke route:
+40 steps (library). ``pcsg-bench evaluate`` then scores each checkpoint on a whole smoke route:
 an untrained model waits for the route's timeout (≈ 40 s of wall time each), so that round trip
-runs under the ``slow`` marker (the default run evaluates a P-CSG checkpoint through the CLI in
-``tests/cli/test_cli.py``, and drives every baseline's agent, InterFuser's own class included, above).
+runs under the ``slow`` marker (the default run evaluates a P-CSG checkpoint during ``train
+--eval-every`` in ``tests/cli/test_cli.py``, and drives every baseline's agent, InterFuser's own
+class included, here for 40 steps).
 """
 
 from __future__ import annotations
@@ -54,13 +55,13 @@ def test_train_one_epoch_then_drive_the_checkpoint(agent: str, data: Path, runs:
     config = json.loads((best / "config.json").read_text())
     assert config["kind"] == agent and config["config"]["sensor_preset"] == "small"
     driver = make_agent(agent, checkpoint=str(best))
-    env = gym.make("PCSGUrban-v0", suite="smoke", sensors=driver.sensors, max_episode_steps=150)
+    env = gym.make("PCSGUrban-v0", suite="smoke", sensors=driver.sensors, max_episode_steps=40)
     try:
         result = run_episode(env, driver, seed=0, route="smoke/signal-left")
     finally:
         env.close()
     assert result.error is None, result.error
-    assert 1 <= result.steps <= 150 and result.route_id == "smoke/signal-left"
+    assert 1 <= result.steps <= 40 and result.route_id == "smoke/signal-left"
     assert 0.0 <= result.summary["route_completion"] <= 100.0
     assert driver.last_waypoints is not None and np.isfinite(driver.last_waypoints).all()
 

@@ -197,32 +197,15 @@ def test_collect_dataset_info_train_and_evaluate_a_checkpoint(tmp_path, capsys):
         == 0
     )
     assert (run / "best" / "config.json").exists()
-    assert (run / "eval" / "epoch-0001" / "results.json").is_file()
+    # The closed-loop evaluation of the epoch is an evaluation of route smoke/signal-left, seed 0
+    # (pcsg-bench evaluate's own: tests/cli/test_baselines.py and test_evaluate_and_leaderboard
+    # drive checkpoints through the evaluate command), and its score is the one logged.
     assert [p.name for p in (run / "eval").iterdir()] == ["epoch-0001"]  # no temporary left
-    assert (
-        main(
-            [
-                "evaluate",
-                "--routes",
-                "smoke",
-                "--route",
-                "smoke/signal-left",
-                "--agent",
-                "pcsg",
-                "--checkpoint",
-                str(run / "best"),
-                "--out",
-                str(tmp_path / "ev"),
-                "--quiet",
-            ]
-        )
-        == 0
-    )
-    assert "pcsg" in capsys.readouterr().out
-    # The closed-loop score logged in training is the evaluation's, route smoke/signal-left, seed 0.
+    evaluated = json.loads((run / "eval" / "epoch-0001" / "results.json").read_text())
+    records = evaluated["_checkpoint"]["records"]
+    assert [(r["route_id"], r["seed"]) for r in records] == [("smoke/signal-left", 0)]
     logged = json.loads((run / "metrics.jsonl").read_text())["eval_driving_score"]
-    evaluated = json.loads((tmp_path / "ev" / "results.json").read_text())["_checkpoint"]
-    assert logged == evaluated["global_record"]["scores"]["score_composed"]
+    assert logged == evaluated["_checkpoint"]["global_record"]["scores"]["score_composed"]
     assert (
         main(["train", "--agent", "pcsg", "--data", str(tmp_path / "missing"), "--out", str(run)])
         == 2

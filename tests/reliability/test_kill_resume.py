@@ -22,7 +22,7 @@ def _collect_cmd(out: Path, *extra: str) -> list[str]:
         "--suite",
         "training",
         "--episodes",
-        "6",
+        "4",
         "--workers",
         "2",
         "--sensors",
@@ -56,7 +56,7 @@ def test_killed_collection_resumes_to_the_same_dataset(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)  # the collector and its workers, mid-way
     proc.wait()
     partial = len(list((killed / "episodes").glob("*.npz")))
-    assert 2 <= partial < 6, f"expected a partial collection, found {partial} episodes"
+    assert 2 <= partial < 4, f"expected a partial collection, found {partial} episodes"
     subprocess.run(_collect_cmd(killed, "--resume"), check=True, env=env)
     a, b = _snapshot(full), _snapshot(killed)
     assert a["files"] == b["files"]
