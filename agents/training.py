@@ -118,6 +118,7 @@ from pcsg_bench.core.resume_note import note_nothing_to_resume
 from pcsg_bench.dataset import load_dataset_info, split_by_town
 from pcsg_bench.dataset.schema import EXTRA_LABELS
 from pcsg_bench.dataset.torch_dataset import DrivingDataset, FrameBatches
+from pcsg_bench.dataset.verify import check_before_training
 from pcsg_bench.envs.sensors import get_sensor_preset
 
 __all__ = [
@@ -716,6 +717,7 @@ def _open_dataset(config: TrainConfig, kind: ModelKind) -> _Data:
         info = {**info, "episodes": kept}
     if not info["episodes"]:
         raise ValueError(f"dataset {config.data} has no episodes to train on")
+    check_before_training(config.data, info, features)  # before the run writes anything
     towns = sorted({e["town"] for e in info["episodes"]})
     val_towns = default_val_towns(towns) if config.val_towns is None else config.val_towns
     if val_towns:

@@ -273,3 +273,53 @@ def verify_dataset(root: str | os.PathLike) -> VerifyReport:
     for eid, path, n in episodes:
         problems += [Problem(path, msg) for msg in check_episode_file(path, eid, n, schema)]
     return VerifyReport(root, len(episodes), tuple(problems))
+
+
+def check_before_training(root: str | os.PathLike, info: dict, features: list[str]) -> None:
+    """The quick check a training run makes before it writes anything.
+
+    Not :func:`verify_dataset`'s full decode (minutes for a large dataset): ``stats.json``
+    loads and matches the index's counts, and every indexed episode file opens as an archive
+    whose directory lists each of ``features``. A truncated or missing file, or garbage
+    statistics, so fail the run before its folder exists, not in its first epoch.
+
+    Args:
+        root: The dataset directory.
+        info: Its ``info.json`` (the episodes to train on may be a subset of it).
+        features: The features the run reads.
+
+    Raises:
+        DatasetError: The first problem, naming its file and ``pcsg-bench dataset verify``.
+    """
+    root = Path(root)
+    problems: list[Problem] = []
+    stats = _load(load_dataset_stats, root, STATS_FILE, problems)
+    if stats is not None:
+        problems += _check_stats(root, stats, load_dataset_info(root))
+    episodes, bad = _indexed_episodes(root, info)
+    problems += bad
+    for eid, path, _ in episodes:
+        message = _archive_problem(path, eid, features)
+        if message:
+            problems.append(Problem(path, message))
+        if problems:
+            break
+    if problems:
+        raise DatasetError(
+            f"{problems[0].message} (check the whole dataset with: pcsg-bench dataset verify {root})"
+        )
+
+
+def _archive_problem(path: Path, episode_id: str, features: list[str]) -> str | None:
+    """What keeps ``path`` from being read as an episode archive with ``features``, if anything."""
+    import zipfile
+
+    if not path.is_file():
+        return f"episode file {path} (episode {episode_id!r}) is missing"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = {name.removesuffix(".npy") for name in archive.namelist()}
+    except (OSError, zipfile.BadZipFile) as exc:
+        return f"corrupt episode file {path}: {type(exc).__name__}: {exc}"
+    missing = sorted(set(features) - members)
+    return f"episode file {path} lacks feature(s) {missing}" if missing else None

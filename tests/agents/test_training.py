@@ -352,3 +352,24 @@ def test_resume_of_a_missing_folder_starts_a_new_run_with_a_note(tiny_data, tmp_
         train(cfg(tiny_data, resumed, resume=True))
     assert "nothing to resume" in caplog.text
     assert_same_weights(fresh / "best", resumed / "best")
+
+
+@pytest.mark.parametrize("damage", ["truncated episode", "garbage stats"])
+def test_a_damaged_dataset_is_refused_before_the_run_writes_anything(
+    tiny_data: Path, tmp_path: Path, damage: str
+) -> None:
+    data = tmp_path / "data"
+    shutil.copytree(tiny_data, data)
+    if damage == "truncated episode":
+        episode = sorted((data / "episodes").glob("*.npz"))[1]
+        episode.write_bytes(episode.read_bytes()[:1000])
+        match = "corrupt episode file"
+    else:
+        stats = json.loads((data / "stats.json").read_text())
+        stats["frames"] = -5
+        (data / "stats.json").write_text(json.dumps(stats))
+        match = "do not match"
+    run = tmp_path / "run"
+    with pytest.raises(DatasetError, match=match):
+        train(cfg(data, run))
+    assert not run.exists()  # nothing that would block or confuse the rerun

@@ -50,6 +50,7 @@ def _learner_episode(beta: float, plain: dict, critical: bool) -> float:
     return policy["expert_steps"] / meta["steps"]
 
 
+@pytest.mark.slow  # ~15 s; the default run has the exact β = 1 labels and `pcsg-bench dagger`
 def test_a_beta_mixture_of_learner_and_expert_drives_and_the_expert_labels_its_states(plain):
     # Mostly the expert, so that the route ends soon; the learner's steps move the states.
     assert 0.7 < _learner_episode(0.8, plain, critical=False) < 0.9

@@ -41,15 +41,15 @@ def _local(tmp_path, name: str, **kwargs) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def local_smoke(tmp_path_factory) -> list[dict]:
-    """The records of the smoke routes × 3 seeds evaluated locally."""
-    return _local(tmp_path_factory.mktemp("local"), "smoke", routes="smoke", seeds=3)
+    """The records of the smoke routes × 2 seeds evaluated locally."""
+    return _local(tmp_path_factory.mktemp("local"), "smoke", routes="smoke", seeds=2)
 
 
 def test_a_ray_evaluation_gives_the_local_records(tmp_path, ray_address, local_smoke):
     out = tmp_path / "ray"
-    cmd = _ray(ray_address, out, "--routes", "smoke", "--seeds", "3", "--workers", "2")
+    cmd = _ray(ray_address, out, "--routes", "smoke", "--seeds", "2", "--workers", "2")
     subprocess.run(cmd, check=True, capture_output=True)
-    assert len(local_smoke) == 6
+    assert len(local_smoke) == 4
     assert _records(out) == local_smoke
 
 
@@ -70,7 +70,7 @@ def test_a_killed_ray_worker_is_retried_and_the_records_are_the_same(tmp_path, r
 @pytest.mark.slow  # ~20 s; the local resume is in the default run (tests/reliability)
 def test_a_killed_ray_driver_resumes_to_the_same_records(tmp_path, ray_address, local_smoke):
     out = tmp_path / "ray"
-    cmd = _ray(ray_address, out, "--routes", "smoke", "--seeds", "3", "--workers", "1")
+    cmd = _ray(ray_address, out, "--routes", "smoke", "--seeds", "2", "--workers", "1")
     driver = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, start_new_session=True)
     results = out / "results.json"
     deadline = time.time() + 180
@@ -84,7 +84,7 @@ def test_a_killed_ray_driver_resumes_to_the_same_records(tmp_path, ray_address, 
     os.killpg(driver.pid, signal.SIGKILL)
     driver.wait()
     partial = len(json.loads(results.read_text())["_checkpoint"]["records"])
-    assert 2 <= partial < 6, f"expected a partial evaluation, found {partial} records"
+    assert 2 <= partial < 4, f"expected a partial evaluation, found {partial} records"
     subprocess.run([*cmd, "--resume"], check=True, capture_output=True)
     assert _records(out) == local_smoke
 

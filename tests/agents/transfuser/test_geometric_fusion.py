@@ -110,6 +110,7 @@ def test_sizes_and_shapes(preset: str) -> None:
     assert out["waypoints"].shape == (1, 4, 2) and torch.isfinite(out["waypoints"]).all()
 
 
+@pytest.mark.slow  # ~25 s; tests/cli/test_baselines.py trains and drives a Geometric Fusion checkpoint
 def test_training_checkpoint_and_config(tmp_path) -> None:
     torch.manual_seed(0)
     cfg = GeometricFusionConfig.small()
@@ -131,6 +132,10 @@ def test_training_checkpoint_and_config(tmp_path) -> None:
     assert cfg2 == cfg
     with torch.no_grad():
         assert torch.equal(model(obs)["waypoints"], loaded(obs)["waypoints"])
+
+
+def test_config_round_trip_and_bad_values() -> None:
+    cfg = GeometricFusionConfig.small()
     assert GeometricFusionConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
     with pytest.raises(ValueError, match="cell_samples"):
         GeometricFusionConfig(cell_samples=0)

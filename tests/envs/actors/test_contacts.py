@@ -160,8 +160,14 @@ def _drive_adversarially(steps: int, seed: int, density: float) -> int:
     return contacts
 
 
+def test_property_adversarial_driving_5k_steps_never_ends_a_step_inside_a_solid():
+    # About 12 s in the default run; the world-fidelity issue's 20k-step bound is the slow test.
+    assert _drive_adversarially(5_000, seed=1, density=8.0) > 25
+
+
+@pytest.mark.slow
 def test_property_adversarial_driving_20k_steps_never_ends_a_step_inside_a_solid():
-    # About 45 s: the acceptance bound of the world-fidelity issue, in the default run.
+    # About 45 s: the acceptance bound of the world-fidelity issue.
     assert _drive_adversarially(20_000, seed=1, density=8.0) > 100
 
 
