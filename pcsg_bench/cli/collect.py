@@ -64,7 +64,7 @@ def _cmd_collect(args: argparse.Namespace) -> None:
     from pcsg_bench.expert.recorder import collect
 
     config = config_from_args(CollectConfig, args)
-    check_output(config.out, folder=True)
+    check_output(config.out, folder=True, kind="dataset", existing_ok=config.resume)
     check_backend(config.backend)
     t0 = time.perf_counter()
     info = collect(config, progress=not is_quiet(args))

@@ -52,7 +52,7 @@ def _cmd_dagger(args: argparse.Namespace) -> None:
     from pcsg_bench.expert.dagger import dagger
 
     config = config_from_args(DaggerConfig, args)
-    check_output(config.out, folder=True)
+    check_output(config.out, folder=True, kind="DAgger run", existing_ok=config.resume)
     if is_quiet(args):
         config = dataclasses.replace(config, progress=False)
     best = dagger(config)

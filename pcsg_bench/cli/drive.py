@@ -36,6 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--seed", type=seed_int, default=0, help="seed of the first episode (default 0)"
     )
     drive.add_argument("--video", default=None, help="write an mp4 of the debug view to this path")
+    drive.add_argument("--force", action="store_true", help="replace an existing --video file")
 
 
 def _cmd_drive(args: argparse.Namespace) -> None:
@@ -47,7 +48,14 @@ def _cmd_drive(args: argparse.Namespace) -> None:
 
     check_agent(args.agent, takes_checkpoint=False)
     if args.video is not None:
-        check_output(args.video, "--video", folder=False, suffix=".mp4")
+        check_output(
+            args.video,
+            "--video",
+            folder=False,
+            suffix=".mp4",
+            existing_ok=args.force,
+            again="--force",
+        )
     _check_route(args.suite, args.route)
     agent = make_agent(args.agent)
     env = gym.make(

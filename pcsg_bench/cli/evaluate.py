@@ -61,6 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     lb.add_argument("dirs", nargs="+", help="evaluation directories (each with a results.json)")
     lb.add_argument("--out", required=True, help="report directory")
+    lb.add_argument("--force", action="store_true", help="replace the report already in --out")
     lb.add_argument(
         "--maps", action="store_true", help="also draw a map of each route's infractions"
     )
@@ -77,7 +78,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
     from pcsg_bench.leaderboard.results import load_results
 
     config = config_from_args(EvalConfig, args)
-    check_output(config.out, folder=True)
+    check_output(config.out, folder=True, kind="evaluation", existing_ok=config.resume)
     check_agent(config.agent, config.checkpoint)
     check_backend(config.backend)
     t0 = time.perf_counter()
@@ -94,7 +95,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> None:
 def _cmd_leaderboard(args: argparse.Namespace) -> None:
     from pcsg_bench.leaderboard.report import format_table, make_report
 
-    check_output(args.out, folder=True)
+    check_output(
+        args.out, folder=True, kind="leaderboard report", existing_ok=args.force, again="--force"
+    )
     files = make_report(
         args.dirs,
         args.out,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from pcsg_bench.cli.common import CLIError
 
-__all__ = ["check_output", "new_folders", "remove_empty"]
+__all__ = ["OUTPUT_MARKERS", "check_output", "new_folders", "output_kind", "remove_empty"]
 
 #: Fallback limits where ``os.pathconf`` cannot tell (POSIX minimums are far lower; these are
 #: the Linux and macOS values) [bytes].
@@ -24,16 +24,47 @@ NAME_MAX = 255
 PATH_MAX = 4096
 
 
+#: What tells an existing output folder's kind: a file that kind writes at its top level first.
+OUTPUT_MARKERS: dict[str, tuple[str, ...]] = {
+    "DAgger run": ("dagger.json",),
+    "reproduction": ("reproduce.json",),
+    "evaluation": ("results.json",),
+    "leaderboard report": ("leaderboard.md", "leaderboard.csv"),
+    "dataset": ("collection.json", "info.json"),
+    "training run": ("train_config.json", "training_state.pt"),
+    "RL run": ("rl_env.json", "config.json"),
+}
+#: Entries that do not make a folder an output (locks, the write probe's leftovers).
+IGNORED_ENTRIES = (".pcsg-bench.lock",)
+
+
 def check_output(
-    path: str, flag: str = "--out", *, folder: bool, suffix: str | None = None
+    path: str,
+    flag: str = "--out",
+    *,
+    folder: bool,
+    suffix: str | None = None,
+    kind: str | None = None,
+    existing_ok: bool = False,
+    again: str = "--resume",
 ) -> Path:
     """``path`` as an output that can be written: a folder (``folder``) or a file.
+
+    The one output rule of every command that writes: a symlink that leads out of the folder
+    it sits in is refused; an existing output of another kind (another command's folder, or a
+    folder of other files) is refused; an existing output of the same kind (or an existing
+    file) needs ``existing_ok`` (the command's ``--resume`` or ``--force``, named by
+    ``again``).
 
     Args:
         path: The path given on the command line.
         flag: The flag that gave it (named in messages).
         folder: Whether a folder is expected (it may exist); else a file (it may exist).
         suffix: The file's required suffix (``.json``), if any.
+        kind: The folder's output kind (a key of :data:`OUTPUT_MARKERS`); None = a folder of
+            files the command names itself (no kind check). Files are always checked.
+        existing_ok: The user asked to continue or replace an existing output of this kind.
+        again: The flag that sets ``existing_ok`` (``--resume``, ``--force``).
 
     Raises:
         CLIError: The path cannot be an output (the message says why and what to do).
@@ -51,10 +82,63 @@ def check_output(
             raise CLIError(f"{flag} {path} is a file, not a folder: choose another {flag}")
         if not folder and out.is_dir():
             raise CLIError(f"{flag} {path} is a folder, not a file: give a file path")
+    _check_symlink(out, flag)
+    if folder and kind is not None and out.is_dir():
+        _check_folder_kind(out, flag, kind, existing_ok, again)
+    if not folder and out.exists() and not existing_ok:
+        raise CLIError(
+            f"{flag} {path} exists: pass {again} to replace it, or choose another {flag}"
+        )
     # A file's folder must take it; a folder (or its first missing parent) is made in the
     # deepest existing one.
     _check_writable(_existing_ancestor(out if folder else out.parent, flag), flag)
     return out
+
+
+def _check_symlink(out: Path, flag: str) -> None:
+    """A symlinked output must stay inside the folder it is in (no writing elsewhere)."""
+    if not out.is_symlink():
+        return
+    real = Path(os.path.realpath(out))
+    home = Path(os.path.realpath(out.absolute().parent))
+    if home != real and home not in real.parents:
+        raise CLIError(
+            f"{flag} {out} is a symlink to {real}, outside {home}: give the real path instead"
+        )
+
+
+def output_kind(folder: Path) -> str | None:
+    """The kind of output ``folder`` holds (:data:`OUTPUT_MARKERS`), or None."""
+    for kind, markers in OUTPUT_MARKERS.items():
+        if any((folder / m).exists() for m in markers):
+            return kind
+    return None
+
+
+def _a(kind: str) -> str:
+    """``kind`` with its indefinite article ("an evaluation", "a dataset", "an RL run")."""
+    return f"{'an' if kind[0] in 'aeiouAEIOUR' else 'a'} {kind}"
+
+
+def _check_folder_kind(out: Path, flag: str, kind: str, existing_ok: bool, again: str) -> None:
+    found = output_kind(out)
+    if found is None:
+        others = [p.name for p in out.iterdir() if not p.name.startswith(IGNORED_ENTRIES)]
+        if others:
+            raise CLIError(
+                f"{flag} {out} is not empty and holds no {kind} ({others[0]!r}, ...): choose a "
+                f"new or empty folder"
+            )
+        return
+    if found != kind:
+        raise CLIError(
+            f"{flag} {out} holds {_a(found)}, not {_a(kind)}: choose another {flag}"
+        )
+    if not existing_ok:
+        raise CLIError(
+            f"{flag} {out} already holds {_a(kind)}: pass {again} to "
+            f"{'continue' if again == '--resume' else 'replace'} it, or choose another {flag}"
+        )
 
 
 def _existing_ancestor(out: Path, flag: str) -> Path:

@@ -31,6 +31,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     rd.add_argument("--route", default=None, help="route id (or a suite: its first route)")
     rd.add_argument("--suite", default=None, help="the route's suite (name or suite file)")
     rd.add_argument("--out", required=True, help="an .mp4 path, or a folder with --frame")
+    rd.add_argument("--force", action="store_true", help="replace an existing --out video")
     rd.add_argument(
         "--frame",
         type=non_negative_int,
@@ -74,7 +75,7 @@ def _cmd_render(args: argparse.Namespace) -> None:
         raise CLIError(
             f"--out must be an .mp4 file for a video (or give --frame K for PNGs), got {args.out}"
         )
-    check_output(args.out, folder=False, suffix=".mp4")
+    check_output(args.out, folder=False, suffix=".mp4", existing_ok=args.force, again="--force")
     if args.max_steps is not None:
         check_at_most("--max-steps", args.max_steps, MAX_VIDEO_STEPS, "steps")
     path = render_route_video(

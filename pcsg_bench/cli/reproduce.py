@@ -52,7 +52,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> None:
     from pcsg_bench.reproduce.driver import reproduce
     from pcsg_bench.reproduce.protocol import get_protocol
 
-    check_output(args.out, folder=True)
+    check_output(args.out, folder=True, kind="reproduction", existing_ok=args.resume)
     if args.export:
         check_output(args.export, folder=True)
     t0 = time.perf_counter()

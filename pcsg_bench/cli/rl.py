@@ -73,7 +73,7 @@ def _cmd_rl_train(args: argparse.Namespace) -> None:
     config = config_from_args(RLTrainConfig, values)
     if sensors is not None:
         config = dataclasses.replace(config, sensors=None if sensors == NO_SENSORS else sensors)
-    check_output(config.out, folder=True)
+    check_output(config.out, folder=True, kind="RL run", existing_ok=config.resume)
     model = train_rl(config)
     print(f"model: {model}")
     log.info(

@@ -59,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     rshow.add_argument("--suite", default=None, help="the route's suite (name or suite file)")
     rshow.add_argument("--out", required=True, help="output PNG")
+    rshow.add_argument("--force", action="store_true", help="replace an existing --out image")
 
 
 def _cmd_routes_list(args: argparse.Namespace) -> None:
@@ -92,7 +93,7 @@ def _cmd_routes_show(args: argparse.Namespace) -> None:
     from pcsg_bench.envs.render import draw_route_map
     from pcsg_bench.envs.suites import get_route, get_suite
 
-    check_output(args.out, folder=False, suffix=".png")
+    check_output(args.out, folder=False, suffix=".png", existing_ok=args.force, again="--force")
     suite_name, route_id = split_route(args.name, args.suite)
     suite = get_suite(suite_name)
     route = get_route(suite, route_id if route_id is not None else 0)

@@ -81,11 +81,11 @@ def _cmd_suite_generate(args: argparse.Namespace) -> None:
     from pcsg_bench.envs.suites.files import save_suite
     from pcsg_bench.envs.suites.generation import generate_suite
 
-    out = check_output(args.out, folder=False, suffix=".json")
+    out = check_output(
+        args.out, folder=False, suffix=".json", existing_ok=args.force, again="--force"
+    )
     if not out.parent.is_dir():
         raise CLIError(f"--out folder {out.parent} does not exist")
-    if out.exists() and not args.force:
-        raise CLIError(f"{args.out} exists: pass --force to overwrite it")
     t0 = time.perf_counter()
     generated = generate_suite(
         args.town_seed, args.routes, args.length, name=args.name, seed=args.seed

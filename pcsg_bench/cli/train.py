@@ -97,7 +97,7 @@ def _cmd_train(args: argparse.Namespace) -> None:
     from pcsg_bench.agents.training import train
 
     config = config_from_args(TrainConfig, args)
-    check_output(config.out, folder=True)
+    check_output(config.out, folder=True, kind="training run", existing_ok=config.resume)
     if not Path(config.data).is_dir():
         raise CLIError(
             f"--data {config.data} is not a dataset folder (make one with pcsg-bench collect)"
@@ -113,5 +113,5 @@ def _cmd_train(args: argparse.Namespace) -> None:
     print(f"best checkpoint: {best}")
     log.info(
         f"evaluate it with: pcsg-bench evaluate --routes town05-long-like --agent {config.agent} "
-        f"--checkpoint {best} --out runs/{config.agent}"
+        f"--checkpoint {best} --out {Path(config.out).with_name(Path(config.out).name + '-eval')}"
     )

@@ -6,10 +6,11 @@ import tracemalloc
 import pytest
 
 import pcsg_bench.expert.recorder as recorder
+from pcsg_bench.core.bounds import MAX_EPISODES
 from pcsg_bench.expert.recorder import CollectConfig, collect, iter_episode_plans
 from pcsg_bench.leaderboard.evaluator import MAX_EVAL_SEEDS, EvalConfig
 
-SMALL_BYTES = 20 * 2**20  # far below what 10^8 planned runs (or 10^11 episodes) would need
+SMALL_BYTES = 20 * 2**20  # far below what 10^8 planned runs (or 10^6 episodes) would need
 
 
 class _FirstStep(Exception):
@@ -31,7 +32,8 @@ def test_a_huge_collection_plans_lazily(tmp_path, monkeypatch):
         raise _FirstStep
 
     monkeypatch.setattr(recorder._Recorder, "record", first_chunk)
-    cfg = CollectConfig(out=str(tmp_path / "ds"), suite="smoke", episodes=100_000_000_000)
+    # The largest collection accepted (pcsg_bench.core.bounds; beyond it: a one-line error).
+    cfg = CollectConfig(out=str(tmp_path / "ds"), suite="smoke", episodes=MAX_EPISODES)
     tracemalloc.start()
     try:
         start = time.monotonic()
@@ -43,5 +45,5 @@ def test_a_huge_collection_plans_lazily(tmp_path, monkeypatch):
         tracemalloc.stop()
     assert seen == [list(range(recorder.PLAN_CHUNK_PER_WORKER))]
     assert peak < SMALL_BYTES and elapsed < 10.0
-    plans = iter_episode_plans(cfg, start=10**11 - 1)
-    assert next(plans).episode_id.startswith("e99999999999-")
+    plans = iter_episode_plans(cfg, start=MAX_EPISODES - 1)
+    assert next(plans).episode_id.startswith("e999999-")
