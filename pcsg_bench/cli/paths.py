@@ -131,9 +131,7 @@ def _check_folder_kind(out: Path, flag: str, kind: str, existing_ok: bool, again
             )
         return
     if found != kind:
-        raise CLIError(
-            f"{flag} {out} holds {_a(found)}, not {_a(kind)}: choose another {flag}"
-        )
+        raise CLIError(f"{flag} {out} holds {_a(found)}, not {_a(kind)}: choose another {flag}")
     if not existing_ok:
         raise CLIError(
             f"{flag} {out} already holds {_a(kind)}: pass {again} to "

@@ -4,8 +4,8 @@ Each recorded episode of ``n`` frames becomes one Minari episode of ``n - 1`` tr
 recording rate (2 Hz):
 
 * ``observations``: the ``n`` frames' observation features (``rgb``, ``lidar_bev``,
-  ``measurements``, ``target_point``, ``command``), a ``Dict`` of ``Box`` es with the dataset's
-  dtypes and shapes (:func:`observation_space`);
+  ``measurements``, ``target_point``, ``command``) in the env's own observation space
+  (:func:`observation_space`);
 * ``actions``: the ``action`` executed at each of the first ``n - 1`` frames (``Box`` of
   ``[steer, throttle, brake]``); the expert acts at 10 Hz, so this is the first of the five
   controls between two frames (the expert's clean ``control`` is in ``infos``);
@@ -18,8 +18,9 @@ recording rate (2 Hz):
   states, the expert's control and hazards, the pose, ...) for each of the ``n`` frames.
 
 The env spec stored with it (``PCSGUrban-v0`` with the dataset's sensor preset and suite) lets
-``MinariDataset.recover_environment()`` rebuild the env; the env's ``command`` is a
-``Discrete(6)`` (int64), the dataset's an int8 ``Box``.
+``MinariDataset.recover_environment()`` rebuild the env, whose observation space the dataset's
+equals (``command`` is the env's ``Discrete(6)``, stored as int64; the pcsg-bench dataset keeps
+it as int8).
 
 Only datasets recorded with rewards (format version 3, ``info.json`` ``rewards``) can be exported;
 nothing is invented for older ones. Minari writes under ``MINARI_DATASETS_PATH`` (default
@@ -65,6 +66,8 @@ OBSERVATION_FEATURES: tuple[str, ...] = (
     "target_point",
     "command",
 )
+#: The observation feature the env gives as a ``Discrete`` (the dataset stores it as int8).
+CLASS_OBSERVATION = "command"
 #: How to get the optional dependency (one line, shown when it is missing).
 MINARI_INSTALL = 'Minari export needs the minari package: pip install "pcsg-bench[minari]"'
 ACTION_FEATURE, REWARD_FEATURE = REWARD_FEATURES
@@ -121,14 +124,27 @@ def feature_space(spec: FeatureSpec) -> spaces.Box:
     )
 
 
-def observation_space(features: Mapping[str, FeatureSpec]) -> spaces.Dict:
-    """The Minari observation space of a dataset schema: a ``Dict`` of ``Box`` es."""
-    return spaces.Dict({name: feature_space(features[name]) for name in OBSERVATION_FEATURES})
+def observation_space(env_id: str, sensors: str) -> spaces.Dict:
+    """The Minari observation space: the env's own (``env_id`` with ``sensors``), so that
+    ``MinariDataset.observation_space`` equals the space of the env ``recover_environment()``
+    rebuilds (``command`` a ``Discrete``, the measurements and target point with its bounds).
+    """
+    env = gym.make(env_id, sensors=sensors)
+    try:
+        space = env.observation_space
+    finally:
+        env.close()
+    return spaces.Dict({name: space[name] for name in OBSERVATION_FEATURES})
 
 
 def action_space(features: Mapping[str, FeatureSpec]) -> spaces.Box:
     """The Minari action space of a dataset schema (``[steer, throttle, brake]``)."""
     return feature_space(features[ACTION_FEATURE])
+
+
+def _observation(name: str, values: np.ndarray) -> np.ndarray:
+    """A feature's frames as the env observes them (a class feature as Discrete's int64)."""
+    return values.astype(np.int64) if name == CLASS_OBSERVATION else values
 
 
 def _episode_buffer(index: int, seed: int | None, frames: dict[str, np.ndarray]) -> EpisodeBuffer:
@@ -142,7 +158,7 @@ def _episode_buffer(index: int, seed: int | None, frames: dict[str, np.ndarray])
     return EpisodeBuffer(
         id=index,
         seed=seed,
-        observations={name: frames[name] for name in OBSERVATION_FEATURES},
+        observations={name: _observation(name, frames[name]) for name in OBSERVATION_FEATURES},
         actions=frames[ACTION_FEATURE][:steps],
         rewards=frames[REWARD_FEATURE][:steps].astype(np.float64).tolist(),
         terminations=np.zeros(steps, dtype=bool).tolist(),
@@ -168,6 +184,12 @@ def _target(minari: Any, dataset_id: str) -> Path:
     """The Minari folder of ``dataset_id``; refuse a malformed or existing id."""
     from minari.dataset.minari_dataset import parse_dataset_id
     from minari.storage import get_dataset_path
+
+    # Minari joins a relative MINARI_DATASETS_PATH to paths it already joined (a doubled
+    # path); resolved once here against the working directory, it means what the user wrote.
+    home = os.environ.get("MINARI_DATASETS_PATH")
+    if home and not os.path.isabs(home):
+        os.environ["MINARI_DATASETS_PATH"] = os.path.abspath(home)
 
     try:
         parse_dataset_id(dataset_id)
@@ -263,7 +285,7 @@ def _write(
                 dataset_id,
                 [buffer],
                 env=env_spec,
-                observation_space=observation_space(features),
+                observation_space=observation_space(info["env_id"], info["sensor_preset"]["name"]),
                 action_space=action_space(features),
                 algorithm_name="pcsg-bench expert",
                 description=description,

@@ -45,13 +45,13 @@ def test_load_dataset_reads_back_the_observations_actions_rewards_and_flags(coll
     ds = minari.load_dataset(DATASET_ID)
     assert ds.total_episodes == 2 and ds.total_steps == done.steps == info["totals"]["frames"] - 2
     features = dataset_features("small", rewards=True)
-    assert ds.observation_space == observation_space(features)
+    assert ds.observation_space == observation_space("PCSGUrban-v0", "small")
     assert ds.action_space == action_space(features)
     for entry, episode in zip(info["episodes"], ds.iterate_episodes(), strict=True):
         frames = read_episode(collected / entry["file"])
         n = len(frames["reward"])
         for name in OBSERVATION_FEATURES:
-            assert episode.observations[name].dtype == frames[name].dtype, name
+            assert episode.observations[name].dtype == ds.observation_space[name].dtype, name
             np.testing.assert_array_equal(episode.observations[name], frames[name], err_msg=name)
         np.testing.assert_array_equal(episode.actions, frames["action"][:-1])
         np.testing.assert_array_equal(episode.rewards, frames["reward"][:-1].astype(np.float64))
@@ -62,8 +62,15 @@ def test_load_dataset_reads_back_the_observations_actions_rewards_and_flags(coll
         assert set(episode.infos) == set(frames) - set(OBSERVATION_FEATURES) - set(REWARD_FEATURES)
     assert sum(float(e.rewards.sum()) for e in ds.iterate_episodes()) > 0  # the expert progressed
     env = ds.recover_environment()
-    assert set(env.observation_space) == set(OBSERVATION_FEATURES)
+    assert env.observation_space == ds.observation_space  # the env's own space, command included
+    for episode in ds.iterate_episodes():
+        assert all(env.observation_space.contains(o) for o in _frames(episode.observations))
     env.close()
+
+
+def _frames(observations: dict) -> list[dict]:
+    n = len(observations["command"])
+    return [{k: v[i] for k, v in observations.items()} for i in range(0, n, max(1, n // 5))]
 
 
 def test_an_existing_or_malformed_id_is_refused_and_nothing_is_overwritten(collected, minari_home):
@@ -91,3 +98,13 @@ def test_the_v1_fixture_is_refused_in_one_line(tmp_path, minari_home):
     shutil.copytree(Path(__file__).parent / "data" / "format_v1", root)
     with pytest.raises(DatasetError, match=r"format version 1\): re-collect"):
         export_minari(root, DATASET_ID)
+
+
+def test_a_relative_minari_datasets_path_is_the_working_directorys(
+    collected, tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MINARI_DATASETS_PATH", "minari-rel")  # as the --help example gives it
+    done = export_minari(collected, "pcsg/relative-small-v0")
+    assert done.path == tmp_path / "minari-rel" / "pcsg" / "relative-small-v0"
+    assert minari.load_dataset("pcsg/relative-small-v0").total_episodes == 2
