@@ -20,6 +20,8 @@ from pathlib import Path
 
 from filelock import FileLock, Timeout
 
+from pcsg_bench.core.atomic import atomic_write_bytes
+
 __all__ = ["LOCK_FILENAME", "LOCK_FILES", "OWNER_FILENAME", "OutputLockedError", "output_lock"]
 
 LOCK_FILENAME = ".pcsg-bench.lock"
@@ -87,7 +89,8 @@ def output_lock(folder: str | os.PathLike[str], what: str) -> Iterator[Path]:
         ) from None
     try:
         owner = {"pid": os.getpid(), "command": " ".join(sys.argv)[:200] or what}
-        (path / OWNER_FILENAME).write_text(json.dumps(owner), encoding="utf-8")
+        # Atomic: a second run that sees the file reads the whole holder, never an empty file.
+        atomic_write_bytes(path / OWNER_FILENAME, json.dumps(owner).encode("utf-8"))
         yield path
     finally:
         (path / OWNER_FILENAME).unlink(missing_ok=True)
