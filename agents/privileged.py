@@ -21,7 +21,8 @@ labels, the data or the controller, not the camera and LiDAR encoders.
 
 It is a privileged agent (``pcsg-bench evaluate --agent privileged --checkpoint RUN/best``):
 while driving, its raster comes from the env's labels of the current state
-(:class:`PrivilegedStudentAgent`), so its scores are not leaderboard-eligible.
+(:class:`PrivilegedStudentAgent`): like the expert's, its scores are a diagnostic, not an entry
+beside the sensor-only agents.
 """
 
 from __future__ import annotations
