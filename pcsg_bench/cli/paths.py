@@ -34,8 +34,9 @@ OUTPUT_MARKERS: dict[str, tuple[str, ...]] = {
     "training run": ("train_config.json", "training_state.pt"),
     "RL run": ("rl_env.json", "config.json"),
 }
-#: Entries that do not make a folder an output (locks, the write probe's leftovers).
-IGNORED_ENTRIES = (".pcsg-bench.lock",)
+#: Entries that do not make a folder an output: hidden ones (locks, atomic writes' temporaries,
+#: a dataset writer's registry — what a run killed before its first real file leaves).
+IGNORED_PREFIX = "."
 
 
 def check_output(
@@ -123,7 +124,7 @@ def _a(kind: str) -> str:
 def _check_folder_kind(out: Path, flag: str, kind: str, existing_ok: bool, again: str) -> None:
     found = output_kind(out)
     if found is None:
-        others = [p.name for p in out.iterdir() if not p.name.startswith(IGNORED_ENTRIES)]
+        others = [p.name for p in out.iterdir() if not p.name.startswith(IGNORED_PREFIX)]
         if others:
             raise CLIError(
                 f"{flag} {out} is not empty and holds no {kind} ({others[0]!r}, ...): choose a "

@@ -125,3 +125,13 @@ def test_an_existing_file_needs_force(argv, tmp_path, capsys):
     flag = [] if argv[-1] == "--video" else ["--out"]
     _refused([*argv, *flag, str(target)], capsys, "exists: pass --force")
     assert target.read_bytes() == b"precious"
+
+
+def test_what_a_run_killed_before_its_first_file_leaves_is_no_obstacle(tmp_path):
+    # A collection killed between its writer registry and collection.json: hidden entries only.
+    out = tmp_path / "data"
+    (out / ".writers").mkdir(parents=True)
+    (out / ".collection.json.abc123.tmp").write_text("{")
+    (out / ".pcsg-bench.lock").write_text("")
+    assert check_output(str(out), folder=True, kind="dataset", existing_ok=True) == out
+    assert check_output(str(out), folder=True, kind="dataset") == out  # nothing to resume there
