@@ -285,7 +285,8 @@ def check_before_training(root: str | os.PathLike, info: dict, features: list[st
 
     Args:
         root: The dataset directory.
-        info: Its ``info.json`` (the episodes to train on may be a subset of it).
+        info: Its ``info.json`` (the episodes to train on may be a subset of it; ``totals``
+            stays the whole index's).
         features: The features the run reads.
 
     Raises:
@@ -295,7 +296,7 @@ def check_before_training(root: str | os.PathLike, info: dict, features: list[st
     problems: list[Problem] = []
     stats = _load(load_dataset_stats, root, STATS_FILE, problems)
     if stats is not None:
-        problems += _check_stats(root, stats, load_dataset_info(root))
+        problems += _check_stats(root, stats, info)  # a subset keeps the index's totals
     episodes, bad = _indexed_episodes(root, info)
     problems += bad
     for eid, path, _ in episodes:
