@@ -467,7 +467,21 @@ def _load_state(path: Path) -> dict:
     return state
 
 
+def _field_defaults() -> dict[str, Any]:
+    """TrainConfig's default of each field that has one, as ``to_dict`` writes it (JSON types)."""
+    defaults = {}
+    for f in dataclasses.fields(TrainConfig):
+        if f.default is not dataclasses.MISSING:
+            defaults[f.name] = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            defaults[f.name] = f.default_factory()
+    return json.loads(json.dumps(defaults))
+
+
 def _config_differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> list[str]:
+    # A field the recorded config lacks was added after the run started: the run had its
+    # default (e.g. ``eval_every`` = 0 for a run older than closed-loop selection).
+    old = {**_field_defaults(), **old}
     return [
         f"{k} (run has {old.get(k)!r}, now {new.get(k)!r})"
         for k in sorted(set(old) | set(new))

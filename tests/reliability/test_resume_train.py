@@ -34,3 +34,12 @@ def test_a_run_killed_in_epoch_one_restarts_on_resume(tmp_path: Path, monkeypatc
         train(cfg(data, part, agent="late_fusion", resume=True))
     train(cfg(data, part, agent="late_fusion", resume=True))
     assert_same_weights(full / "last", part / "last")
+
+
+def test_a_field_added_after_the_run_started_compares_as_its_default(tmp_path: Path) -> None:
+    """A run recorded by an older version (no ``eval_*`` fields yet) resumes unchanged."""
+    new = cfg(tmp_path / "data", tmp_path / "run", agent="late_fusion").to_dict()
+    old = {k: v for k, v in new.items() if not k.startswith("eval_")}
+    assert training._config_differences(old, new) == []
+    changed = {**new, "eval_every": 2}
+    assert training._config_differences(old, changed) == ["eval_every (run has 0, now 2)"]
