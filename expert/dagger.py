@@ -34,6 +34,7 @@ from pcsg_bench.core.bounds import (
     check_at_most,
 )
 from pcsg_bench.core.resume_note import note_nothing_to_resume
+from pcsg_bench.envs.suites import get_suite
 
 __all__ = ["DEFAULT_FRAMES", "DaggerConfig", "dagger"]
 
@@ -95,10 +96,6 @@ class DaggerConfig:
     def __post_init__(self) -> None:
         for name in ("data", "init", "out"):
             object.__setattr__(self, name, os.fspath(getattr(self, name)))
-        if not Path(self.data, "info.json").is_file():
-            raise ValueError(f"DaggerConfig.data: no finalized dataset at {self.data}")
-        if not Path(self.init, "config.json").is_file():
-            raise ValueError(f"DaggerConfig.init: no checkpoint at {self.init}")
         if self.iterations < 1 or self.epochs < 1:
             raise ValueError("DaggerConfig.iterations and epochs must be >= 1")
         check_at_most("DaggerConfig.iterations", self.iterations, MAX_DAGGER_ITERATIONS)
@@ -113,6 +110,12 @@ class DaggerConfig:
             object.__setattr__(self, "val_towns", tuple(self.val_towns))
         if not (0.0 <= self.beta <= 1.0 and 0.0 <= self.beta_decay <= 1.0):
             raise ValueError("DaggerConfig.beta and beta_decay must be in [0, 1]")
+        get_suite(self.suite)  # raises with the valid names
+        # The files last: a mistyped number is named even when the paths are wrong too.
+        if not Path(self.data, "info.json").is_file():
+            raise ValueError(f"DaggerConfig.data: no finalized dataset at {self.data}")
+        if not Path(self.init, "config.json").is_file():
+            raise ValueError(f"DaggerConfig.init: no checkpoint at {self.init}")
 
     @property
     def model(self) -> tuple[str, str, dict[str, Any]]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from dataclasses import dataclass
 
 from pcsg_bench.agents.config_dict import DictConfig
@@ -96,6 +97,10 @@ class RLTrainConfig(DictConfig):
             raise ValueError(f"RLTrainConfig.algo must be one of {ALGORITHMS}, got {self.algo!r}")
         if self.vec not in VEC_ENV_KINDS:
             raise ValueError(f"RLTrainConfig.vec must be one of {VEC_ENV_KINDS}, got {self.vec!r}")
+        if not re.fullmatch(r"auto|cpu|cuda(:\d+)?", self.device):
+            raise ValueError(
+                f"RLTrainConfig.device must be 'auto', 'cpu', 'cuda' or 'cuda:N', got {self.device!r}"
+            )
         for name in (
             "steps",
             "envs",

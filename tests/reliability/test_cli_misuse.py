@@ -52,6 +52,10 @@ TR = ["train", "--data", "dataset_bad"]
 GEN = ["suite", "generate", "--town-seed", "7", "--routes", "2", "--length", "100-300"]
 RD = ["render", "--route", "smoke/stop-right"]
 SHOW = ["routes", "show", "smoke"]
+DG = ["dagger", "--data", "earlier_data", "--init", "ckpt_empty"]
+RP = ["reproduce", "--protocol", "smoke"]
+RL = ["rl", "train"]
+EXP = ["dataset", "export", "--format", "minari"]
 
 CASES = [
     *_cases(
@@ -328,6 +332,97 @@ CASES = [
             ("out-through-file", [*RD, "--out", "afile.txt/x.mp4"], None),
         ],
     ),
+    *_cases(
+        "dagger",
+        [
+            ("no-data", ["dagger", "--init", "adir", "--out", "dg"], "--data"),
+            ("no-init", [*DG[:3], "--out", "dg"], "--init"),
+            (
+                "missing-data",
+                ["dagger", "--data", "missing", "--init", "adir", "--out", "dg"],
+                None,
+            ),
+            (
+                "data-not-a-dataset",
+                ["dagger", "--data", "adir", "--init", "adir", "--out", "dg"],
+                None,
+            ),
+            ("missing-init", [*DG[:3], "--init", "missing", "--out", "dg"], None),
+            ("iterations-0", [*DG, "--iterations", "0", "--out", "dg"], None),
+            ("iterations-huge", [*DG, "--iterations", "100000000", "--out", "dg"], None),
+            (
+                "frames-and-episodes",
+                [*DG, "--frames", "10", "--episodes", "2", "--out", "dg"],
+                None,
+            ),
+            ("frames-0", [*DG, "--frames", "0", "--out", "dg"], None),
+            ("beta-over-1", [*DG, "--beta", "1.5", "--out", "dg"], "beta"),
+            ("beta-negative", [*DG, "--beta", "-0.1", "--out", "dg"], "beta"),
+            ("beta-decay-over-1", [*DG, "--beta-decay", "2", "--out", "dg"], "beta"),
+            ("epochs-0", [*DG, "--epochs", "0", "--out", "dg"], None),
+            ("unknown-suite", [*DG, "--suite", "nope", "--out", "dg"], "nope"),
+            ("unknown-precision", [*DG, "--precision", "fp8", "--out", "dg"], "invalid choice"),
+            ("out-is-file", [*DG, "--out", "afile.txt"], None),
+            ("out-is-evaluation", [*DG, "--out", "earlier_eval"], None),
+            ("resume-empty-folder-is-not-a-run", [*DG, "--out", "earlier_data", "--resume"], None),
+        ],
+    ),
+    *_cases(
+        "reproduce",
+        [
+            ("only-without-models", [*RP, "--only", "--out", "rp"], "--only"),
+            (
+                "unknown-protocol",
+                ["reproduce", "--protocol", "nope", "--out", "rp"],
+                "invalid choice",
+            ),
+            ("no-out", ["reproduce", "--protocol", "smoke"], "--out"),
+            ("unknown-model", [*RP, "--only", "nope", "--out", "rp"], "nope"),
+            ("out-is-file", [*RP, "--out", "afile.txt"], None),
+            ("out-is-evaluation", [*RP, "--out", "earlier_eval"], None),
+            ("out-is-dataset", [*RP, "--out", "earlier_data"], None),
+            ("export-is-file", [*RP, "--out", "rp", "--export", "afile.txt"], None),
+        ],
+    ),
+    *_cases(
+        "rl train",
+        [
+            ("no-out", ["rl", "train"], "--out"),
+            ("unknown-algo", ["rl", "train", "--algo", "dqn", "--out", "rl"], "invalid choice"),
+            ("steps-0", [*RL, "--steps", "0", "--out", "rl"], None),
+            ("steps-huge", [*RL, "--steps", "100000000000000", "--out", "rl"], None),
+            ("envs-0", [*RL, "--envs", "0", "--out", "rl"], None),
+            ("unknown-suite", [*RL, "--suite", "nope", "--out", "rl"], "nope"),
+            ("unknown-eval-suite", [*RL, "--eval-suite", "nope", "--out", "rl"], "nope"),
+            ("gamma-over-1", [*RL, "--gamma", "1.5", "--out", "rl"], None),
+            ("lr-negative", [*RL, "--learning-rate", "-1", "--out", "rl"], None),
+            ("batch-0", [*RL, "--batch-size", "0", "--out", "rl"], None),
+            (
+                "sac-huge-buffer",
+                ["rl", "train", "--algo", "sac", "--buffer-size", "1000000000000", "--out", "rl"],
+                None,
+            ),
+            ("frame-stack-0", [*RL, "--frame-stack", "0", "--out", "rl"], None),
+            ("out-is-file", [*RL, "--out", "afile.txt"], None),
+            ("out-is-evaluation", [*RL, "--out", "earlier_eval"], None),
+            ("unknown-device", [*RL, "--device", "tpu", "--out", "rl"], None),
+        ],
+    ),
+    *_cases(
+        "dataset export",
+        [
+            ("no-format", ["dataset", "export", "adir", "--out", "pcsg/x-v0"], "--format"),
+            (
+                "unknown-format",
+                ["dataset", "export", "adir", "--format", "hdf5", "--out", "pcsg/x-v0"],
+                None,
+            ),
+            ("missing-dataset", [*EXP, "missing", "--out", "pcsg/x-v0"], None),
+            ("not-a-dataset", [*EXP, "adir", "--out", "pcsg/x-v0"], None),
+            ("garbage-info", [*EXP, "dataset_bad", "--out", "pcsg/x-v0"], None),
+            ("bad-id", [*EXP, "dataset_bad", "--out", "no version"], None),
+        ],
+    ),
     # Bounded planning, dataset verification and corrupt resumes (the other reliability parts).
     *_cases(
         "plans and files",
@@ -386,7 +481,7 @@ def _writable(folder: Path) -> bool:
 
 
 def test_the_table_is_large_and_its_ids_unique():
-    assert len(CASES) >= 100
+    assert len(CASES) >= 120
     assert len({c.id for c in CASES}) == len(CASES)
 
 
