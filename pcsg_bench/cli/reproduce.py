@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench reproduce --protocol cpu --out runs/repro --resume  # after a crash or Ctrl-C",
             "pcsg-bench reproduce --protocol cpu --out runs/repro --resume --export results/repro  # commit-sized copy",
             "pcsg-bench reproduce --protocol cpu --out runs/repro --only pcsg no_penalty --resume",
-            "pcsg-bench reproduce --protocol smoke --out /tmp/repro  # the whole pipeline in minutes",
+            "pcsg-bench reproduce --protocol smoke --out /tmp/repro  # the whole pipeline, <= 2 min on 2 cores",
         ],
         _cmd_reproduce,
     )

@@ -8,8 +8,10 @@ the results are the same whatever the backend, the number of workers or the orde
 
 Backends (:class:`ParallelConfig`):
 
-* ``local``: a ``multiprocessing`` pool of ``workers`` processes (fork on Linux), or the calling
-  process itself with one worker.
+* ``local``: a ``multiprocessing`` pool of ``workers`` processes, or the calling process itself
+  with one worker. The workers start from a fork server on Linux (spawned elsewhere), never
+  forked from the caller: a caller that has run torch (DAgger trains between two collections)
+  holds OpenMP threads, and a process forked from it deadlocks in its first torch operation.
 * ``ray``: one Ray task per item, ``num_cpus=1``, at most ``workers`` in flight (by default as
   many as the cluster has CPUs). ``ray_address``
   (``auto``, ``HOST:PORT``, ``ray://HOST:10001``) connects to a running cluster; without it the
@@ -31,7 +33,6 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
-import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -81,6 +82,20 @@ class ParallelConfig:
             raise ValueError("a Ray address needs the ray backend (--backend ray)")
 
 
+def _worker_context(initializer: Callable[..., None] | None) -> Any:
+    """The multiprocessing context of local workers: a fork server on Linux, else spawn.
+
+    The fork server imports torch and the initializer's module once (the first pool of the
+    process starts it); each worker is then a cheap fork of that clean, single-threaded server.
+    """
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    preload = ["torch"] + ([initializer.__module__] if initializer is not None else [])
+    ctx.set_forkserver_preload(preload)  # no effect once this process's server runs
+    return ctx
+
+
 class TaskRunner:
     """Runs tasks on the configured backend; one pool or Ray session for its whole ``with``.
 
@@ -122,7 +137,7 @@ class TaskRunner:
                 cpus = int(self._ray.cluster_resources().get("CPU", 1))
                 self.workers = config.workers or max(cpus, 1)
             elif self.workers > 1:
-                ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+                ctx = _worker_context(self.initializer)
                 self._pool = ctx.Pool(self.workers, self.initializer, self.initargs)
                 stack.callback(self._pool.join)
                 stack.callback(self._pool.terminate)

@@ -34,6 +34,7 @@ once with :class:`~pcsg_bench.core.locks.OutputLockedError`.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tempfile
@@ -45,6 +46,7 @@ from typing import Any
 from pcsg_bench.agents.creep import CREEP_AGENTS, CreepConfig
 from pcsg_bench.agents.pretrained import DEFAULT_CHECKPOINTS, pretrained_checkpoint
 from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
+from pcsg_bench.envs.criteria import CriteriaConfig
 from pcsg_bench.leaderboard.records import RouteRecord
 
 __all__ = ["MAX_EVAL_SEEDS", "EvalConfig", "eval_plan", "evaluate", "plan_runs", "run_label"]
@@ -86,6 +88,10 @@ class EvalConfig:
             geometric_fusion and transfuser_plus; recorded in ``meta.plan``.
         label: Leaderboard label of the run; by default (None) the agent's name, plus ``@`` and the
             checkpoint's folder name when there is one (``pcsg@best``).
+        blocked_time: The agent-blocked timeout [s]: a route ends "blocked" after the ego
+            stood this long; None: the leaderboard's 180 s (``CriteriaConfig.blocked_time``).
+            Another value makes the scores another benchmark's (recorded in ``meta.plan``):
+            the smoke reproduction shortens it so that untrained models fail in seconds.
     """
 
     routes: str = "town05-long-like"
@@ -102,6 +108,7 @@ class EvalConfig:
     agent_kwargs: dict = field(default_factory=dict)
     creep: bool = False
     label: str | None = None
+    blocked_time: float | None = None
 
     def __post_init__(self) -> None:
         from pcsg_bench.envs.suites import get_suite
@@ -122,6 +129,10 @@ class EvalConfig:
                 f"records in memory), got {self.seeds}; split it into several evaluations"
             )
         self.parallel()  # checks workers, backend and ray_address
+        if self.blocked_time is not None and not (
+            math.isfinite(self.blocked_time) and self.blocked_time > 0
+        ):
+            raise ValueError(f"blocked_time must be finite and > 0 [s], got {self.blocked_time!r}")
         if self.creep_config() is not None and self.agent not in CREEP_AGENTS:
             raise ValueError(
                 f"creep drives the checkpoint agents {list(CREEP_AGENTS)} only, not {self.agent!r}"
@@ -226,8 +237,9 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
 
     Keys: ``suite``, ``route_ids`` (evaluated, suite order), ``seeds`` (count), ``agent``,
     ``label`` (:func:`run_label`), ``checkpoint`` (resolved path or ``None``), ``checkpoint_hash`` (:func:`~pcsg_bench.core.content_hash.content_hash` of its
-    files, or ``None``), ``benchmark_version`` and ``creep`` (the
-    :class:`~pcsg_bench.agents.creep.CreepConfig` as a dict, or ``None``).
+    files, or ``None``), ``benchmark_version``, ``creep`` (the
+    :class:`~pcsg_bench.agents.creep.CreepConfig` as a dict, or ``None``) and ``blocked_time``
+    (``None``: the leaderboard's).
     """
     from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
     from pcsg_bench.core.content_hash import content_hash
@@ -243,12 +255,14 @@ def eval_plan(config: EvalConfig) -> dict[str, Any]:
         "checkpoint_hash": None if ckpt is None else content_hash(ckpt),
         "benchmark_version": BENCHMARK_VERSION,
         "creep": None if (creep := config.creep_config()) is None else asdict(creep),
+        "blocked_time": config.blocked_time,
     }
 
 
 #: Plan keys a resume must keep; ``seeds`` and ``route_ids`` may grow (:func:`_plan_differences`).
 #: The label comes after the checkpoint: a default label changes with it, the cause is named first.
-#: A plan written before ``creep`` existed reads as ``creep: None`` (those runs did not creep).
+#: A plan written before ``creep`` or ``blocked_time`` existed reads them as None (those runs did
+#: not creep and had the leaderboard's blocked timeout).
 _FIXED_PLAN_KEYS = (
     "suite",
     "agent",
@@ -257,6 +271,7 @@ _FIXED_PLAN_KEYS = (
     "label",
     "benchmark_version",
     "creep",
+    "blocked_time",
 )
 
 #: Fixed keys that plans written before them lack: such a plan keeps any value (its file takes
@@ -316,11 +331,15 @@ def _agent_and_env(config: EvalConfig):
 
         _check_checkpoint(config.checkpoint, _STATE.get("checkpoint_hash"))
         agent = make_agent(config.agent, **config.agent_arguments())
+        criteria = CriteriaConfig()
+        if config.blocked_time is not None:
+            criteria = replace(criteria, blocked_time=config.blocked_time)
         env = gym.make(
             ENV_ID,
             suite=config.routes,
             sensors=getattr(agent, "sensors", None),
             render_mode="rgb_array" if config.video else None,
+            criteria=criteria,
         )
         _STATE["agent"], _STATE["env"] = agent, env
     return _STATE["agent"], _STATE["env"]

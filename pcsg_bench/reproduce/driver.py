@@ -82,7 +82,8 @@ def reproduce(
         protocol: The shared budget.
         out: The reproduction folder.
         only: Only these models (:data:`~pcsg_bench.reproduce.models.REPRO_MODELS` names);
-            the tables hold every model whose evaluation is finished.
+            None: the protocol's ``models``. The tables hold every model whose evaluation is
+            finished.
         resume: Continue the reproduction in ``out``. A model whose ``efficiency.json`` (its
             last step) is there is finished and not touched, even without its checkpoints
             (e.g. its evidence copied back from a commit).
@@ -97,7 +98,7 @@ def reproduce(
     from pcsg_bench.reproduce.evidence import export_evidence
     from pcsg_bench.reproduce.tables import write_tables
 
-    models = select_models(only)
+    models = select_models(only or protocol.models)
     out = Path(out)
     _claim_folder(out, protocol, resume)
     data = collect_dataset(protocol, out / "data", progress)
@@ -156,7 +157,7 @@ def collect_dataset(protocol: Protocol, out: Path, progress: bool) -> Path:
         seed=protocol.collect_seed,
         workers=protocol.workers,
         extra_labels=True,
-        resume=True,  # a fresh folder starts, an interrupted one continues
+        resume=out.exists(),  # an interrupted collection continues
     )
     collect(config, progress=progress)
     return out
@@ -178,6 +179,7 @@ def train_model(
         lr=protocol.lr,
         seed=protocol.train_seed,
         exclude_flagged=protocol.exclude_flagged,
+        val_towns=protocol.val_towns,
         device=protocol.device,
         precision=protocol.precision,
         threads=protocol.threads,
@@ -242,7 +244,8 @@ def _validation_score(
         out=str(folder.val(checkpoint.name)),
         seeds=1,
         workers=protocol.workers,
-        resume=True,
+        resume=folder.val(checkpoint.name).exists(),  # an interrupted evaluation continues
+        blocked_time=protocol.blocked_time,
         label=f"{model.name}@{checkpoint.name}",
     )
     return _driving_score(evaluate(config, progress=progress))
@@ -268,7 +271,8 @@ def evaluate_model(
         out=str(folder.eval),
         seeds=protocol.eval_seeds,
         workers=protocol.workers,
-        resume=True,
+        resume=folder.eval.exists(),
+        blocked_time=protocol.blocked_time,
         label=model.name,
     )
     return evaluate(config, progress=progress)

@@ -40,6 +40,13 @@ class Protocol:
             loss, or ``last/``: the one with the higher driving score there).
         val_routes: The first this many routes of ``val_suite`` choose it (1 seed) [-].
         workers: Episodes driven at once by the collection and the evaluations [-].
+        models: The models a reproduction without ``only`` trains (names of
+            :data:`~pcsg_bench.reproduce.models.REPRO_MODELS`); None: all of Tables I–III.
+        val_towns: Towns held out of training to choose ``best/`` by validation loss
+            (``TrainConfig.val_towns``); None: the dataset's last town; ``()``: no validation.
+        blocked_time: Agent-blocked timeout of every evaluation [s] (``EvalConfig.blocked_time``);
+            None: the leaderboard's 180 s. Only ``smoke`` shortens it: its untrained models
+            stand still, and each would stand 180 simulated seconds per route.
     """
 
     name: str
@@ -60,10 +67,28 @@ class Protocol:
     val_suite: str = "town05-short-like"
     val_routes: int = 8
     workers: int = 2
+    models: tuple[str, ...] | None = None
+    val_towns: tuple[str, ...] | None = None
+    blocked_time: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.models is not None:
+            from pcsg_bench.reproduce.models import select_models
+
+            select_models(self.models)  # raises with the known names
+            object.__setattr__(self, "models", tuple(self.models))
+        if self.val_towns is not None:
+            object.__setattr__(self, "val_towns", tuple(self.val_towns))
+        if self.blocked_time is not None and not self.blocked_time > 0:
+            raise ValueError(f"Protocol.blocked_time must be > 0 [s], got {self.blocked_time!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """The protocol as JSON (recorded in the reproduction folder)."""
-        return asdict(self)
+        d = asdict(self)
+        for key in ("models", "val_towns"):
+            if d[key] is not None:
+                d[key] = list(d[key])  # as JSON reads it back
+        return d
 
 
 #: The named protocols. ``cpu`` is sized for about 8 hours on the 2-core reference machine from
@@ -72,20 +97,25 @@ class Protocol:
 #: 8 epochs of ~24 K training frames take ≈ 3.5 h; a ``small`` model evaluates
 #: ``town05-long-like`` in ≤ 5 min per seed with 2 workers: 14 × (3 seeds + validation) ≈ 4 h;
 #: the collection 6.5 min. ``gpu`` trains the ``paper`` presets on a GPU (collection and
-#: evaluation on its CPU cores); ``smoke`` runs the whole pipeline in minutes on the ``smoke``
-#: routes (a check of the pipeline, not a result).
+#: evaluation on its CPU cores); ``smoke`` runs the whole pipeline on the ``smoke`` routes in
+#: under 2 minutes on 2 cores (a check of the pipeline, not a result): one P-CSG and one
+#: baseline, fp32 (emulated bf16 is 10× slower on CPUs without it), a 20 s blocked timeout.
 PROTOCOLS = {
     "cpu": Protocol("cpu", frames=32_000, epochs=8, batch_size=64, precision="bf16"),
     "gpu": Protocol("gpu", preset="paper", device="cuda", precision="bf16", workers=8),
     "smoke": Protocol(
         "smoke",
         frames=200,
+        collect_suite="smoke",
         epochs=1,
         eval_suite="smoke",
         eval_seeds=1,
-        precision="bf16",
+        precision="fp32",
         val_suite="smoke",
         val_routes=1,
+        models=("pcsg", "late_fusion"),
+        val_towns=(),  # the smoke routes are all of one town
+        blocked_time=20.0,
     ),
 }
 

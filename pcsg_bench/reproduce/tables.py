@@ -66,7 +66,8 @@ def _metric_table(name: str, out: Path, protocol: Protocol) -> tuple[list[str], 
             + " |"
         )
         if row is None:
-            pending.append(model.name)
+            if protocol.models is None or model.name in protocol.models:
+                pending.append(model.name)  # a model of the protocol's, not finished yet
             continue
         cells = [format_cell(row.metrics[c.key], c) for c in PAPER_COLUMNS]
         ours.append(f"| {model.title} | {row.runs} | " + " | ".join(cells) + " |")
@@ -77,6 +78,14 @@ def _metric_table(name: str, out: Path, protocol: Protocol) -> tuple[list[str], 
     lines = [f"## {_CAPTIONS[name]}", "", f"This benchmark, `{protocol.eval_suite}`:", "", *ours]
     if pending:
         lines += ["", f"Not evaluated yet: {', '.join(pending)}."]
+    if protocol.models is not None:
+        lines += ["", f"The protocol trains only {', '.join(protocol.models)}."]
+    if protocol.blocked_time is not None:
+        lines += [
+            "",
+            f"Blocked timeout {protocol.blocked_time:g} s (the leaderboard's: 180 s): these "
+            "scores are not comparable with CARLA's.",
+        ]
     lines += ["", "The paper (CARLA Town05 Long):", "", *paper, ""]
     return lines, {"rows": rows, "pending": pending}
 

@@ -43,6 +43,37 @@ def test_a_local_pool_gives_every_result_once_from_its_processes():
     assert os.getpid() not in {pid for _, pid in first + second}
 
 
+_AFTER_TORCH = """
+import torch
+from pcsg_bench.core.parallel import ParallelConfig, TaskRunner
+from tests.core.test_parallel import _torch_sum
+
+torch.set_num_threads(2)
+a = torch.ones(512, 512)
+for _ in range(20):  # the caller's OpenMP threads are running now
+    a = torch.tanh(a @ a)
+with TaskRunner(ParallelConfig(workers=2)) as runner:
+    print(sorted(runner.map_unordered(_torch_sum, [1, 2, 3, 4])))
+"""
+
+
+def _torch_sum(n: int) -> float:
+    import torch
+
+    return float((torch.ones(256, 256) * n).sum())
+
+
+def test_workers_of_a_caller_that_ran_torch_do_not_deadlock():
+    """A forked worker of a process with OpenMP threads hung in its first torch op (DAgger)."""
+    import subprocess
+
+    done = subprocess.run(
+        [sys.executable, "-c", _AFTER_TORCH], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == str([65536.0 * n for n in (1, 2, 3, 4)])
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [

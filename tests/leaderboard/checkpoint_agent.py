@@ -47,3 +47,15 @@ class SensingThrottleAgent(ThrottleAgent):
 
     name = "sensing-throttle"
     sensors = "small"
+
+
+class StandingAgent(Agent):
+    """Brakes at every step: it stands at the start until the route ends "blocked"."""
+
+    name = "standing"
+
+    def reset(self, route_info: dict) -> None:
+        pass
+
+    def act(self, obs: dict) -> np.ndarray:
+        return np.array([0.0, 0.0, 1.0], dtype=np.float32)

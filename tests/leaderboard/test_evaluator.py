@@ -260,3 +260,23 @@ def test_a_resume_with_nothing_left_keeps_the_recorded_sensors(tmp_path):
     assert json.loads(first)["sensors"] == ["small"]
     evaluate(replace(config, resume=True), progress=False)  # every run is done already
     assert path.read_bytes() == first
+
+
+def test_a_shorter_blocked_timeout_ends_a_standing_route_sooner_and_is_in_the_plan(tmp_path):
+    kw = {
+        "routes": "smoke",
+        "agent": "tests.leaderboard.checkpoint_agent:StandingAgent",
+        "route_ids": SIGNAL,
+    }
+    assert eval_plan(EvalConfig(**kw, out=str(tmp_path / "lb")))["blocked_time"] is None
+    short = EvalConfig(**kw, out=str(tmp_path / "short"), blocked_time=3.0)
+    doc = load_results(evaluate(short, progress=False))
+    (record,) = doc.records
+    assert record.status == "Failed - Agent got blocked"
+    assert 3.0 <= record.meta.duration_game <= 3.5, record.meta
+    assert doc.data["meta"]["plan"]["blocked_time"] == 3.0
+    with pytest.raises(ValueError, match=r"blocked_time \(results have 3.0, now 5.0\)"):
+        evaluate(replace(short, blocked_time=5.0, resume=True), progress=False)
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="blocked_time must be finite and > 0"):
+            EvalConfig(**kw, out="x", blocked_time=bad)

@@ -3,6 +3,8 @@
 import json
 import subprocess
 import sys
+import time
+from dataclasses import replace
 
 import pytest
 
@@ -20,7 +22,7 @@ def test_tables_hold_finished_evaluations_and_list_the_rest(tmp_path):
         EvalConfig(routes="smoke", agent="expert", out=str(tmp_path / "models/pcsg/eval")),
         progress=False,
     )
-    path = write_tables(SMOKE, tmp_path)
+    path = write_tables(replace(SMOKE, models=None), tmp_path)  # every model of the tables
     text = path.read_text()
     row = next(line for line in text.splitlines() if line.startswith("| P-CSG (ours) | 2 × 1"))
     assert "| 100.00 ± — | 100.00 ± — | 1.00 ± — |" in row
@@ -33,6 +35,11 @@ def test_tables_hold_finished_evaluations_and_list_the_rest(tmp_path):
         assert f"![Table {name}](table_{name}.png)" in text
         assert (tmp_path / f"table_{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "* Dataset:" not in text and "* Machine:" in text  # no dataset in this folder
+    # The smoke protocol's own models: only its unfinished ones are pending; its timeout is named.
+    text = write_tables(SMOKE, tmp_path).read_text()
+    doc = json.loads((tmp_path / "tables.json").read_text())
+    assert doc["I"]["pending"] == ["late_fusion"] and doc["II"]["pending"] == []
+    assert "trains only pcsg, late_fusion" in text and "Blocked timeout 20 s" in text
 
 
 def test_the_evidence_is_the_small_files_in_the_same_layout(tmp_path):
@@ -99,3 +106,16 @@ def test_a_smoke_reproduction_resumes_without_redoing_anything(tmp_path):
     assert (results.read_bytes(), tables.read_bytes()) == before
     with pytest.raises(ValueError, match="another protocol"):
         reproduce(PROTOCOLS["cpu"], out, only=("pcsg",), resume=True, progress=False)
+
+
+@pytest.mark.slow
+def test_the_smoke_protocol_runs_its_models_in_two_minutes(tmp_path):
+    """Issue 30's bound: the whole smoke reproduction (collect, train, choose, evaluate, tables)."""
+    t0 = time.perf_counter()
+    tables = reproduce(SMOKE, tmp_path / "repro", progress=False)
+    elapsed = time.perf_counter() - t0
+    doc = json.loads((tmp_path / "repro" / "tables.json").read_text())
+    assert set(doc["I"]["rows"]) == {"pcsg", "late_fusion"} and doc["I"]["pending"] == []
+    info = json.loads((tmp_path / "repro" / "data" / "info.json").read_text())
+    assert SMOKE.frames <= info["totals"]["frames"] < 2 * SMOKE.frames  # whole smoke episodes
+    assert tables.is_file() and elapsed <= 120, f"{elapsed:.0f} s"

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# The learning ladder's recipe (results/ladder/README.md, issue 27), end to end and resumable.
+#
+# Each step skips itself when its output is complete and resumes when it is partial, so the
+# script can be killed and rerun at any point (a new machine regenerates the deterministic
+# dataset and retrains). Wall times go to $WORK/ladder-times.tsv, one line per step.
+#
+#   WORK=/work ITERATIONS=3 bash scripts/learning_ladder.sh          # everything
+#   STEPS="collect train" bash scripts/learning_ladder.sh            # only some steps
+#
+# Steps: collect (expert data), train (rung 1), dagger (iterations 1..ITERATIONS, each warm-started
+# from the last), eval (every iteration's best checkpoint on town05-long-like, 3 seeds).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+WORK=${WORK:-/work}
+ITERATIONS=${ITERATIONS:-3}
+WORKERS=${WORKERS:-2}
+STEPS=${STEPS:-collect train dagger eval}
+PB=${PB:-.venv/bin/pcsg-bench}
+DATA=$WORK/data/v3
+R1=$WORK/runs/r1-defects
+D=$WORK/runs/d1
+TIMES=$WORK/ladder-times.tsv
+mkdir -p "$WORK/data" "$WORK/runs"
+
+timed() {  # timed NAME CMD...: run CMD, append NAME and its wall time to $TIMES
+  local name=$1; shift
+  local t0; t0=$(date +%s)
+  "$@"
+  printf '%s\t%s\t%s\n' "$name" "$(( $(date +%s) - t0 ))" "$(date -Is)" >> "$TIMES"
+}
+
+has() { [[ " $STEPS " == *" $1 "* ]]; }
+
+if has collect; then
+  resume=(); [[ -e $DATA ]] && resume=(--resume)
+  timed collect "$PB" -q collect --suite training-scenarios --frames 30000 --sensors small \
+    --workers "$WORKERS" --seed 0 --out "$DATA" "${resume[@]}"
+fi
+
+if has train; then
+  resume=(); [[ -e $R1/train_config.json ]] && resume=(--resume)
+  timed train-r1 "$PB" -q train --agent pcsg --data "$DATA" --preset small --epochs 4 \
+    --batch-size 32 --lr 1e-4 --exclude-flagged --val-towns town10-like --precision auto \
+    --out "$R1" "${resume[@]}"
+fi
+
+if has dagger; then
+  resume=(); [[ -e $D ]] && resume=(--resume)
+  timed "dagger-1..$ITERATIONS" "$PB" -q dagger --data "$DATA" --init "$R1/best" --out "$D" \
+    --iterations "$ITERATIONS" --frames 10000 --beta 0.5 --epochs 2 --val-towns town10-like \
+    --workers "$WORKERS" --no-progress "${resume[@]}"
+fi
+
+if has eval; then
+  for k in $(seq 1 "$ITERATIONS"); do
+    out=results/ladder/r$((k + 2))-dagger$k
+    [[ -d $D/iter-$k/run/best ]] || continue
+    args=(--routes town05-long-like --agent pcsg --checkpoint "$D/iter-$k/run/best" --seeds 3
+      --workers "$WORKERS" --label "pcsg-r$((k + 2))-dagger$k")
+    if [[ ! -e $out/results.json ]]; then
+      timed "eval-dagger$k" "$PB" -q evaluate "${args[@]}" --out "$out"
+    elif ! "$PB" -q evaluate "${args[@]}" --out "$out" --resume; then
+      # The folder holds another checkpoint's scores (an earlier machine's run of the same
+      # recipe): keep them, and score this one beside them.
+      resume=(); [[ -e $out-rerun/results.json ]] && resume=(--resume)
+      timed "eval-dagger$k-rerun" "$PB" -q evaluate "${args[@]}" --out "$out-rerun" "${resume[@]}"
+    fi
+  done
+fi
