@@ -77,6 +77,11 @@ class TrainConfig(DictConfig):
         turn_weight: Weight of a turning frame in the waypoint L1 (the others weigh 1; the loss
             is the weighted mean) [-]; 1 = TransFuser's plain mean. Turns are ≈ 10 % of the
             expert's frames and a plain mean under-predicts them (``docs/agents.md`` §Turns).
+        start_weight: Weight of a moving-off frame in the waypoint L1 — the ego stands and its
+            label makes the controller go (:func:`pcsg_bench.agents.turn_frames.moving_off`) —
+            multiplied with ``turn_weight`` on a frame that is both [-]; 1 = no extra weight.
+            A third of the expert's standing frames move off, so a standing learner is pulled
+            to stand (``docs/agents.md`` §Moving off).
         model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
             after the preset and ablations; validated by the model config.
         eval_every: Drive the epoch's model on ``eval_suite`` every this many epochs (and after
@@ -135,6 +140,7 @@ class TrainConfig(DictConfig):
     exclude_flagged: bool = False
     turn_threshold: float = 1.5
     turn_weight: float = 3.0
+    start_weight: float = 1.0
     model_overrides: dict[str, Any] = field(default_factory=dict)
     eval_every: int = 0
     eval_suite: str = "smoke"
@@ -202,6 +208,10 @@ class TrainConfig(DictConfig):
         if not (math.isfinite(self.turn_weight) and self.turn_weight > 0):
             raise ValueError(
                 f"TrainConfig.turn_weight must be finite and > 0, got {self.turn_weight}"
+            )
+        if not (math.isfinite(self.start_weight) and self.start_weight > 0):
+            raise ValueError(
+                f"TrainConfig.start_weight must be finite and > 0, got {self.start_weight}"
             )
         if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
             raise ValueError(f"TrainConfig.weight_decay must be >= 0, got {self.weight_decay}")

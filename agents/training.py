@@ -928,9 +928,14 @@ def _train_epoch(
     )
     for step, batch in enumerate(bar):
         batch = _to_device(batch, ranks.device)
-        if config.turn_weight != 1.0:
+        if config.turn_weight != 1.0 or config.start_weight != 1.0:
             batch[WAYPOINT_WEIGHT] = waypoint_weights(
-                batch["waypoints"], config.turn_threshold, config.turn_weight, ranks.sum
+                batch["waypoints"],
+                config.turn_threshold,
+                config.turn_weight,
+                ranks.sum,
+                speed=batch["measurements"][:, 0],
+                start_weight=config.start_weight,
             )
         outputs = precision_forward(run.net, batch, config.precision)
         loss, t = run.loss_fn(outputs, batch)

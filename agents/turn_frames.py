@@ -1,4 +1,4 @@
-"""Turning frames: their share of the waypoint loss and their own validation error.
+"""Turning and moving-off frames: their share of the waypoint loss, and the turns' validation error.
 
 A frame is *turning* when its expert waypoint at +2 s (the last label) lies more than
 ``threshold`` metres to the side (``|y| > 1.5 m`` by default, ``TrainConfig.turn_threshold``).
@@ -6,9 +6,18 @@ They are about a tenth of the expert's frames, so a plain mean L1 lets a model u
 turn: the shipped P-CSG of benchmark version 2 predicted |y(2 s)| = 1.40 m where the labels had
 2.57 m, and in closed loop it left the road in the turns (``docs/agents.md`` §Turns).
 
+A frame is *moving off* when the ego stands (its measured speed is below the controller's
+``standstill_speed``) and its label waypoints would make the controller go (their desired speed
+‖w1 − w0‖ / dt is at least its ``brake_speed``). Of the expert's standing frames only a third are
+(1,299 of 4,029 in 30 K frames of ``training-scenarios``): a standing ego mostly goes on standing.
+A learner that stands where the expert would go (at a green light, behind a car that has left) is
+then pulled to "stand" by the L1's median, or to the stay/go average whose first step gives the
+controller exactly its brake threshold (``results/ladder`` rung 3: 30 of 30 runs end blocked).
+Weighing those frames more is the class balance of that decision (``TrainConfig.start_weight``).
+
 * :func:`waypoint_weights`: a per-frame weight for the L1 loss (``turn_weight`` on turning frames,
-  1 elsewhere, scaled to mean 1 over the global batch), which the losses read as the
-  :data:`WAYPOINT_WEIGHT` entry of the batch;
+  ``start_weight`` on moving-off frames, the product on both, 1 elsewhere, scaled to mean 1 over
+  the global batch), which the losses read as the :data:`WAYPOINT_WEIGHT` entry of the batch;
 * :class:`TurnL1`: the mean L1 over turning frames and over the others, the validation metric
   ``val_waypoint_l1_turn`` / ``val_waypoint_l1_straight`` of ``metrics.jsonl``.
 """
@@ -20,9 +29,10 @@ from dataclasses import dataclass
 
 import torch
 
+from pcsg_bench.agents.controller import ControllerConfig
 from pcsg_bench.agents.pcsg.loss import WAYPOINT_WEIGHT
 
-__all__ = ["WAYPOINT_WEIGHT", "TurnL1", "turning", "waypoint_weights"]
+__all__ = ["WAYPOINT_WEIGHT", "TurnL1", "moving_off", "turning", "waypoint_weights"]
 
 
 def turning(waypoints: torch.Tensor, threshold: float) -> torch.Tensor:
@@ -35,20 +45,44 @@ def turning(waypoints: torch.Tensor, threshold: float) -> torch.Tensor:
     return waypoints[:, -1, 1].abs() > threshold
 
 
+def moving_off(
+    waypoints: torch.Tensor, speed: torch.Tensor, controller: ControllerConfig | None = None
+) -> torch.Tensor:
+    """Bool (B,): the frames where the ego stands and its label waypoints make the controller go.
+
+    Args:
+        waypoints: (B, T, 2) label waypoints [m], ego frame.
+        speed: (B,) measured ego speed [m/s].
+        controller: The controller whose ``standstill_speed``, ``brake_speed`` and
+            ``waypoint_dt`` define standing and going (None = the default controller's).
+    """
+    c = controller or ControllerConfig()
+    desired = torch.linalg.vector_norm(waypoints[:, 1] - waypoints[:, 0], dim=-1) / c.waypoint_dt
+    return (speed < c.standstill_speed) & (desired >= c.brake_speed)
+
+
 def waypoint_weights(
     waypoints: torch.Tensor,
     threshold: float,
     turn_weight: float,
     total: Callable[[torch.Tensor], torch.Tensor] | None = None,
+    speed: torch.Tensor | None = None,
+    start_weight: float = 1.0,
 ) -> torch.Tensor:
-    """Float (B,): ``turn_weight`` on turning frames, 1 on the others, scaled to mean 1.
+    """Float (B,): ``turn_weight`` on turning frames, ``start_weight`` on moving-off frames (the
+    product on frames that are both), 1 on the others, scaled to mean 1.
 
     The loss then averages ``q_i · e_i`` — the weighted mean of the frames' errors. Under DDP the
     mean weight must be the global batch's, not each rank's share's, for the run to equal one
     process: ``total`` sums a tensor over the ranks (:meth:`Ranks.sum`; None = one process).
+    ``speed`` (B,) [m/s] is needed when ``start_weight`` is not 1.
     """
     ones = torch.ones(waypoints.shape[0], dtype=torch.float32, device=waypoints.device)
     q = torch.where(turning(waypoints, threshold), ones * float(turn_weight), ones)
+    if start_weight != 1.0:
+        if speed is None:
+            raise ValueError("waypoint_weights: a start_weight needs the frames' speed")
+        q = torch.where(moving_off(waypoints, speed.to(q.device)), q * float(start_weight), q)
     sums = torch.stack([q.sum(), ones.sum()])
     if total is not None:
         sums = total(sums)

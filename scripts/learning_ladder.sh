@@ -9,7 +9,8 @@
 #   STEPS="collect train" bash scripts/learning_ladder.sh            # only some steps
 #
 # Steps: collect (expert data), train (rung 1), dagger (iterations 1..ITERATIONS, each warm-started
-# from the last), eval (every iteration's best checkpoint on town05-long-like, 3 seeds).
+# from the last), eval (each iteration's best checkpoint on town05-long-like, 3 seeds, as soon as
+# it is trained), creep (the last iteration again with `evaluate --creep`; not in the default).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 WORK=${WORK:-/work}
@@ -45,26 +46,36 @@ if has train; then
     --out "$R1" "${resume[@]}"
 fi
 
-if has dagger; then
-  resume=(); [[ -e $D ]] && resume=(--resume)
-  timed "dagger-1..$ITERATIONS" "$PB" -q dagger --data "$DATA" --init "$R1/best" --out "$D" \
-    --iterations "$ITERATIONS" --frames 10000 --beta 0.5 --epochs 2 --val-towns town10-like \
-    --workers "$WORKERS" --no-progress "${resume[@]}"
-fi
-
-if has eval; then
-  for k in $(seq 1 "$ITERATIONS"); do
+# One iteration at a time (dagger --resume extends the run), each scored as soon as it is trained.
+for k in $(seq 1 "$ITERATIONS"); do
+  if has dagger; then
+    resume=(); [[ -e $D ]] && resume=(--resume)
+    timed "dagger-$k" "$PB" -q dagger --data "$DATA" --init "$R1/best" --out "$D" \
+      --iterations "$k" --frames 10000 --beta 0.5 --epochs 2 --val-towns town10-like \
+      --workers "$WORKERS" --no-progress "${resume[@]}"
+  fi
+  if has eval && [[ -d $D/iter-$k/run/best ]]; then
     out=results/ladder/r$((k + 2))-dagger$k
-    [[ -d $D/iter-$k/run/best ]] || continue
     args=(--routes town05-long-like --agent pcsg --checkpoint "$D/iter-$k/run/best" --seeds 3
       --workers "$WORKERS" --label "pcsg-r$((k + 2))-dagger$k")
     if [[ ! -e $out/results.json ]]; then
       timed "eval-dagger$k" "$PB" -q evaluate "${args[@]}" --out "$out"
     elif ! "$PB" -q evaluate "${args[@]}" --out "$out" --resume; then
       # The folder holds another checkpoint's scores (an earlier machine's run of the same
-      # recipe): keep them, and score this one beside them.
-      resume=(); [[ -e $out-rerun/results.json ]] && resume=(--resume)
-      timed "eval-dagger$k-rerun" "$PB" -q evaluate "${args[@]}" --out "$out-rerun" "${resume[@]}"
+      # recipe): keep them; RERUN=1 scores this checkpoint beside them.
+      if [[ ${RERUN:-0} == 1 ]]; then
+        resume=(); [[ -e $out-rerun/results.json ]] && resume=(--resume)
+        timed "eval-dagger$k-rerun" "$PB" -q evaluate "${args[@]}" --out "$out-rerun" "${resume[@]}"
+      fi
     fi
-  done
+  fi
+done
+
+# The last iteration again with the creeping rule (evaluate --creep), if asked.
+if has creep && [[ -d $D/iter-$ITERATIONS/run/best ]]; then
+  out=results/ladder/r$((ITERATIONS + 2))-dagger$ITERATIONS-creep
+  resume=(); [[ -e $out/results.json ]] && resume=(--resume)
+  timed "eval-dagger$ITERATIONS-creep" "$PB" -q evaluate --routes town05-long-like --agent pcsg \
+    --checkpoint "$D/iter-$ITERATIONS/run/best" --seeds 3 --workers "$WORKERS" --creep \
+    --label "pcsg-r$((ITERATIONS + 2))-dagger$ITERATIONS-creep" --out "$out" "${resume[@]}"
 fi

@@ -1,4 +1,5 @@
-"""Turning frames: which frames turn, their loss weight, and the split L1 of ``metrics.jsonl``."""
+"""Turning and moving-off frames: which frames they are, their loss weight, and the split L1 of
+``metrics.jsonl``."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import pytest
 import torch
 
 from pcsg_bench.agents.pcsg.loss import waypoint_l1_loss
-from pcsg_bench.agents.turn_frames import TurnL1, turning, waypoint_weights
+from pcsg_bench.agents.turn_frames import TurnL1, moving_off, turning, waypoint_weights
 
 
 def _frames(last_y: list[float]) -> torch.Tensor:
@@ -40,6 +41,44 @@ def test_the_weighted_loss_moves_the_l1_optimum_onto_the_rare_turns() -> None:
     assert loss(1.0, torch.ones(10)) == pytest.approx(loss(1.0, None))
     with pytest.raises(ValueError, match="weights"):
         waypoint_l1_loss(labels, labels, "mean", torch.ones(3))
+
+
+def _straight(steps: list[float]) -> torch.Tensor:
+    """(B, 4, 2) straight-ahead waypoints whose k-th lies at (k + 1) · step metres."""
+    k = torch.arange(1, 5, dtype=torch.float32)
+    return torch.stack([torch.stack([k * s, torch.zeros(4)], dim=1) for s in steps])
+
+
+def test_a_frame_moves_off_when_the_ego_stands_and_its_label_makes_the_controller_go() -> None:
+    # Steps of 0.25 m per 0.5 s: desired speed 0.5 m/s >= the 0.4 m/s brake threshold (go);
+    # 0.1 m: 0.2 m/s (the controller brakes). Standing: speed < 0.1 m/s.
+    wp = _straight([0.25, 0.25, 0.1, 0.0, 0.25])
+    speed = torch.tensor([0.0, 3.0, 0.0, 0.05, 0.09])
+    assert moving_off(wp, speed).tolist() == [True, False, False, False, True]
+    q = waypoint_weights(wp, 1.5, 3.0, speed=speed, start_weight=4.0)  # 4, 1, 1, 1, 4
+    assert q.tolist() == pytest.approx([x * 5 / 11 for x in (4.0, 1.0, 1.0, 1.0, 4.0)])
+    # A frame that turns and moves off weighs the product.
+    turn = _frames([3.0])
+    turn[:, :, 0] = torch.tensor([0.25, 0.5, 0.75, 1.0])
+    both = torch.cat([turn, _straight([0.0])])
+    q = waypoint_weights(both, 1.5, 3.0, speed=torch.zeros(2), start_weight=2.0)
+    assert q.tolist() == pytest.approx([6.0 * 2 / 7, 1.0 * 2 / 7])
+    with pytest.raises(ValueError, match="speed"):
+        waypoint_weights(wp, 1.5, 3.0, start_weight=2.0)
+
+
+def test_the_start_weight_moves_a_standing_frames_l1_optimum_to_go() -> None:
+    # Two standing frames that stay for each that goes (the expert data's share): a model with
+    # one answer for all predicts "stay" (the median) unless the moving-off frames weigh more.
+    labels = _straight([0.0, 0.0, 0.5])
+    speed = torch.zeros(3)
+
+    def loss(step: float, start_weight: float) -> float:
+        w = waypoint_weights(labels, 1.5, 1.0, speed=speed, start_weight=start_weight)
+        return float(waypoint_l1_loss(_straight([step]).expand_as(labels), labels, "mean", w))
+
+    assert loss(0.0, 1.0) < loss(0.5, 1.0)
+    assert loss(0.5, 3.0) < loss(0.0, 3.0)
 
 
 def test_turn_l1_known_sums_and_merge() -> None:

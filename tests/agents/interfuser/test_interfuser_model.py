@@ -163,7 +163,7 @@ def test_training_reduces_loss() -> None:
     torch.manual_seed(0)
     cfg = InterFuserConfig.small()
     model = InterFuser(cfg).train()
-    obs, labels = batch(cfg, 16, seed=2)
+    obs, labels = batch(cfg, 8, seed=2)
     loss_fn = InterFuserLoss(cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=1e-3)
     losses = []

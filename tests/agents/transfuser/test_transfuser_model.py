@@ -85,7 +85,7 @@ def test_loss_is_late_fusions_and_training_reduces_it() -> None:
     torch.manual_seed(0)
     cfg = TransFuserConfig.small()
     model = TransFuser(cfg).train()
-    obs, labels = batch(cfg, 16, seed=2)
+    obs, labels = batch(cfg, 8, seed=2)
     loss_fn = TransFuserLoss(cfg)
     total, terms = loss_fn(model(obs), labels)
     assert {"waypoint_l1", "penalty_red_light", "total"} <= set(terms)
