@@ -111,7 +111,12 @@ from pcsg_bench.agents.sharded_batches import ShardedBatchSampler
 from pcsg_bench.agents.sync_batch_norm import convert_sync_batch_norm
 from pcsg_bench.agents.train_config import TrainConfig, build_model_config  # also re-exported
 from pcsg_bench.agents.training_log import TensorBoardLog
-from pcsg_bench.agents.turn_frames import WAYPOINT_WEIGHT, TurnL1, waypoint_weights
+from pcsg_bench.agents.turn_frames import (
+    WAYPOINT_WEIGHT,
+    StandingDecisions,
+    TurnL1,
+    waypoint_weights,
+)
 from pcsg_bench.core.atomic import atomic_write_bytes
 from pcsg_bench.core.locks import output_lock
 from pcsg_bench.core.resume_note import note_nothing_to_resume
@@ -167,6 +172,9 @@ METRIC_KEYS = (
     "val_waypoint_l1_turn",
     "val_waypoint_l1_straight",
     "val_turn_frames",
+    "val_start_recall",
+    "val_stay_recall",
+    "val_start_frames",
     "val_light_accuracy",
     "val_stop_accuracy",
     "val_penalty_red_light",
@@ -390,7 +398,7 @@ def _validate(
         return {**{k: None for k in METRIC_KEYS if k.startswith("val_")}, "val_samples": 0}
     model, loss_fn = run.model, run.loss_fn
     model.eval()
-    terms, turns = _Mean(), TurnL1(config.turn_threshold)
+    terms, turns, starts = _Mean(), TurnL1(config.turn_threshold), StandingDecisions()
     light_ok = stop_ok = 0
     with torch.no_grad():
         for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
@@ -400,12 +408,13 @@ def _validate(
             n = int(batch["rgb"].shape[0])
             terms.add(t, n)
             turns.add(out["waypoints"], batch["waypoints"])
+            starts.add(out["waypoints"], batch["waypoints"], batch["measurements"][:, 0])
             if has_heads:
                 light_ok += int(
                     (out["traffic_light"].argmax(1) == batch["traffic_light"].long()).sum()
                 )
                 stop_ok += int((out["stop_sign"].argmax(1) == batch["stop_sign"].long()).sum())
-    parts = ranks.gather((terms, light_ok, stop_ok, turns))
+    parts = ranks.gather((terms, light_ok, stop_ok, turns, starts))
     terms = _Mean.merged([p[0] for p in parts])
     light_ok, stop_ok = sum(p[1] for p in parts), sum(p[2] for p in parts)
     m = terms.means()
@@ -415,6 +424,7 @@ def _validate(
         "val_loss": m.get("total"),
         "val_waypoint_l1": m.get("waypoint_l1"),
         **TurnL1.merged([p[3] for p in parts]).metrics("val"),
+        **StandingDecisions.merged([p[4] for p in parts]).metrics("val"),
         "val_light_accuracy": light_ok / n if has_heads and n else None,
         "val_stop_accuracy": stop_ok / n if has_heads and n else None,
         "val_penalty_red_light": m.get("penalty_red_light"),

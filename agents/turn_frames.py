@@ -19,7 +19,10 @@ Weighing those frames more is the class balance of that decision (``TrainConfig.
   ``start_weight`` on moving-off frames, the product on both, 1 elsewhere, scaled to mean 1 over
   the global batch), which the losses read as the :data:`WAYPOINT_WEIGHT` entry of the batch;
 * :class:`TurnL1`: the mean L1 over turning frames and over the others, the validation metric
-  ``val_waypoint_l1_turn`` / ``val_waypoint_l1_straight`` of ``metrics.jsonl``.
+  ``val_waypoint_l1_turn`` / ``val_waypoint_l1_straight`` of ``metrics.jsonl``;
+* :class:`StandingDecisions`: on the standing frames, how often the predicted waypoints make the
+  controller decide as the label's do — ``val_start_recall`` on the moving-off frames (go),
+  ``val_stay_recall`` on the others (stay): the offline view of a learner left standing.
 """
 
 from __future__ import annotations
@@ -32,7 +35,14 @@ import torch
 from pcsg_bench.agents.controller import ControllerConfig
 from pcsg_bench.agents.pcsg.loss import WAYPOINT_WEIGHT
 
-__all__ = ["WAYPOINT_WEIGHT", "TurnL1", "moving_off", "turning", "waypoint_weights"]
+__all__ = [
+    "WAYPOINT_WEIGHT",
+    "StandingDecisions",
+    "TurnL1",
+    "moving_off",
+    "turning",
+    "waypoint_weights",
+]
 
 
 def turning(waypoints: torch.Tensor, threshold: float) -> torch.Tensor:
@@ -57,8 +67,13 @@ def moving_off(
             ``waypoint_dt`` define standing and going (None = the default controller's).
     """
     c = controller or ControllerConfig()
+    return (speed < c.standstill_speed) & _goes(waypoints, c)
+
+
+def _goes(waypoints: torch.Tensor, c: ControllerConfig) -> torch.Tensor:
+    """Bool (B,): the waypoints' desired speed ‖w1 − w0‖ / dt is not below the brake threshold."""
     desired = torch.linalg.vector_norm(waypoints[:, 1] - waypoints[:, 0], dim=-1) / c.waypoint_dt
-    return (speed < c.standstill_speed) & (desired >= c.brake_speed)
+    return desired >= c.brake_speed
 
 
 def waypoint_weights(
@@ -135,4 +150,49 @@ class TurnL1:
                 self.straight_sum / self.straight_n if self.straight_n else None
             ),
             f"{prefix}_turn_frames": self.turn_n,
+        }
+
+
+@dataclass
+class StandingDecisions:
+    """Counts of the standing frames' stay/go decisions, predicted against labelled.
+
+    A decision is the controller's (:func:`moving_off`'s thresholds): go when the waypoints'
+    desired speed reaches its brake threshold.
+
+    Attributes:
+        go_n: Standing frames whose label goes (moving-off frames) [-].
+        go_hit: Of those, the frames whose prediction goes too [-].
+        stay_n: Standing frames whose label stays [-].
+        stay_hit: Of those, the frames whose prediction stays too [-].
+    """
+
+    go_n: int = 0
+    go_hit: int = 0
+    stay_n: int = 0
+    stay_hit: int = 0
+
+    def add(self, pred: torch.Tensor, target: torch.Tensor, speed: torch.Tensor) -> None:
+        """Add a batch: (B, T, 2) predicted and label waypoints [m], (B,) measured speed [m/s]."""
+        c = ControllerConfig()
+        standing = speed.to(target.device) < c.standstill_speed
+        label_go, pred_go = _goes(target.float(), c), _goes(pred.detach().float(), c)
+        self.go_n += int((standing & label_go).sum())
+        self.go_hit += int((standing & label_go & pred_go).sum())
+        self.stay_n += int((standing & ~label_go).sum())
+        self.stay_hit += int((standing & ~label_go & ~pred_go).sum())
+
+    @classmethod
+    def merged(cls, parts: list[StandingDecisions]) -> StandingDecisions:
+        """The sums of several ranks' parts."""
+        return cls(
+            *(sum(getattr(p, k) for p in parts) for k in ("go_n", "go_hit", "stay_n", "stay_hit"))
+        )
+
+    def metrics(self, prefix: str) -> dict[str, float | int | None]:
+        """``{prefix}_start_recall``, ``…_stay_recall`` (None without such frames), ``…_start_frames``."""
+        return {
+            f"{prefix}_start_recall": self.go_hit / self.go_n if self.go_n else None,
+            f"{prefix}_stay_recall": self.stay_hit / self.stay_n if self.stay_n else None,
+            f"{prefix}_start_frames": self.go_n,
         }

@@ -7,7 +7,13 @@ import pytest
 import torch
 
 from pcsg_bench.agents.pcsg.loss import waypoint_l1_loss
-from pcsg_bench.agents.turn_frames import TurnL1, moving_off, turning, waypoint_weights
+from pcsg_bench.agents.turn_frames import (
+    StandingDecisions,
+    TurnL1,
+    moving_off,
+    turning,
+    waypoint_weights,
+)
 
 
 def _frames(last_y: list[float]) -> torch.Tensor:
@@ -98,3 +104,23 @@ def test_turn_l1_known_sums_and_merge() -> None:
     merged = TurnL1.merged([a, b]).metrics("train")
     assert merged["train_waypoint_l1_straight"] == pytest.approx(0.25)
     assert TurnL1(1.5).metrics("val")["val_waypoint_l1_turn"] is None
+
+
+def test_standing_decisions_known_counts_and_merge() -> None:
+    # Labels: standing go, standing go, standing stay, moving (not counted).
+    labels = _straight([0.5, 0.5, 0.0, 2.0])
+    speed = torch.tensor([0.0, 0.0, 0.0, 5.0])
+    pred = _straight([0.5, 0.1, 0.3, 0.0])  # go (hit), stay (miss), go (miss), -
+    a = StandingDecisions()
+    a.add(pred, labels, speed)
+    assert (a.go_n, a.go_hit, a.stay_n, a.stay_hit) == (2, 1, 1, 0)
+    assert a.metrics("val") == {
+        "val_start_recall": 0.5,
+        "val_stay_recall": 0.0,
+        "val_start_frames": 2,
+    }
+    b = StandingDecisions()
+    b.add(labels[2:3], labels[2:3], speed[2:3])  # a standing stay predicted right
+    merged = StandingDecisions.merged([a, b]).metrics("val")
+    assert merged["val_stay_recall"] == 0.5 and merged["val_start_recall"] == 0.5
+    assert StandingDecisions().metrics("val")["val_start_recall"] is None
