@@ -40,6 +40,8 @@ __all__ = ["DEFAULT_FRAMES", "DaggerConfig", "dagger"]
 
 STATE_FILE = "dagger.json"
 DEFAULT_FRAMES = 10_000  # on-policy frames per iteration when neither frames nor episodes is set
+#: TrainConfig fields an iteration takes over from the run that trained ``init``.
+FRAME_WEIGHT_FIELDS = ("turn_threshold", "turn_weight", "start_weight")
 
 
 @dataclass(frozen=True)
@@ -129,6 +131,19 @@ class DaggerConfig:
         overrides = {k: v for k, v in config.to_dict().items() if base[k] != v}
         return kind, preset, overrides
 
+    @property
+    def frame_weights(self) -> dict[str, float]:
+        """The waypoint-loss frame weights of the run that trained ``init`` (its
+        ``train_config.json`` beside the checkpoint), so every iteration trains as it did;
+        TrainConfig's defaults for a checkpoint without one (e.g. a shipped model)."""
+        import json
+
+        from pcsg_bench.agents.training import TRAIN_CONFIG_FILE
+
+        path = Path(self.init).parent / TRAIN_CONFIG_FILE
+        recorded = json.loads(path.read_text()).get("train", {}) if path.is_file() else {}
+        return {k: float(recorded[k]) for k in FRAME_WEIGHT_FIELDS if k in recorded}
+
     def beta_of(self, k: int) -> float:
         """β of iteration ``k`` (1-based)."""
         return self.beta * self.beta_decay ** (k - 1)
@@ -154,7 +169,8 @@ class DaggerConfig:
         )
 
     def train_config(self, k: int, data: str, init: str):
-        """Iteration ``k``'s training run on the aggregated data, warm-started from ``init``."""
+        """Iteration ``k``'s training run on the aggregated data, warm-started from ``init``, with
+        the frame weights of the run that trained it (:attr:`frame_weights`)."""
         from pcsg_bench.agents.train_config import TrainConfig
 
         run = Path(self.out, f"iter-{k}", "run")
@@ -173,6 +189,7 @@ class DaggerConfig:
             precision=self.precision,
             init=init,
             progress=self.progress,
+            **self.frame_weights,
             resume=(run / "training_state.pt").is_file(),
         )
 
