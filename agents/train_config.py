@@ -82,6 +82,11 @@ class TrainConfig(DictConfig):
             multiplied with ``turn_weight`` on a frame that is both [-]; 1 = no extra weight.
             A third of the expert's standing frames move off, so a standing learner is pulled
             to stand (``docs/agents.md`` §Moving off).
+        measurements: What the model reads of the measurements vector: P-CSG "speed",
+            "paper" or "none", the privileged student "speed" or "none" (the other agents have
+            no such choice); None = the model's default ("speed").
+            "none" removes the speed input, the path of the inertia problem
+            (``docs/agents.md`` §Measurements).
         model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
             after the preset and ablations; validated by the model config.
         eval_every: Drive the epoch's model on ``eval_suite`` every this many epochs (and after
@@ -141,6 +146,7 @@ class TrainConfig(DictConfig):
     turn_threshold: float = 1.5
     turn_weight: float = 3.0
     start_weight: float = 1.0
+    measurements: str | None = None
     model_overrides: dict[str, Any] = field(default_factory=dict)
     eval_every: int = 0
     eval_suite: str = "smoke"
@@ -249,6 +255,8 @@ class TrainConfig(DictConfig):
             json.dumps(self.model_overrides, allow_nan=False)
         except (TypeError, ValueError) as e:
             raise ValueError(f"TrainConfig.model_overrides must be JSON-serialisable: {e}") from e
+        if self.measurements is not None:
+            build_model_config(self)  # the agent has the option and the value is one of its choices
 
     def _check_eval(self) -> None:
         """The closed-loop evaluation fields: a known suite with enough routes."""
@@ -287,6 +295,13 @@ def build_model_config(config: TrainConfig) -> ModelConfig:
         if getattr(config, name):
             mc = mc.ablation(name)
     lambdas = {k: getattr(config, k) for k in LAMBDAS if getattr(config, k) is not None}
+    if config.measurements is not None:
+        if "measurements" not in {f.name for f in fields(mc)}:
+            raise ValueError(
+                f"--measurements: the {config.agent} agent has no measurements option "
+                "(only pcsg and privileged have)"
+            )
+        lambdas["measurements"] = config.measurements
     overrides = {**lambdas, **config.model_overrides}
     if overrides:
         known = {f.name for f in fields(mc)}

@@ -38,10 +38,15 @@ NUM_STOP_CLASSES = 2
 NUM_MEASUREMENTS = 4
 
 #: What the waypoint branch reads of the measurements vector: "speed" (the speed only; the last
-#: controls are zeroed) or "paper" (all four: speed and the last steer, throttle and brake).
-MEASUREMENT_INPUTS = ("speed", "paper")
+#: controls are zeroed), "paper" (all four: speed and the last steer, throttle and brake) or
+#: "none" (nothing: the sensors and the target point alone, as LateFusion and InterFuser).
+MEASUREMENT_INPUTS = ("speed", "paper", "none")
 #: The mask each choice applies to the measurements vector.
-MEASUREMENT_MASKS = {"speed": (1.0, 0.0, 0.0, 0.0), "paper": (1.0, 1.0, 1.0, 1.0)}
+MEASUREMENT_MASKS = {
+    "speed": (1.0, 0.0, 0.0, 0.0),
+    "paper": (1.0, 1.0, 1.0, 1.0),
+    "none": (0.0, 0.0, 0.0, 0.0),
+}
 
 #: GRU step inputs: "sum" (waypoint + target point) or "concat" ([waypoint, target]).
 GRU_INPUTS = ("sum", "concat")
@@ -90,9 +95,10 @@ class PCSGConfig(ModelConfig):
         gru_hidden: GRU hidden state size [-]; paper 64.
         measurements: What the waypoint branch reads of the 4 measurements: "speed" (default;
             speed only, as TransFuser 2021) or "paper" (speed and the last steer, throttle and
-            brake, the paper's Fig. 2). The paper's inputs close a loop through the agent's own
-            controls: one braking step reads as "holding", and the model stops for good
-            (``docs/agents.md`` §Measurements). Checkpoints written before this field existed
+            brake, the paper's Fig. 2) or "none" (the sensors and target point alone: no
+            inertia through the ego's own speed, Codevilla et al. 2019). The paper's inputs
+            close a loop through the agent's own controls: one braking step reads as
+            "holding", and the model stops for good (``docs/agents.md`` §Measurements). Checkpoints written before this field existed
             read all four (``from_dict`` fills in "paper").
         num_waypoints: Predicted waypoints T, 0.5 s apart [-]; the labels contract has 4.
         gru_input: GRU step input: "sum" = current waypoint + target point (paper/TransFuser,

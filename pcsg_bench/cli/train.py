@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from pcsg_bench.agents.model_kinds import MODEL_KINDS
+from pcsg_bench.agents.pcsg.config import MEASUREMENT_INPUTS
 from pcsg_bench.agents.train_config import (
     BEST_METRICS,
     DEVICES,
@@ -36,6 +37,7 @@ TRAIN_FLAGS = {
     "seed": Flag(type=seed_int),
     "device": Flag(choices=DEVICES),
     "precision": Flag(choices=PRECISIONS),
+    "measurements": Flag(choices=MEASUREMENT_INPUTS),
 }
 #: Fields set from Python only.
 TRAIN_LIBRARY_ONLY = ("model_overrides",)
@@ -51,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench train --agent pcsg --data data/small --preset small --epochs 10 --out runs/pcsg",
             "pcsg-bench train --agent pcsg --data data/small --no-penalty --out runs/pcsg-nopen",
             "pcsg-bench train --agent pcsg --data data/small --no-csg --out runs/pcsg-nocsg",
+            "pcsg-bench train --agent pcsg --data data/small --measurements none --out runs/pcsg-nomeas",
             "pcsg-bench train --agent pcsg --data data/small --lambda-red 0.7 --out runs/pcsg-l07",
             "pcsg-bench train --agent late_fusion --data data/small --out runs/lf",
             "pcsg-bench train --agent transfuser --data data/small --out runs/transfuser",

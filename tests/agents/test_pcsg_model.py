@@ -277,6 +277,21 @@ def test_the_default_model_does_not_read_its_own_last_controls(csg: bool) -> Non
         assert not torch.allclose(paper(obs)["waypoints"], paper(other)["waypoints"])
 
 
+@pytest.mark.parametrize("csg", [True, False])
+def test_measurements_none_reads_neither_the_speed_nor_the_controls(csg: bool) -> None:
+    # The inertia problem's path: a standing model that reads its speed learns to keep standing.
+    cfg = PCSGConfig.small(csg=csg, measurements="none")
+    model = PCSG(cfg).eval()
+    obs, _ = batch(cfg, 3)
+    other = dict(obs, measurements=obs["measurements"].clone())
+    other["measurements"][:] = torch.tensor([9.0, -0.7, 1.0, 0.0])
+    with torch.no_grad():
+        assert torch.equal(model(obs)["waypoints"], model(other)["waypoints"])
+    later = dict(obs, target_point=obs["target_point"] + 2.0)
+    with torch.no_grad():  # the target point is still read
+        assert not torch.allclose(model(obs)["waypoints"], model(later)["waypoints"])
+
+
 def test_a_config_stored_before_the_measurements_field_reads_all_four() -> None:
     stored = PCSGConfig.small().to_dict()
     del stored["measurements"]

@@ -24,6 +24,20 @@ def test_build_model_config_defaults_and_overrides(tmp_path: Path) -> None:
     assert (lf.lambda_red, lf.lambda_speed) == (0.2, 0.0)
 
 
+def test_measurements_reach_the_models_that_have_the_choice(tmp_path: Path) -> None:
+    assert build_model_config(cfg(tmp_path, tmp_path / "o")).measurements == "speed"
+    assert (
+        build_model_config(cfg(tmp_path, tmp_path / "o", measurements="none")).measurements
+        == "none"
+    )
+    priv = cfg(tmp_path, tmp_path / "o", agent="privileged", measurements="none")
+    assert build_model_config(priv).measurements == "none"
+    with pytest.raises(ValueError, match="late_fusion agent has no measurements option"):
+        cfg(tmp_path, tmp_path / "o", agent="late_fusion", measurements="none")
+    with pytest.raises(ValueError, match="measurements must be"):
+        cfg(tmp_path, tmp_path / "o", measurements="controls")
+
+
 def test_train_config_validation() -> None:
     with pytest.raises(ValueError, match="agent"):
         TrainConfig(data="d", out="o", agent="no_such_kind")

@@ -293,6 +293,16 @@ CASES = [
             ("num-workers-negative", [*TR, "--num-workers", "-1", "--out", "run"], "num_workers"),
             ("threads-0", [*TR, "--threads", "0", "--out", "run"], "threads"),
             (
+                "measurements-unknown",
+                [*TR, "--measurements", "controls", "--out", "run"],
+                "invalid choice",
+            ),
+            (
+                "measurements-late-fusion",
+                [*TR, "--agent", "late_fusion", "--measurements", "none", "--out", "run"],
+                "no measurements option",
+            ),
+            (
                 "unknown-best-metric",
                 [*TR, "--best-metric", "nope", "--out", "run"],
                 "invalid choice",

@@ -1,23 +1,18 @@
 """``scripts/make_readme_pictures.py``: the README's pictures, from the simulation, reproducible."""
 
-import importlib.util
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.scripts.script_module import ROOT, load_script
+
 IMAGES = ROOT / "docs" / "images"
 NAMES = ("camera", "lidar_bev", "topdown", "route_map")
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location(
-        "make_readme_pictures", ROOT / "scripts" / "make_readme_pictures.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("make_readme_pictures")
 
 
 def _check_picture(path: Path) -> np.ndarray:

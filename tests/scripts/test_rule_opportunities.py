@@ -1,22 +1,15 @@
 """``scripts/rule_opportunities.py``: rule encounters counted from route geometry and completion."""
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from tests.scripts.script_module import ROOT, load_script
+
 EXPERT = ROOT / "results" / "reference" / "expert" / "town05-long-like" / "results.json"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location(
-        "rule_opportunities", ROOT / "scripts" / "rule_opportunities.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    return module
+    return load_script("rule_opportunities")
 
 
 def test_a_completed_route_reaches_every_junction_and_a_stopped_one_none(tmp_path: Path) -> None:
