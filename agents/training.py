@@ -104,6 +104,7 @@ from pcsg_bench.agents.checkpoint import load_checkpoint, read_checkpoint_config
 from pcsg_bench.agents.closed_loop_eval import EVAL_KEYS, Evaluator, eval_due, evaluate_epoch
 from pcsg_bench.agents.ddp_launch import launch_local
 from pcsg_bench.agents.distributed import Ranks, process_group, rank_env, resolve_device
+from pcsg_bench.agents.light_recall import LightRecall
 from pcsg_bench.agents.model_config import ModelConfig
 from pcsg_bench.agents.model_kinds import ModelKind, get_model_kind
 from pcsg_bench.agents.precision import resolve_precision
@@ -176,6 +177,8 @@ METRIC_KEYS = (
     "val_stay_recall",
     "val_start_frames",
     "val_light_accuracy",
+    "val_light_red_recall",
+    "val_light_green_recall",
     "val_stop_accuracy",
     "val_penalty_red_light",
     "val_penalty_stop_sign",
@@ -399,7 +402,7 @@ def _validate(
     model, loss_fn = run.model, run.loss_fn
     model.eval()
     terms, turns, starts = _Mean(), TurnL1(config.turn_threshold), StandingDecisions()
-    light_ok = stop_ok = 0
+    lights, stop_ok = LightRecall(), 0
     with torch.no_grad():
         for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
             batch = _to_device(batch, ranks.device)
@@ -410,13 +413,11 @@ def _validate(
             turns.add(out["waypoints"], batch["waypoints"])
             starts.add(out["waypoints"], batch["waypoints"], batch["measurements"][:, 0])
             if has_heads:
-                light_ok += int(
-                    (out["traffic_light"].argmax(1) == batch["traffic_light"].long()).sum()
-                )
+                lights.add(out["traffic_light"], batch["traffic_light"])
                 stop_ok += int((out["stop_sign"].argmax(1) == batch["stop_sign"].long()).sum())
-    parts = ranks.gather((terms, light_ok, stop_ok, turns, starts))
+    parts = ranks.gather((terms, lights, stop_ok, turns, starts))
     terms = _Mean.merged([p[0] for p in parts])
-    light_ok, stop_ok = sum(p[1] for p in parts), sum(p[2] for p in parts)
+    lights, stop_ok = LightRecall.merged([p[1] for p in parts]), sum(p[2] for p in parts)
     m = terms.means()
     n = terms.n
     return {
@@ -425,7 +426,8 @@ def _validate(
         "val_waypoint_l1": m.get("waypoint_l1"),
         **TurnL1.merged([p[3] for p in parts]).metrics("val"),
         **StandingDecisions.merged([p[4] for p in parts]).metrics("val"),
-        "val_light_accuracy": light_ok / n if has_heads and n else None,
+        "val_light_accuracy": lights.accuracy() if has_heads else None,
+        **lights.metrics("val"),
         "val_stop_accuracy": stop_ok / n if has_heads and n else None,
         "val_penalty_red_light": m.get("penalty_red_light"),
         "val_penalty_stop_sign": m.get("penalty_stop_sign"),

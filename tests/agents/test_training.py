@@ -97,6 +97,8 @@ def test_smoke_run_writes_checkpoints_metrics_and_plot(tiny_data: Path, tmp_path
     # Default split: the last town alphabetically (town02-like, 2 x 8 frames) validates.
     assert rec["epoch"] == 1 and rec["train_samples"] == 16 and rec["val_samples"] == 16
     assert 0.0 <= rec["val_light_accuracy"] <= 1.0 and 0.0 <= rec["val_stop_accuracy"] <= 1.0
+    for key in ("val_light_red_recall", "val_light_green_recall"):
+        assert rec[key] is None or 0.0 <= rec[key] <= 1.0
     for key in ("val_penalty_red_light", "val_penalty_stop_sign", "val_penalty_speed"):
         assert rec[key] >= 0.0
     assert rec["val_waypoint_l1"] > 0 and rec["is_best"] and rec["best_value"] == rec["val_loss"]
