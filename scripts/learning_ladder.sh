@@ -7,6 +7,7 @@
 #
 #   WORK=/work ITERATIONS=3 bash scripts/learning_ladder.sh          # everything
 #   STEPS="collect train" bash scripts/learning_ladder.sh            # only some steps
+#   MEASUREMENTS=none ITERATIONS=2 bash scripts/learning_ladder.sh   # rungs 1 + no measurements, 3', 4'
 #
 # Steps: collect (expert data), train (rung 1), dagger (iterations 1..ITERATIONS, each warm-started
 # from the last), eval (each iteration's best checkpoint on town05-long-like, 3 seeds, as soon as
@@ -18,9 +19,19 @@ ITERATIONS=${ITERATIONS:-3}
 WORKERS=${WORKERS:-2}
 STEPS=${STEPS:-collect train dagger eval}
 PB=${PB:-.venv/bin/pcsg-bench}
+# What rung 1's model reads of the measurements (train --measurements): unset = the default
+# (speed); "none" = the no-measurements rungs, whose runs and results are named *-nomeas*.
+MEASUREMENTS=${MEASUREMENTS:-}
 DATA=$WORK/data/v3
 R1=$WORK/runs/r1-defects
 D=$WORK/runs/d1
+TAG=""          # result folders: r<k+2>${TAG}-dagger<k>
+meas=()
+if [[ -n $MEASUREMENTS ]]; then
+  [[ $MEASUREMENTS == none ]] && TAG=-nomeas || TAG=-$MEASUREMENTS
+  R1=$WORK/runs/r1$TAG; D=$WORK/runs/d1$TAG
+  meas=(--measurements "$MEASUREMENTS")
+fi
 TIMES=$WORK/ladder-times.tsv
 mkdir -p "$WORK/data" "$WORK/runs"
 
@@ -33,6 +44,10 @@ timed() {  # timed NAME CMD...: run CMD, append NAME and its wall time to $TIMES
 
 has() { [[ " $STEPS " == *" $1 "* ]]; }
 
+label() {  # label K: the leaderboard label of DAgger iteration K's evaluation
+  if [[ -n $TAG ]]; then echo "pcsg$TAG-dagger$1"; else echo "pcsg-r$(($1 + 2))-dagger$1"; fi
+}
+
 if has collect; then
   resume=(); [[ -e $DATA ]] && resume=(--resume)
   timed collect "$PB" -q collect --suite training-scenarios --frames 30000 --sensors small \
@@ -43,7 +58,7 @@ if has train; then
   resume=(); [[ -e $R1/train_config.json ]] && resume=(--resume)
   timed train-r1 "$PB" -q train --agent pcsg --data "$DATA" --preset small --epochs 4 \
     --batch-size 32 --lr 1e-4 --exclude-flagged --val-towns town10-like --precision auto \
-    --out "$R1" "${resume[@]}"
+    "${meas[@]}" --out "$R1" "${resume[@]}"
 fi
 
 # One iteration at a time (dagger --resume extends the run), each scored as soon as it is trained.
@@ -55,9 +70,9 @@ for k in $(seq 1 "$ITERATIONS"); do
       --workers "$WORKERS" --no-progress "${resume[@]}"
   fi
   if has eval && [[ -d $D/iter-$k/run/best ]]; then
-    out=results/ladder/r$((k + 2))-dagger$k
+    out=results/ladder/r$((k + 2))$TAG-dagger$k
     args=(--routes town05-long-like --agent pcsg --checkpoint "$D/iter-$k/run/best" --seeds 3
-      --workers "$WORKERS" --label "pcsg-r$((k + 2))-dagger$k")
+      --workers "$WORKERS" --label "$(label "$k")")
     if [[ ! -e $out/results.json ]]; then
       timed "eval-dagger$k" "$PB" -q evaluate "${args[@]}" --out "$out"
     elif ! "$PB" -q evaluate "${args[@]}" --out "$out" --resume; then
@@ -73,9 +88,9 @@ done
 
 # The last iteration again with the creeping rule (evaluate --creep), if asked.
 if has creep && [[ -d $D/iter-$ITERATIONS/run/best ]]; then
-  out=results/ladder/r$((ITERATIONS + 2))-dagger$ITERATIONS-creep
+  out=results/ladder/r$((ITERATIONS + 2))$TAG-dagger$ITERATIONS-creep
   resume=(); [[ -e $out/results.json ]] && resume=(--resume)
   timed "eval-dagger$ITERATIONS-creep" "$PB" -q evaluate --routes town05-long-like --agent pcsg \
     --checkpoint "$D/iter-$ITERATIONS/run/best" --seeds 3 --workers "$WORKERS" --creep \
-    --label "pcsg-r$((ITERATIONS + 2))-dagger$ITERATIONS-creep" --out "$out" "${resume[@]}"
+    --label "$(label "$ITERATIONS")-creep" --out "$out" "${resume[@]}"
 fi
