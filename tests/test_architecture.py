@@ -54,3 +54,10 @@ def test_the_public_names_are_importable_from_envs():
             assert getattr(envs, name) is not None
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         _ = envs.nope
+
+
+def test_test_file_names_are_unique():
+    # tests/ has no __init__.py files: pytest imports each test file by its basename, and a
+    # second file of the same name fails the whole collection ("import file mismatch").
+    names = [p.name for p in (ROOT / "tests").rglob("test_*.py")]
+    assert sorted(n for n in set(names) if names.count(n) > 1) == []
