@@ -298,8 +298,8 @@ def build_model_config(config: TrainConfig) -> ModelConfig:
     if config.measurements is not None:
         if "measurements" not in {f.name for f in fields(mc)}:
             raise ValueError(
-                f"--measurements: the {config.agent} agent has no measurements option "
-                "(only pcsg and privileged have)"
+                f"TrainConfig.measurements: the {config.agent} agent has no measurements "
+                "option (only pcsg and privileged have one)"
             )
         lambdas["measurements"] = config.measurements
     overrides = {**lambdas, **config.model_overrides}

@@ -32,7 +32,7 @@ def test_measurements_reach_the_models_that_have_the_choice(tmp_path: Path) -> N
     )
     priv = cfg(tmp_path, tmp_path / "o", agent="privileged", measurements="none")
     assert build_model_config(priv).measurements == "none"
-    with pytest.raises(ValueError, match="late_fusion agent has no measurements option"):
+    with pytest.raises(ValueError, match="late_fusion agent has no measurements"):
         cfg(tmp_path, tmp_path / "o", agent="late_fusion", measurements="none")
     with pytest.raises(ValueError, match="measurements must be"):
         cfg(tmp_path, tmp_path / "o", measurements="controls")

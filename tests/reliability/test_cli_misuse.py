@@ -300,7 +300,7 @@ CASES = [
             (
                 "measurements-late-fusion",
                 [*TR, "--agent", "late_fusion", "--measurements", "none", "--out", "run"],
-                "no measurements option",
+                "has no measurements",
             ),
             (
                 "unknown-best-metric",
