@@ -28,14 +28,13 @@ import gymnasium as gym
 import numpy as np
 
 import pcsg_bench  # noqa: F401  (registers PCSGUrban-v0)
+from pcsg_bench.agents.creep import CreepConfig
 from pcsg_bench.agents.registry import make_agent
 from pcsg_bench.expert.labeller import ExpertLabeller
 from pcsg_bench.rollout import run_episode
 
-#: The ego counts as standing below this speed [m/s] (the creeping rule's threshold).
-STANDING_SPEED = 0.1
-#: The env's step [s].
-STEP_S = 0.1
+#: Standing (below ``standing_speed``) and the env step (``step_s``) as the creeping rule counts them.
+CREEP = CreepConfig()
 #: Nearest-neighbour upscaling of the saved pictures (the ``small`` camera is tiny) [-].
 PICTURE_SCALE = 4
 
@@ -55,7 +54,7 @@ class StandstillReport:
     stop_probs: list[float] | None
     expert_action: list[float]
     expert_target_speed: float
-    expert_hazards: Any
+    expert_hazards: list[int]
     lidar_above_cells: int
 
 
@@ -91,7 +90,7 @@ def diagnose(
     agent = make_agent(agent_name, checkpoint=checkpoint)
     env = gym.make("PCSGUrban-v0", suite=suite, sensors=agent.sensors)
     labeller = ExpertLabeller()
-    marks = {round(s / STEP_S): s for s in at_s}
+    marks = {CREEP.steps(s): s for s in at_s}
     state = {"t": 0, "stand": 0}
     reports: list[StandstillReport] = []
     out.mkdir(parents=True, exist_ok=True)
@@ -101,7 +100,7 @@ def diagnose(
             labeller.bind(e.unwrapped)
             labeller.reset({})
         state["t"] += 1
-        standing = float(obs["measurements"][0]) < STANDING_SPEED
+        standing = float(obs["measurements"][0]) < CREEP.standing_speed
         state["stand"] = state["stand"] + 1 if standing else 0
         if state["stand"] not in marks:
             return
@@ -111,7 +110,7 @@ def diagnose(
         last = agent.controller.last
         reports.append(
             StandstillReport(
-                time_s=round(state["t"] * STEP_S, 1),
+                time_s=round(state["t"] * CREEP.step_s, 1),
                 standing_s=marks[state["stand"]],
                 target_point=np.round(obs["target_point"], 2).tolist(),
                 command=int(obs["command"]),
@@ -122,7 +121,7 @@ def diagnose(
                 stop_probs=_softmax(pred.get("stop_sign")),
                 expert_action=np.round(np.asarray(action, dtype=np.float64), 3).tolist(),
                 expert_target_speed=round(float(expert.target_speed), 3),
-                expert_hazards=expert.hazards,
+                expert_hazards=np.asarray(expert.hazards, dtype=int).tolist(),
                 lidar_above_cells=int((np.asarray(obs["lidar_bev"])[1] > 0).sum()),
             )
         )
@@ -139,7 +138,7 @@ def diagnose(
         env.close()
     with open(out / "reports.jsonl", "w") as f:
         for r in reports:
-            f.write(json.dumps(asdict(r), default=str) + "\n")
+            f.write(json.dumps(asdict(r)) + "\n")
     return reports
 
 
@@ -179,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         args.agent, args.checkpoint, args.route, args.seed, args.at, args.out, args.pictures_at
     )
     for r in reports:
-        print(json.dumps(asdict(r), default=str))
+        print(json.dumps(asdict(r)))
     if not reports:
         print("the ego never stood as long as --at asks", file=sys.stderr)
     return 0

@@ -94,12 +94,13 @@ class PCSGConfig(ModelConfig):
         fusion_hidden: Hidden layer sizes of the MLP reducing the fused vector to the GRU state.
         gru_hidden: GRU hidden state size [-]; paper 64.
         measurements: What the waypoint branch reads of the 4 measurements: "speed" (default;
-            speed only, as TransFuser 2021) or "paper" (speed and the last steer, throttle and
+            speed only, as TransFuser 2021), "paper" (speed and the last steer, throttle and
             brake, the paper's Fig. 2) or "none" (the sensors and target point alone: no
             inertia through the ego's own speed, Codevilla et al. 2019). The paper's inputs
             close a loop through the agent's own controls: one braking step reads as
-            "holding", and the model stops for good (``docs/agents.md`` §Measurements). Checkpoints written before this field existed
-            read all four (``from_dict`` fills in "paper").
+            "holding", and the model stops for good (``docs/agents.md`` §Measurements).
+            Checkpoints written before this field existed read all four (``from_dict`` fills
+            in "paper").
         num_waypoints: Predicted waypoints T, 0.5 s apart [-]; the labels contract has 4.
         gru_input: GRU step input: "sum" = current waypoint + target point (paper/TransFuser,
             GRUCell(2→H)) or "concat" = [waypoint, target] (GRUCell(4→H)).
