@@ -62,6 +62,7 @@ class CheckpointAgent(Agent):
         metadata: The checkpoint's metadata (epoch, metrics, ...).
         kind: The checkpoint's model kind ("pcsg", "late_fusion", "interfuser", ...).
         last_waypoints: (T, 2) waypoints predicted at the last step [m], ego frame.
+        last_brake_prob: The brake head's probability at the last step (None without one).
         creep: The route's :class:`~pcsg_bench.agents.creep.CreepRule`, or None.
 
     Raises:
@@ -118,12 +119,14 @@ class CheckpointAgent(Agent):
         }
         self.controller = WaypointController(controller)
         self.last_waypoints: np.ndarray | None = None
+        self.last_brake_prob: float | None = None
         self.creep = None if creep is None else CreepRule(creep, preset.bev_px_per_m)
 
     def reset(self, route_info: dict) -> None:
         """Start a route: clear the PID histories (and the creeping state)."""
         self.controller.reset()
         self.last_waypoints = None
+        self.last_brake_prob = None
         if self.creep is not None:
             self.creep.reset()
 
@@ -180,14 +183,24 @@ class CheckpointAgent(Agent):
         return self.outputs(obs, ("waypoints",))["waypoints"]
 
     def act(self, obs: dict) -> np.ndarray:
-        """Predict waypoints and drive them: float32 ``[steer, throttle, brake]``."""
-        waypoints = self.predict(obs)
+        """Predict waypoints and drive them: float32 ``[steer, throttle, brake]``.
+
+        A model with a brake head brakes (desired speed 0) where its probability exceeds the
+        model config's ``brake_threshold``, whatever the waypoints and the creeping rule say.
+        """
+        out = self.outputs(obs, ("waypoints", "brake"))
+        waypoints = out["waypoints"]
         self.last_waypoints = waypoints
         speed = float(np.asarray(obs["measurements"], dtype=np.float64)[0])
         floor = None if self.creep is None else self.creep.step(speed, obs["lidar_bev"])
         if floor is not None:
             waypoints = self.creep.path(waypoints)
-        return self.controller.control(waypoints, speed, min_speed=floor)
+        cap = None
+        if "brake" in out:
+            self.last_brake_prob = float(1.0 / (1.0 + np.exp(-float(out["brake"]))))
+            if self.last_brake_prob > self.model_config.brake_threshold:
+                cap = 0.0
+        return self.controller.control(waypoints, speed, target_speed=cap, min_speed=floor)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({str(self.checkpoint)!r}, sensors={self.sensors!r})"

@@ -87,6 +87,9 @@ class TrainConfig(DictConfig):
             no such choice); None = the model's default ("speed").
             "none" removes the speed input, the path of the inertia problem
             (``docs/agents.md`` §Measurements).
+        brake_head: Add P-CSG's learned brake for road users (``PCSGConfig.brake_head``,
+            :mod:`pcsg_bench.agents.brake_head`; not in the paper). With ``init``, a checkpoint
+            without the head may start the run: its weights load and the head starts fresh.
         model_overrides: Extra model config fields (e.g. ``{"waypoint_l1": "sum"}``), applied
             after the preset and ablations; validated by the model config.
         eval_every: Drive the epoch's model on ``eval_suite`` every this many epochs (and after
@@ -147,6 +150,7 @@ class TrainConfig(DictConfig):
     turn_weight: float = 3.0
     start_weight: float = 1.0
     measurements: str | None = None
+    brake_head: bool = False
     model_overrides: dict[str, Any] = field(default_factory=dict)
     eval_every: int = 0
     eval_suite: str = "smoke"
@@ -255,7 +259,7 @@ class TrainConfig(DictConfig):
             json.dumps(self.model_overrides, allow_nan=False)
         except (TypeError, ValueError) as e:
             raise ValueError(f"TrainConfig.model_overrides must be JSON-serialisable: {e}") from e
-        if self.measurements is not None:
+        if self.measurements is not None or self.brake_head:
             build_model_config(self)  # the agent has the option and the value is one of its choices
 
     def _check_eval(self) -> None:
@@ -302,6 +306,12 @@ def build_model_config(config: TrainConfig) -> ModelConfig:
                 "option (only pcsg and privileged have one)"
             )
         lambdas["measurements"] = config.measurements
+    if config.brake_head:
+        if "brake_head" not in {f.name for f in fields(mc)}:
+            raise ValueError(
+                f"TrainConfig.brake_head: the {config.agent} agent has no brake head (only pcsg)"
+            )
+        lambdas["brake_head"] = True
     overrides = {**lambdas, **config.model_overrides}
     if overrides:
         known = {f.name for f in fields(mc)}

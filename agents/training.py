@@ -100,6 +100,7 @@ from torch.nn.parallel import DistributedDataParallel
 from torch.utils.data import DataLoader, Sampler, SequentialSampler
 from tqdm import tqdm
 
+from pcsg_bench.agents.brake_head import BrakeCounts
 from pcsg_bench.agents.checkpoint import load_checkpoint, read_checkpoint_config, save_checkpoint
 from pcsg_bench.agents.closed_loop_eval import EVAL_KEYS, Evaluator, eval_due, evaluate_epoch
 from pcsg_bench.agents.ddp_launch import launch_local
@@ -180,6 +181,8 @@ METRIC_KEYS = (
     "val_light_red_recall",
     "val_light_green_recall",
     "val_stop_accuracy",
+    "val_brake_precision",
+    "val_brake_recall",
     "val_penalty_red_light",
     "val_penalty_stop_sign",
     "val_penalty_speed",
@@ -402,7 +405,8 @@ def _validate(
     model, loss_fn = run.model, run.loss_fn
     model.eval()
     terms, turns, starts = _Mean(), TurnL1(config.turn_threshold), StandingDecisions()
-    lights, stop_ok = LightRecall(), 0
+    lights, stop_ok, brakes = LightRecall(), 0, BrakeCounts()
+    threshold = getattr(getattr(model, "config", None), "brake_threshold", None)
     with torch.no_grad():
         for batch in tqdm(loader, desc="  validate", leave=False, disable=not progress):
             batch = _to_device(batch, ranks.device)
@@ -415,7 +419,9 @@ def _validate(
             if has_heads:
                 lights.add(out["traffic_light"], batch["traffic_light"])
                 stop_ok += int((out["stop_sign"].argmax(1) == batch["stop_sign"].long()).sum())
-    parts = ranks.gather((terms, lights, stop_ok, turns, starts))
+            if "brake" in out:
+                brakes.add(out["brake"], batch, threshold)
+    parts = ranks.gather((terms, lights, stop_ok, turns, starts, brakes))
     terms = _Mean.merged([p[0] for p in parts])
     lights, stop_ok = LightRecall.merged([p[1] for p in parts]), sum(p[2] for p in parts)
     m = terms.means()
@@ -429,6 +435,7 @@ def _validate(
         "val_light_accuracy": lights.accuracy() if has_heads else None,
         **lights.metrics("val"),
         "val_stop_accuracy": stop_ok / n if has_heads and n else None,
+        **BrakeCounts.merged([p[5] for p in parts]).metrics("val"),
         "val_penalty_red_light": m.get("penalty_red_light"),
         "val_penalty_stop_sign": m.get("penalty_stop_sign"),
         "val_penalty_speed": m.get("penalty_speed"),
@@ -890,15 +897,35 @@ def _build_run(
 def _warm_start(
     model: nn.Module, config: TrainConfig, kind: ModelKind, model_config: ModelConfig
 ) -> None:
-    """Start from the weights of ``config.init`` (a checkpoint of the same kind and config)."""
+    """Start from the weights of ``config.init`` (a checkpoint of the same kind and config).
+
+    A run that adds the brake head (``TrainConfig.brake_head``) may start from a checkpoint
+    without one: every other weight loads and the head keeps its fresh initialisation.
+    """
     init_kind, init_config, _meta = read_checkpoint_config(config.init)
-    if init_kind != kind.name or init_config != model_config:
+    adds_head = (
+        config.brake_head
+        and not getattr(init_config, "brake_head", True)
+        and dataclasses.replace(
+            model_config,
+            brake_head=False,
+            w_brake=init_config.w_brake,
+            brake_threshold=init_config.brake_threshold,
+        )
+        == init_config
+    )
+    if init_kind != kind.name or (init_config != model_config and not adds_head):
         raise ValueError(
             f"init checkpoint {config.init} is a {init_kind} model with another config than this "
             "run's; a warm start needs the same agent, preset and model options"
         )
     init_model, _config, _meta = load_checkpoint(config.init)
-    model.load_state_dict(init_model.state_dict(), strict=True)
+    missing, unexpected = model.load_state_dict(init_model.state_dict(), strict=not adds_head)
+    if unexpected or any(not k.startswith("brake_head.") for k in missing):
+        raise ValueError(  # cannot happen for equal configs; named in case the models drift
+            f"init checkpoint {config.init}: weights {sorted(unexpected)} unexpected, "
+            f"{sorted(missing)} missing"
+        )
 
 
 def _checkpoint_metadata(config: TrainConfig, data: _Data) -> dict[str, Any]:

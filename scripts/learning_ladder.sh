@@ -8,6 +8,7 @@
 #   WORK=/work ITERATIONS=3 bash scripts/learning_ladder.sh          # everything
 #   STEPS="collect train" bash scripts/learning_ladder.sh            # only some steps
 #   MEASUREMENTS=none ITERATIONS=2 bash scripts/learning_ladder.sh   # rungs 1 + no measurements, 3', 4'
+#   MEASUREMENTS=none BRAKE=1 bash scripts/learning_ladder.sh       # the same with the brake head
 #
 # Steps: collect (expert data), train (rung 1), dagger (iterations 1..ITERATIONS, each warm-started
 # from the last), eval (each iteration's best checkpoint on town05-long-like, 3 seeds, as soon as
@@ -31,6 +32,12 @@ if [[ -n $MEASUREMENTS ]]; then
   [[ $MEASUREMENTS == none ]] && TAG=-nomeas || TAG=-$MEASUREMENTS
   R1=$WORK/runs/r1$TAG; D=$WORK/runs/d1$TAG
   meas=(--measurements "$MEASUREMENTS")
+fi
+# BRAKE=1: rung 1 (and so every DAgger iteration) has the learned brake for road users
+# (train --brake-head, docs/agents.md §Brake head); runs and results get "-brake" in their names.
+if [[ ${BRAKE:-0} == 1 ]]; then
+  TAG=$TAG-brake; R1=$WORK/runs/r1$TAG; D=$WORK/runs/d1$TAG
+  meas+=(--brake-head)
 fi
 TIMES=$WORK/ladder-times.tsv
 mkdir -p "$WORK/data" "$WORK/runs"

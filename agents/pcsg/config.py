@@ -25,6 +25,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from pcsg_bench.agents.brake_head import BRAKE_LABELS
 from pcsg_bench.agents.model_config import BASE_LABELS, NO_PENALTY, ModelConfig
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig
 
@@ -73,6 +74,7 @@ LOSS_WEIGHTS = (
     "lambda_red",
     "lambda_speed",
     "lambda_stop",
+    "w_brake",
 )
 
 
@@ -130,6 +132,12 @@ class PCSGConfig(ModelConfig):
         red_light_stop_target: Release option: on red-light frames where the expert's own
             waypoints cross the stop line, use "stand still" (all zeros) as the waypoint target.
         penalty: Parameters of the penalties (see ``penalties.PenaltyConfig``).
+        brake_head: A learned brake for road users [bool]: one logit on the waypoint branch's
+            fused features, trained to say whether the expert brakes for a vehicle or a
+            pedestrian (:mod:`pcsg_bench.agents.brake_head`); not in the paper (False).
+        w_brake: Weight of the brake head's binary cross-entropy [-].
+        brake_threshold: Driving, the agent brakes when the brake head's probability exceeds
+            this [-], in (0, 1).
     """
 
     sensor_preset: str = "paper"
@@ -164,6 +172,9 @@ class PCSGConfig(ModelConfig):
     lambda_stop: float = 0.5
     red_light_stop_target: bool = False
     penalty: PenaltyConfig = field(default_factory=PenaltyConfig)
+    brake_head: bool = False
+    w_brake: float = 0.5
+    brake_threshold: float = 0.5
 
     #: The ``small`` preset: the paper's topology at 1/4 width at the ``small`` sensors, with the
     #: segmentations on the decoders' own 1/4 grid.
@@ -212,6 +223,10 @@ class PCSGConfig(ModelConfig):
                 f"got {self.seg_class_weights}"
             )
         self._check_penalty_per_waypoint()
+        if not 0.0 < self.brake_threshold < 1.0:
+            raise ValueError(
+                f"PCSGConfig.brake_threshold must be in (0, 1), got {self.brake_threshold}"
+            )
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> PCSGConfig:
@@ -222,5 +237,7 @@ class PCSGConfig(ModelConfig):
         return super().from_dict(data)
 
     def label_features(self) -> tuple[str, ...]:
-        """The base labels, plus both segmentations while cross semantics generation is on."""
-        return (*BASE_LABELS, "seg_front", "seg_topdown") if self.csg else BASE_LABELS
+        """The base labels, plus both segmentations while cross semantics generation is on and
+        the brake head's labels while it is on."""
+        labels = (*BASE_LABELS, "seg_front", "seg_topdown") if self.csg else BASE_LABELS
+        return (*labels, *BRAKE_LABELS) if self.brake_head else labels

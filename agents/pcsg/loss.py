@@ -9,7 +9,9 @@ r"""P-CSG training objective (paper eqs. "new-designed objective" and the Lagran
 Lagrangian's text lists them in another order; the config names them ``lambda_red``,
 ``lambda_speed``, ``lambda_stop`` to avoid the ambiguity). With ``csg`` off the segmentation and
 alignment terms do not exist. Penalties are always reported (useful to compare ablations); a
-penalty with λ = 0 is computed without gradient and not added to the total.
+penalty with λ = 0 is computed without gradient and not added to the total. With the optional
+brake head (not in the paper) the total also has ``w_brake`` × its binary cross-entropy
+(:mod:`pcsg_bench.agents.brake_head`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from pcsg_bench.agents.brake_head import brake_loss
 from pcsg_bench.agents.dense_grid import dense_labels
 from pcsg_bench.agents.pcsg.config import PCSGConfig
 from pcsg_bench.agents.pcsg.penalties import PenaltyConfig, compute_penalties, red_light_penalty
@@ -40,6 +43,7 @@ TERM_NAMES = (
     "penalty_red_light",
     "penalty_stop_sign",
     "penalty_speed",
+    "brake",
     "total",
 )
 
@@ -215,8 +219,9 @@ class PCSGLoss:
         Args:
             outputs: ``PCSG.forward`` output.
             labels: labels of ``docs/contracts.md`` batched: ``waypoints`` (B, T, 2), ``traffic_light`` (B,),
-                ``stop_sign`` (B,), ``stop_line`` (B, 2, 2) (NaN rows when none) and, with csg,
-                ``seg_front`` (B, H, W), ``seg_topdown`` (B, Hb, Wb). Tensors or numpy arrays.
+                ``stop_sign`` (B,), ``stop_line`` (B, 2, 2) (NaN rows when none), with csg
+                ``seg_front`` (B, H, W), ``seg_topdown`` (B, Hb, Wb), and with the brake head
+                ``hazards`` (B, 4), ``control`` (B, 3). Tensors or numpy arrays.
 
         Returns:
             ``(total, terms)``: the scalar to back-propagate and a dict of named float terms
@@ -265,5 +270,11 @@ class PCSGLoss:
         )
         total = total + pen
         terms.update(pen_terms)
+        if cfg.brake_head:
+            if "brake" not in outputs:
+                raise KeyError("the brake head is on but outputs lack 'brake'")
+            brake = brake_loss(outputs["brake"], labels)
+            total = total + cfg.w_brake * brake
+            terms["brake"] = float(brake.detach())
         terms["total"] = float(total.detach())
         return total, terms

@@ -8,6 +8,8 @@ Architecture (paper Fig. 2, §III-B/C; sizes for ``PCSGConfig.paper()``):
   (B, 4, Hb, Wb); LiDAR-shared → front-view segmentation logits on the camera grid (B, 4, H, W);
   the loss aligns RGB-shared with LiDAR-shared (L2).
 * RGB-unique → traffic-light head (4 classes) and stop-sign head (2 classes).
+* Optional, not in the paper (``brake_head``): the fused vector → MLP → one brake logit, "the
+  expert brakes for a road user" (:mod:`pcsg_bench.agents.brake_head`).
 * Waypoint branch: concat(four features, 4 measurements) → MLP → 64 = GRU initial state; with
   ``measurements="speed"`` (the default) the last steer/throttle/brake entries are zeroed;
   GRUCell(2 → 64) starting at (0, 0); each step's input is current waypoint + target point;
@@ -253,6 +255,8 @@ class PCSG(nn.Module):
             final_activation=True,
         )
         self.decoder = WaypointGRU(config.gru_hidden, config.num_waypoints, config.gru_input)
+        if config.brake_head:  # absent otherwise: checkpoints without it keep their state keys
+            self.brake_head = mlp([fused + NUM_MEASUREMENTS, config.head_hidden, 1], False)
         # Channels-last (NHWC) convolutions: on CPU this selects the oneDNN kernels even at batch
         # 1 (≈ 20 % faster inference for the small preset); cuDNN supports it as well.
         self.to(memory_format=torch.channels_last)
@@ -268,7 +272,8 @@ class PCSG(nn.Module):
         Returns:
             ``waypoints`` (B, T, 2) [m] ego frame; ``traffic_light`` (B, 4) and ``stop_sign``
             (B, 2) logits; with csg also ``seg_front`` (B, 4, H', W'), ``seg_topdown``
-            (B, 4, Hb', Wb') logits on the ``dense_stride`` grids and ``rgb_shared``, ``lidar_shared`` (B, feature_dim).
+            (B, 4, Hb', Wb') logits on the ``dense_stride`` grids and ``rgb_shared``, ``lidar_shared`` (B, feature_dim);
+            with the brake head ``brake`` (B,) logits (:mod:`pcsg_bench.agents.brake_head`).
         """
         check_inputs(batch, self.rgb_hw, self.bev_shape)
         dev = self.rgb_mean.device
@@ -299,4 +304,6 @@ class PCSG(nn.Module):
         out["traffic_light"] = self.light_head(head_in)
         out["stop_sign"] = self.stop_head(head_in)
         out["waypoints"] = self.decoder(self.fusion(fused), target)
+        if self.config.brake_head:
+            out["brake"] = self.brake_head(fused)[:, 0]
         return out

@@ -54,6 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
             "pcsg-bench train --agent pcsg --data data/small --no-penalty --out runs/pcsg-nopen",
             "pcsg-bench train --agent pcsg --data data/small --no-csg --out runs/pcsg-nocsg",
             "pcsg-bench train --agent pcsg --data data/small --measurements none --out runs/pcsg-nomeas",
+            "pcsg-bench train --agent pcsg --data data/small --measurements none --brake-head "
+            "--out runs/pcsg-brake",
             "pcsg-bench train --agent pcsg --data data/small --lambda-red 0.7 --out runs/pcsg-l07",
             "pcsg-bench train --agent late_fusion --data data/small --out runs/lf",
             "pcsg-bench train --agent transfuser --data data/small --out runs/transfuser",

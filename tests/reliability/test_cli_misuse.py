@@ -303,6 +303,11 @@ CASES = [
                 "has no measurements",
             ),
             (
+                "brake-head-late-fusion",
+                [*TR, "--agent", "late_fusion", "--brake-head", "--out", "run"],
+                "has no brake head",
+            ),
+            (
                 "unknown-best-metric",
                 [*TR, "--best-metric", "nope", "--out", "run"],
                 "invalid choice",
