@@ -50,14 +50,17 @@ def brake_loss(logits: torch.Tensor, labels: Mapping[str, Any]) -> torch.Tensor:
     Raises:
         KeyError: ``labels`` lack ``hazards`` or ``control``.
     """
+    target = _targets(labels, logits.device)
+    return F.binary_cross_entropy_with_logits(logits.float(), target.float())
+
+
+def _targets(labels: Mapping[str, Any], device: torch.device) -> torch.Tensor:
+    """:func:`road_user_brake` of a batch's labels (tensors or numpy) on ``device``."""
     missing = [k for k in BRAKE_LABELS if k not in labels]
     if missing:
         raise KeyError(f"the brake head needs labels {missing}; labels have {sorted(labels)}")
-    dev = logits.device
-    target = road_user_brake(
-        torch.as_tensor(labels["hazards"]).to(dev), torch.as_tensor(labels["control"]).to(dev)
-    )
-    return F.binary_cross_entropy_with_logits(logits.float(), target.float())
+    hazards, control = (torch.as_tensor(labels[k]).to(device) for k in BRAKE_LABELS)
+    return road_user_brake(hazards, control)
 
 
 @dataclass
@@ -71,10 +74,7 @@ class BrakeCounts:
     def add(self, logits: torch.Tensor, labels: Mapping[str, Any], threshold: float) -> None:
         """Count a batch: the head brakes where ``sigmoid(logits) > threshold``."""
         pred = torch.sigmoid(logits.float()) > threshold
-        dev = logits.device
-        target = road_user_brake(
-            torch.as_tensor(labels["hazards"]).to(dev), torch.as_tensor(labels["control"]).to(dev)
-        )
+        target = _targets(labels, logits.device)
         self.true_pos += int((pred & target).sum())
         self.false_pos += int((pred & ~target).sum())
         self.false_neg += int((~pred & target).sum())

@@ -922,7 +922,7 @@ def _warm_start(
     init_model, _config, _meta = load_checkpoint(config.init)
     missing, unexpected = model.load_state_dict(init_model.state_dict(), strict=not adds_head)
     if unexpected or any(not k.startswith("brake_head.") for k in missing):
-        raise ValueError(  # cannot happen for equal configs; named in case the models drift
+        raise ValueError(  # only a non-strict load (adding the head) gets here with a mismatch
             f"init checkpoint {config.init}: weights {sorted(unexpected)} unexpected, "
             f"{sorted(missing)} missing"
         )

@@ -178,7 +178,10 @@ def diagnose(results: Path, kind: str, lookback_s: float, out: Path, checkpoint:
     reports, missed = [], []
     for record in records:
         rep = replay(record, ids, agent, kind, lookback_s)
-        (reports.append(rep) if rep else missed.append(f"{record['route_id']}#{record['seed']}"))
+        if rep is None:
+            missed.append(f"{record['route_id']}#{record['seed']}")
+        else:
+            reports.append(rep)
     with open(out / "collisions.jsonl", "w") as f:
         for r in reports:
             f.write(json.dumps(asdict(r)) + "\n")
