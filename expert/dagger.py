@@ -40,8 +40,15 @@ __all__ = ["DEFAULT_FRAMES", "DaggerConfig", "dagger"]
 
 STATE_FILE = "dagger.json"
 DEFAULT_FRAMES = 10_000  # on-policy frames per iteration when neither frames nor episodes is set
-#: TrainConfig fields an iteration takes over from the run that trained ``init``.
-FRAME_WEIGHT_FIELDS = ("turn_threshold", "turn_weight", "start_weight")
+#: TrainConfig fields an iteration takes over from the run that trained ``init``, with their
+#: types: the waypoint-loss frame weights, and the training seed (a second training seed of a
+#: recipe is then a second ``train --seed`` for rung 1, and DAgger follows it).
+INHERITED_TRAIN_FIELDS: dict[str, type] = {
+    "turn_threshold": float,
+    "turn_weight": float,
+    "start_weight": float,
+    "seed": int,
+}
 
 
 @dataclass(frozen=True)
@@ -132,8 +139,8 @@ class DaggerConfig:
         return kind, preset, overrides
 
     @property
-    def frame_weights(self) -> dict[str, float]:
-        """The waypoint-loss frame weights of the run that trained ``init`` (its
+    def inherited_training(self) -> dict[str, float | int]:
+        """The :data:`INHERITED_TRAIN_FIELDS` of the run that trained ``init`` (its
         ``train_config.json`` beside the checkpoint), so every iteration trains as it did;
         TrainConfig's defaults for a checkpoint without one (e.g. a shipped model)."""
         import json
@@ -142,7 +149,7 @@ class DaggerConfig:
 
         path = Path(self.init).parent / TRAIN_CONFIG_FILE
         recorded = json.loads(path.read_text()).get("train", {}) if path.is_file() else {}
-        return {k: float(recorded[k]) for k in FRAME_WEIGHT_FIELDS if k in recorded}
+        return {k: kind(recorded[k]) for k, kind in INHERITED_TRAIN_FIELDS.items() if k in recorded}
 
     def beta_of(self, k: int) -> float:
         """β of iteration ``k`` (1-based)."""
@@ -170,7 +177,7 @@ class DaggerConfig:
 
     def train_config(self, k: int, data: str, init: str):
         """Iteration ``k``'s training run on the aggregated data, warm-started from ``init``, with
-        the frame weights of the run that trained it (:attr:`frame_weights`)."""
+        the frame weights and seed of the run that trained it (:attr:`inherited_training`)."""
         from pcsg_bench.agents.train_config import TrainConfig
 
         run = Path(self.out, f"iter-{k}", "run")
@@ -189,7 +196,7 @@ class DaggerConfig:
             precision=self.precision,
             init=init,
             progress=self.progress,
-            **self.frame_weights,
+            **self.inherited_training,
             resume=(run / "training_state.pt").is_file(),
         )
 

@@ -9,6 +9,7 @@
 #   STEPS="collect train" bash scripts/learning_ladder.sh            # only some steps
 #   MEASUREMENTS=none ITERATIONS=2 bash scripts/learning_ladder.sh   # rungs 1 + no measurements, 3', 4'
 #   MEASUREMENTS=none BRAKE=1 bash scripts/learning_ladder.sh       # the same with the brake head
+#   MEASUREMENTS=none TRAIN_SEED=1 bash scripts/learning_ladder.sh  # the same recipe, training seed 1
 #
 # Steps: collect (expert data), train (rung 1), dagger (iterations 1..ITERATIONS, each warm-started
 # from the last), eval (each iteration's best checkpoint on town05-long-like, 3 seeds, as soon as
@@ -39,6 +40,13 @@ if [[ ${BRAKE:-0} == 1 ]]; then
   TAG=$TAG-brake; R1=$WORK/runs/r1$TAG; D=$WORK/runs/d1$TAG
   meas+=(--brake-head)
 fi
+# TRAIN_SEED=S (S > 0): rung 1 trains with `train --seed S` and every DAgger iteration with it
+# (dagger takes over init's training seed); the expert data stays seed 0's. Names get "-sS".
+TRAIN_SEED=${TRAIN_SEED:-0}
+if [[ $TRAIN_SEED != 0 ]]; then
+  TAG=$TAG-s$TRAIN_SEED; R1=$WORK/runs/r1$TAG; D=$WORK/runs/d1$TAG
+fi
+meas+=(--seed "$TRAIN_SEED")
 TIMES=$WORK/ladder-times.tsv
 mkdir -p "$WORK/data" "$WORK/runs"
 
