@@ -27,6 +27,11 @@ Implements, with LB1.0's constants (``docs/metrics.md``):
 * **Agent blocked** (ends the route): speed < 0.1 m/s for more than 180 s.
 * **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s.
 
+On top of LB1.0's, LB2.0's **minimum speed** (:mod:`pcsg_bench.envs.min_speed`) is measured on
+every route; its events (``min_speed_infractions``) count only in the LB2.0 scores, never in
+LB1.0's (:data:`~pcsg_bench.core.events.LB2_INFRACTION_KEYS`), and ``summary()`` keeps them out
+of ``infractions``.
+
 Events are JSON dicts ``{type, time, position, other, message}`` (LB1.0 messages, built by
 :func:`pcsg_bench.core.events.make_event`), reported in the step they happen.
 """
@@ -34,13 +39,14 @@ Events are JSON dicts ``{type, time, position, other, message}`` (LB1.0 messages
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pcsg_bench.core.events import INFRACTION_KEYS, RouteStatus, make_event
 from pcsg_bench.envs.actors.base import ActorKind
+from pcsg_bench.envs.min_speed import MinSpeedConfig, MinSpeedTest
 from pcsg_bench.envs.road.routes import Route
 from pcsg_bench.envs.road.signals import RED
 from pcsg_bench.envs.road.town import ARM_DIRECTIONS
@@ -89,6 +95,7 @@ class CriteriaConfig:
         blocked_time: Blocked for longer than this ends the route [s].
         timeout_per_m: Timeout allowance per metre of route [s/m].
         timeout_extra: Timeout constant [s].
+        min_speed: LB2.0's minimum-speed constants.
     """
 
     rc_window: int = 3
@@ -109,6 +116,7 @@ class CriteriaConfig:
     blocked_time: float = 180.0
     timeout_per_m: float = 0.8
     timeout_extra: float = 5.0
+    min_speed: MinSpeedConfig = field(default_factory=MinSpeedConfig)
 
     def __post_init__(self) -> None:
         if self.rc_window < 1 or self.deviation_window < 1:
@@ -226,6 +234,7 @@ class RouteCriteria:
         self._prev_odometer = world.ego.odometer
         self._dense = route.dense
         self._fwd = np.stack([np.cos(route.dense_heading), np.sin(route.dense_heading)], axis=1)
+        self.min_speed = MinSpeedTest(route, world, self.config.min_speed)
 
     @property
     def done(self) -> bool:
@@ -260,6 +269,16 @@ class RouteCriteria:
         """Evaluate every criterion for the step just simulated; returns this step's events."""
         if self.done:
             return []
+        new = self._update_lb1()
+        progress = float(self.route.dense_s[self.index])
+        lb2 = self.min_speed.update(progress)
+        if self.done:
+            lb2 += self.min_speed.finish(progress)
+        self.events += lb2
+        return new + lb2
+
+    def _update_lb1(self) -> list[dict]:
+        """LB1.0's criteria for the step just simulated; returns their events."""
         world, cfg = self.world, self.config
         ego = world.ego
         x, y = float(ego.position[0]), float(ego.position[1])
@@ -477,4 +496,5 @@ class RouteCriteria:
             "outside_route_lanes_pct": self.outside_pct,
             "infractions": dict(self.counts),
             "timeout": self.timeout,
+            "min_speed_pct": list(self.min_speed.values),
         }

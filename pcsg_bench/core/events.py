@@ -1,5 +1,5 @@
 """The vocabulary every layer shares: infraction keys, LB1.0 route statuses, criteria events and
-their LB1.0 messages.
+their LB1.0 (and LB2.0) messages.
 
 The criteria (:mod:`pcsg_bench.envs.criteria`) emit :class:`Event` objects, the route records
 (:mod:`pcsg_bench.leaderboard.records`) store them and the metrics count them by
@@ -17,8 +17,11 @@ from typing import Any
 from pcsg_bench.core.json_checks import check_finite, check_int, check_mapping, check_str, check_xy
 
 __all__ = [
+    "EVENT_TYPES",
     "INFRACTION_KEYS",
+    "LB2_INFRACTION_KEYS",
     "ROUTE_TIMEOUT_MESSAGE",
+    "SCENARIO_TIMEOUT_MESSAGE",
     "STATUS_CATEGORIES",
     "STATUS_CATEGORY",
     "Event",
@@ -27,7 +30,9 @@ __all__ = [
     "blocked_message",
     "collision_message",
     "make_event",
+    "min_speed_message",
     "outside_lanes_message",
+    "parse_min_speed_message",
     "parse_outside_lanes_message",
     "red_light_message",
     "route_deviation_message",
@@ -46,6 +51,14 @@ INFRACTION_KEYS: tuple[str, ...] = (
     "vehicle_blocked",
 )
 """The nine LB1.0 infraction keys, in LB1.0's ``RouteRecord`` / ``values`` order."""
+
+LB2_INFRACTION_KEYS: tuple[str, ...] = ("min_speed_infractions", "scenario_timeouts")
+"""The leaderboard-2.0 infraction keys on top of LB1.0's that pcsg-bench simulates (LB2.0
+``statistics_manager.PENALTY_NAME_DICT`` names). LB2.0's ``yield_emergency_vehicle_infractions``
+is not among them: no emergency vehicle is simulated."""
+
+EVENT_TYPES: tuple[str, ...] = (*INFRACTION_KEYS, *LB2_INFRACTION_KEYS)
+"""Every type a criteria event may have."""
 
 # LB1.0 status strings (leaderboard_evaluator.py / statistics_manager.py, 0.9.10 era).
 STATUS_COMPLETED = "Completed"
@@ -93,9 +106,11 @@ class RouteStatus:
 
 
 ROUTE_TIMEOUT_MESSAGE = "Route timeout."
+SCENARIO_TIMEOUT_MESSAGE = "Agent timed out a scenario"  # LB2.0's ScenarioTimeoutTest
 
 _COLLISION_KEYS = ("collisions_pedestrian", "collisions_vehicle", "collisions_layout")
 _KEYS_NEEDING_OTHER = (*_COLLISION_KEYS, "red_light", "stop_infraction")
+_MIN_SPEED_RE = re.compile(r"Average speed is (\d+(?:\.\d+)?)% of the surrounding traffic's one")
 _OFFROAD_RE = re.compile(
     r"outside its route lanes for about (\d+(?:\.\d+)?(?:e[+-]?\d+)?) meters "
     r"\((\d+(?:\.\d+)?(?:e[+-]?\d+)?)% of the completed route\)"
@@ -146,6 +161,24 @@ def route_deviation_message(x: float, y: float, z: float = 0.0) -> str:
 def blocked_message(x: float, y: float, z: float = 0.0) -> str:
     """``Agent got blocked at (x=…, y=…, z=…)``."""
     return f"Agent got blocked at {_at(x, y, z)}"
+
+
+def min_speed_message(pct: float) -> str:
+    """``Average speed is P% of the surrounding traffic's one`` (LB2.0's MinimumSpeedRouteTest,
+    which rounds P to 2 decimals before it scores and writes it)."""
+    return f"Average speed is {round(float(pct), 2)}% of the surrounding traffic's one"
+
+
+def parse_min_speed_message(message: str) -> float:
+    """The percentage [%] of an LB2.0 min-speed message.
+
+    Raises:
+        ValueError: when ``message`` is not in the LB2.0 format.
+    """
+    match = _MIN_SPEED_RE.fullmatch(message)
+    if match is None:
+        raise ValueError(f"not an LB2.0 min-speed message: {message!r}")
+    return float(match.group(1))
 
 
 def parse_outside_lanes_message(message: str) -> tuple[float, float]:
@@ -207,8 +240,8 @@ class Event:
     message: str
 
     def __post_init__(self) -> None:
-        if self.type not in INFRACTION_KEYS:
-            raise ValueError(f"event type must be one of {INFRACTION_KEYS}, got {self.type!r}")
+        if self.type not in EVENT_TYPES:
+            raise ValueError(f"event type must be one of {EVENT_TYPES}, got {self.type!r}")
         object.__setattr__(self, "time", check_finite("event time", self.time, minimum=0.0))
         object.__setattr__(self, "position", check_xy("event position", self.position))
         if self.other is not None and not isinstance(self.other, OtherActor):
@@ -216,6 +249,10 @@ class Event:
         if self.type in _KEYS_NEEDING_OTHER and self.other is None:
             raise ValueError(f"a {self.type} event needs the other actor (id and type)")
         check_str("event message", self.message)
+        if self.type == "min_speed_infractions":
+            pct = parse_min_speed_message(self.message)
+            if pct >= 100.0:
+                raise ValueError(f"a min-speed infraction needs a percentage < 100, got {pct!r}")
 
     def to_json(self) -> dict[str, Any]:
         """``{"type", "time", "position": [x, y], "other": {...} | null, "message"}``."""
@@ -246,6 +283,7 @@ def make_event(
     time: float,
     position: Iterable[float],
     other: OtherActor | Mapping[str, Any] | None = None,
+    percentage: float | None = None,
 ) -> Event:
     """An :class:`Event` with its LB1.0 message built from the type, position and other actor.
 
@@ -253,11 +291,14 @@ def make_event(
     deviation and blocked ``... at (x, y, z)``; timeout ``Route timeout.``; an off-road event
     (an excursion's start; the route's LB1.0 off-road summary is built by
     :func:`~pcsg_bench.leaderboard.records.make_route_record`)
-    ``Agent went outside its route lanes at (x, y, z)``.
+    ``Agent went outside its route lanes at (x, y, z)``; LB2.0's min-speed infraction
+    (:func:`min_speed_message` of ``percentage``) and scenario timeout
+    (:data:`SCENARIO_TIMEOUT_MESSAGE`).
     ``position`` is any length-2 sequence or array of reals (numpy scalars are converted).
 
     Raises:
-        ValueError: on an unknown type, a bad position, or a missing ``other`` where needed.
+        ValueError: on an unknown type, a bad position, a missing ``other`` where needed, or a
+            min-speed event without a percentage in [0, 100).
     """
     if other is not None and not isinstance(other, OtherActor):
         other = OtherActor.from_json(other)
@@ -278,6 +319,15 @@ def make_event(
         message = ROUTE_TIMEOUT_MESSAGE
     elif type == "outside_route_lanes":
         message = f"Agent went outside its route lanes at {_at(x, y)}"
+    elif type == "min_speed_infractions":
+        # Rounded first, as LB2.0 compares the rounded value with its success value 100.
+        if percentage is None or not 0.0 <= round(float(percentage), 2) < 100.0:
+            raise ValueError(
+                f"a min-speed event needs a percentage in [0, 100), got {percentage!r}"
+            )
+        message = min_speed_message(percentage)
+    elif type == "scenario_timeouts":
+        message = SCENARIO_TIMEOUT_MESSAGE
     else:
-        raise ValueError(f"event type must be one of {INFRACTION_KEYS}, got {type!r}")
+        raise ValueError(f"event type must be one of {EVENT_TYPES}, got {type!r}")
     return Event(type=type, time=time, position=(x, y), other=other, message=message)

@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol, TypeVar
 
 from pcsg_bench.core.events import (  # noqa: F401  (re-exported: the metrics' vocabulary)
     INFRACTION_KEYS,
@@ -315,7 +316,8 @@ FLAT_METRIC_NAMES: tuple[str, ...] = (
 """Names of :meth:`GlobalMetrics.flat`, in a stable order."""
 
 
-def _mean_std(values: Sequence[float]) -> MeanStd:
+def mean_std(values: Sequence[float]) -> MeanStd:
+    """:class:`MeanStd` of ``values`` (mean, N−1 std, n); ValueError when empty."""
     return MeanStd(mean=mean(values), std=sample_std(values), n=len(values))
 
 
@@ -342,9 +344,9 @@ def global_metrics(outcomes: Sequence[RouteOutcome]) -> GlobalMetrics:
         status_counts[STATUS_CATEGORY[o.status]] += 1
     return GlobalMetrics(
         n_routes=len(outcomes),
-        driving_score=_mean_std([o.score_composed for o in outcomes]),
-        route_completion=_mean_std([o.route_completion_pct for o in outcomes]),
-        infraction_score=_mean_std([o.score_penalty for o in outcomes]),
+        driving_score=mean_std([o.score_composed for o in outcomes]),
+        route_completion=mean_std([o.route_completion_pct for o in outcomes]),
+        infraction_score=mean_std([o.score_penalty for o in outcomes]),
         driven_km=total_driven,
         route_km=math.fsum(o.route_length_m for o in outcomes) / 1000.0,
         infraction_counts=counts,
@@ -354,18 +356,47 @@ def global_metrics(outcomes: Sequence[RouteOutcome]) -> GlobalMetrics:
     )
 
 
+_Outcome = TypeVar("_Outcome", bound="_Seeded")
+
+
+class _Seeded(Protocol):
+    seed: int
+
+
+def group_by_seed(outcomes: Iterable[_Outcome]) -> dict[int, list[_Outcome]]:
+    """Route outcomes (anything with a ``seed``) per evaluation seed, in ascending seed order.
+
+    Raises:
+        ValueError: when ``outcomes`` is empty.
+    """
+    groups: dict[int, list[_Outcome]] = {}
+    for o in outcomes:
+        groups.setdefault(o.seed, []).append(o)
+    if not groups:
+        raise ValueError("metrics by seed need at least one route outcome")
+    return {seed: groups[seed] for seed in sorted(groups)}
+
+
+def aggregate_flat(
+    flats: Sequence[Mapping[str, float]], names: Sequence[str]
+) -> dict[str, MeanStd]:
+    """Mean ± N−1 std over seeds of the metrics ``names`` of each seed's ``flat()`` dict.
+
+    Raises:
+        ValueError: when ``flats`` is empty.
+    """
+    if not flats:
+        raise ValueError("aggregating over seeds needs at least one seed")
+    return {name: mean_std([f[name] for f in flats]) for name in names}
+
+
 def metrics_by_seed(outcomes: Iterable[RouteOutcome]) -> dict[int, GlobalMetrics]:
     """Globals of each evaluation seed, keyed by seed in ascending order.
 
     Raises:
         ValueError: when ``outcomes`` is empty.
     """
-    groups: dict[int, list[RouteOutcome]] = {}
-    for o in outcomes:
-        groups.setdefault(o.seed, []).append(o)
-    if not groups:
-        raise ValueError("metrics by seed need at least one route outcome")
-    return {seed: global_metrics(groups[seed]) for seed in sorted(groups)}
+    return {seed: global_metrics(group) for seed, group in group_by_seed(outcomes).items()}
 
 
 def aggregate_seeds(per_seed: Mapping[int, GlobalMetrics]) -> dict[str, MeanStd]:
@@ -374,7 +405,4 @@ def aggregate_seeds(per_seed: Mapping[int, GlobalMetrics]) -> dict[str, MeanStd]
     Raises:
         ValueError: when ``per_seed`` is empty.
     """
-    if not per_seed:
-        raise ValueError("aggregating over seeds needs at least one seed")
-    flats = [g.flat() for g in per_seed.values()]
-    return {name: _mean_std([f[name] for f in flats]) for name in FLAT_METRIC_NAMES}
+    return aggregate_flat([g.flat() for g in per_seed.values()], FLAT_METRIC_NAMES)

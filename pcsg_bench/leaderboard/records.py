@@ -15,6 +15,11 @@ and its DS as ``max(RC × P, 0)``, and raises :class:`InconsistentScoresError` (
 naming the record, its route and seed, the stored and the expected value) on a mismatch, on a
 ``Completed`` status with RC ≠ 100, or on an off-road percentage its message contradicts. An
 edited ``score_penalty`` therefore fails to load instead of changing the ranking.
+
+Leaderboard 2.0's scores ride along (``infractions_lb2`` with the
+:data:`~pcsg_bench.core.events.LB2_INFRACTION_KEYS`, ``scores_lb2``; records written before they
+existed have neither) and are checked the same way: ``P2 = P × ``
+:func:`~pcsg_bench.leaderboard.metrics_lb2.lb2_penalty_factor`, ``DS2 = max(RC × P2, 0)``.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 from pcsg_bench.core.events import (
     INFRACTION_KEYS,
+    LB2_INFRACTION_KEYS,
     STATUS_AGENT_CRASHED,
     STATUS_BLOCKED,
     STATUS_CATEGORY,
@@ -40,6 +46,7 @@ from pcsg_bench.core.events import (
 )
 from pcsg_bench.core.json_checks import check_finite, check_int, check_mapping, check_str
 from pcsg_bench.leaderboard.metrics import RouteOutcome, infraction_penalty, route_scores
+from pcsg_bench.leaderboard.metrics_lb2 import Lb2Outcome, lb2_penalty_factor
 
 if TYPE_CHECKING:
     from pcsg_bench.rollout import EpisodeResult
@@ -50,6 +57,28 @@ SCORE_ABS_TOL = 1e-9
 """Absolute tolerance of the recomputed penalty and DS."""
 OFFROAD_PCT_ROUNDING = 0.005
 """Largest rounding error of the percentage in an LB1.0 off-road message (``round(pct, 2)``)."""
+
+
+def _check_lists(
+    name: str, lists: Mapping[str, Sequence[str]], keys: Sequence[str]
+) -> dict[str, tuple[str, ...]]:
+    """``lists`` with exactly ``keys``, each a list of strings (as tuples).
+
+    Raises:
+        ValueError: naming the missing or unknown keys, or a list that is not of strings.
+    """
+    lists = check_mapping(name, lists)
+    if set(lists) != set(keys):
+        missing = sorted(set(keys) - set(lists))
+        extra = sorted(set(lists) - set(keys))
+        raise ValueError(f"{name} keys: missing {missing}, unknown {extra}")
+    clean: dict[str, tuple[str, ...]] = {}
+    for key in keys:
+        messages = lists[key]
+        if isinstance(messages, str) or not isinstance(messages, Sequence):
+            raise ValueError(f"{name}[{key!r}] must be a list of strings")
+        clean[key] = tuple(check_str(f"{name}[{key!r}] item", m) for m in messages)
+    return clean
 
 
 def _close(value: float, expected: float) -> bool:
@@ -164,6 +193,9 @@ class RouteRecord:
         outside_route_lanes_pct: percentage of the driven distance outside the route lanes [%].
         events: timestamped events, in time order.
         error: the agent's exception text when it raised, else None.
+        infractions_lb2: the LB2.0 keys → their LB2.0 messages, or None (a record without
+            LB2.0 scores: written before they existed, or a plain LB1.0 record).
+        scores_lb2: LB2.0 scores (RC as LB1.0's), present exactly with ``infractions_lb2``.
     """
 
     index: int
@@ -179,6 +211,8 @@ class RouteRecord:
     outside_route_lanes_pct: float = 0.0
     events: Sequence[Event] = field(default_factory=tuple)
     error: str | None = None
+    infractions_lb2: Mapping[str, Sequence[str]] | None = None
+    scores_lb2: Scores | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", check_int("index", self.index))
@@ -187,17 +221,7 @@ class RouteRecord:
             raise ValueError(
                 f"status must be an LB1.0 status {sorted(STATUS_CATEGORY)}, got {self.status!r}"
             )
-        infractions = check_mapping("infractions", self.infractions)
-        if set(infractions) != set(INFRACTION_KEYS):
-            missing = sorted(set(INFRACTION_KEYS) - set(infractions))
-            extra = sorted(set(infractions) - set(INFRACTION_KEYS))
-            raise ValueError(f"infractions keys: missing {missing}, unknown {extra}")
-        clean: dict[str, tuple[str, ...]] = {}
-        for key in INFRACTION_KEYS:
-            messages = infractions[key]
-            if isinstance(messages, str) or not isinstance(messages, Sequence):
-                raise ValueError(f"infractions[{key!r}] must be a list of strings")
-            clean[key] = tuple(check_str(f"infractions[{key!r}] item", m) for m in messages)
+        clean = _check_lists("infractions", self.infractions, INFRACTION_KEYS)
         object.__setattr__(self, "infractions", clean)
         if not isinstance(self.scores, Scores):
             raise ValueError(f"scores must be a Scores, got {self.scores!r}")
@@ -223,6 +247,36 @@ class RouteRecord:
         if self.error is not None:
             check_str("error", self.error)
         self._check_scores()
+        self._check_lb2_scores()
+
+    def _check_lb2_scores(self) -> None:
+        """LB2.0's scores against the LB2.0 messages, LB1.0's penalty and RC.
+
+        Raises:
+            InconsistentScoresError: P2 or RC contradicts them.
+            ValueError: only one of the two fields, other keys, or a malformed message.
+        """
+        if (self.infractions_lb2 is None) != (self.scores_lb2 is None):
+            raise ValueError("infractions_lb2 and scores_lb2 come together (both or neither)")
+        if self.infractions_lb2 is None or self.scores_lb2 is None:
+            return
+        lists = _check_lists("infractions_lb2", self.infractions_lb2, LB2_INFRACTION_KEYS)
+        object.__setattr__(self, "infractions_lb2", lists)
+        if not isinstance(self.scores_lb2, Scores):
+            raise ValueError(f"scores_lb2 must be a Scores, got {self.scores_lb2!r}")
+        label = _record_label(self.index, self.route_id, self.seed)
+        lb2 = self.scores_lb2
+        if lb2.score_route != self.scores.score_route:
+            raise InconsistentScoresError(
+                f"{label}: scores_lb2.score_route {lb2.score_route!r} is not the route's RC "
+                f"{self.scores.score_route!r}"
+            )
+        expected = self.scores.score_penalty * lb2_penalty_factor(lists)
+        if not _close(lb2.score_penalty, expected):
+            raise InconsistentScoresError(
+                f"{label}: scores_lb2.score_penalty {lb2.score_penalty!r} does not match its "
+                f"infractions (expected {expected:.10g})"
+            )
 
     def _check_scores(self) -> None:
         """Recompute P and DS from the infraction lists and RC (LB1.0's rule); raise on a mismatch.
@@ -294,6 +348,23 @@ class RouteRecord:
         messages = self.infractions["outside_route_lanes"]
         return sum(parse_outside_lanes_message(m)[0] for m in messages)
 
+    def lb2_outcome(self) -> Lb2Outcome | None:
+        """The LB2.0 scoring view of this record, or None for a record without LB2.0 scores."""
+        if self.infractions_lb2 is None or self.scores_lb2 is None:
+            return None
+        counts = {k: len(v) for k, v in self.infractions_lb2.items()}
+        any_infraction = any(self.infraction_counts.values()) or any(counts.values())
+        return Lb2Outcome(
+            route_id=self.route_id,
+            seed=self.seed,
+            route_completion_pct=self.scores_lb2.score_route,
+            score_penalty=self.scores_lb2.score_penalty,
+            score_composed=self.scores_lb2.score_composed,
+            route_length_m=self.meta.route_length,
+            infraction_counts=counts,
+            success=self.status == STATUS_COMPLETED and not any_infraction,
+        )
+
     def outcome(self) -> RouteOutcome:
         """The scoring view of this record (input to the :mod:`metrics` functions)."""
         return RouteOutcome(
@@ -324,6 +395,16 @@ class RouteRecord:
             "outside_route_lanes_pct": self.outside_route_lanes_pct,
             "events": [e.to_json() for e in self.events],
             "error": self.error,
+            **self._lb2_json(),
+        }
+
+    def _lb2_json(self) -> dict[str, Any]:
+        """``infractions_lb2`` and ``scores_lb2`` (nothing for a record without them)."""
+        if self.infractions_lb2 is None or self.scores_lb2 is None:
+            return {}
+        return {
+            "infractions_lb2": {k: list(self.infractions_lb2[k]) for k in LB2_INFRACTION_KEYS},
+            "scores_lb2": self.scores_lb2.to_json(),
         }
 
     @classmethod
@@ -373,6 +454,13 @@ class RouteRecord:
         events = data.get("events") or []
         if not isinstance(events, list):
             raise ValueError("events must be a list")
+        scores_lb2 = None
+        if data.get("scores_lb2") is not None:
+            s2 = check_mapping("scores_lb2", data["scores_lb2"])
+            for key in ("score_route", "score_penalty", "score_composed"):
+                if key not in s2:
+                    raise ValueError(f"scores_lb2 is missing {key!r}")
+            scores_lb2 = Scores(s2["score_route"], s2["score_penalty"], s2["score_composed"])
         return cls(
             index=index,
             route_id=route_id,
@@ -387,6 +475,8 @@ class RouteRecord:
             outside_route_lanes_pct=pct,
             events=tuple(Event.from_json(e) for e in events),
             error=data.get("error"),
+            infractions_lb2=data.get("infractions_lb2"),
+            scores_lb2=scores_lb2,
         )
 
 
@@ -418,7 +508,7 @@ def _infraction_lists(
     infractions: dict[str, list[str]] = {k: [] for k in INFRACTION_KEYS}
     for e in events:
         # Off-road events mark excursions; LB1.0 records one summary message for the route.
-        if e.type != "outside_route_lanes":
+        if e.type in INFRACTION_KEYS and e.type != "outside_route_lanes":
             infractions[e.type].append(e.message)
     if offroad_m > 0.0:
         infractions["outside_route_lanes"].append(outside_lanes_message(offroad_m, offroad_pct))
@@ -445,10 +535,13 @@ def make_route_record(
 ) -> RouteRecord:
     """Build a scored :class:`RouteRecord` from what the environment measured.
 
-    The infraction lists hold each event's message (off-road events excepted); the off-road list
-    holds one LB1.0 summary message when ``outside_route_lanes_m > 0``. Scores come from
-    :func:`~pcsg_bench.leaderboard.metrics.route_scores`, the status from :func:`route_status`
-    (an agent exception ⇒ ``Failed - Agent crashed``, the text kept in ``error``).
+    The infraction lists hold each LB1.0 event's message (off-road events excepted); the off-road
+    list holds one LB1.0 summary message when ``outside_route_lanes_m > 0``; the LB2.0 events'
+    messages go to ``infractions_lb2``. Scores come from
+    :func:`~pcsg_bench.leaderboard.metrics.route_scores` (LB2.0's: times
+    :func:`~pcsg_bench.leaderboard.metrics_lb2.lb2_penalty_factor`), the status from
+    :func:`route_status` (an agent exception ⇒ ``Failed - Agent crashed``, the text kept in
+    ``error``).
 
     Args:
         index: position of this run in the evaluation (unique per results file).
@@ -483,13 +576,16 @@ def make_route_record(
         )
     infractions = _infraction_lists(events, offroad_m, offroad_pct)
     counts = {k: len(v) for k, v in infractions.items()}
-    scores = route_scores(route_completion_pct, counts, offroad_pct, completed)
+    scores = Scores(**route_scores(route_completion_pct, counts, offroad_pct, completed))
+    lb2 = {k: [e.message for e in events if e.type == k] for k in LB2_INFRACTION_KEYS}
+    p2 = scores.score_penalty * lb2_penalty_factor(lb2)
+    scores_lb2 = Scores(scores.score_route, p2, max(scores.score_route * p2, 0.0))
     return RouteRecord(
         index=index,
         route_id=route_id,
         status=route_status(completed, [e.type for e in events], error),
         infractions=infractions,
-        scores=Scores(**scores),
+        scores=scores,
         meta=RouteMeta(route_length_m, duration_game, duration_system),
         seed=seed,
         suite=suite,
@@ -498,6 +594,8 @@ def make_route_record(
         outside_route_lanes_pct=offroad_pct,
         events=tuple(events),
         error=error,
+        infractions_lb2=lb2,
+        scores_lb2=scores_lb2,
     )
 
 

@@ -36,6 +36,7 @@ from pcsg_bench.leaderboard.metrics import (
     aggregate_seeds,
     metrics_by_seed,
 )
+from pcsg_bench.leaderboard.metrics_lb2 import aggregate_lb2_seeds, lb2_metrics_by_seed
 from pcsg_bench.leaderboard.records import RouteRecord
 from pcsg_bench.leaderboard.results import RESULTS_FILENAME, ResultsDocument, load_results
 
@@ -93,6 +94,16 @@ STATUS_COLUMNS: tuple[Column, ...] = tuple(
 """Share of routes per outcome [%]."""
 
 ALL_COLUMNS: tuple[Column, ...] = PAPER_COLUMNS + EXTRA_COLUMNS + STATUS_COLUMNS
+
+LB2_COLUMNS: tuple[Column, ...] = (
+    Column("lb2_driving_score", "DS LB2.0 % ↑"),
+    Column("lb2_infraction_score", "IS LB2.0 ↑", decimals=3),
+    Column("lb2_success_rate", "Success % ↑", decimals=1),
+    Column("lb2_min_speed_infractions_per_km", "Min speed /km ↓"),
+    Column("lb2_scenario_timeouts_per_km", "Scenario timeouts /km ↓"),
+)
+"""Leaderboard 2.0's scores of the same runs (:mod:`~pcsg_bench.leaderboard.metrics_lb2`),
+shown when every row has them (results written before they existed have not)."""
 
 
 @dataclass(frozen=True)
@@ -235,12 +246,17 @@ def _row(label: str, suite: str, docs: Sequence[ResultsDocument], version: int) 
             seen[run] = d.path
             records.append(r)
     per_seed = metrics_by_seed(r.outcome() for r in records)
+    metrics = aggregate_seeds(per_seed)
+    lb2 = [r.lb2_outcome() for r in records]
+    if all(o is not None for o in lb2):
+        lb2_seeds = lb2_metrics_by_seed(o for o in lb2 if o is not None)
+        metrics.update({f"lb2_{k}": v for k, v in aggregate_lb2_seeds(lb2_seeds).items()})
     return LeaderboardRow(
         agent=docs[0].agent,
         suite=suite,
         n_seeds=len(per_seed),
         n_records=len(records),
-        metrics=aggregate_seeds(per_seed),
+        metrics=metrics,
         per_seed=per_seed,
         benchmark_version=version,
         label=label,
@@ -334,10 +350,18 @@ def _csv_values(ms: MeanStd) -> list[str]:
     return [repr(ms.mean), repr(ms.std) if ms.n >= 2 else ""]
 
 
-def csv_text(rows: Sequence[LeaderboardRow], columns: Sequence[Column] = ALL_COLUMNS) -> str:
+def has_lb2(rows: Sequence[LeaderboardRow]) -> bool:
+    """Whether every row has the :data:`LB2_COLUMNS` (all its records carry LB2.0 scores)."""
+    return bool(rows) and all(c.key in r.metrics for r in rows for c in LB2_COLUMNS)
+
+
+def csv_text(rows: Sequence[LeaderboardRow], columns: Sequence[Column] | None = None) -> str:
     """CSV with one row per label: label, agent, suite, runs (``routes × seeds``), n_routes,
     n_seeds, n_records, then ``<key>_mean``, ``<key>_std`` for every column (unscaled, full
-    precision; the std empty for one seed)."""
+    precision; the std empty for one seed). Default columns: :data:`ALL_COLUMNS`, and
+    :data:`LB2_COLUMNS` when every row has them."""
+    if columns is None:
+        columns = ALL_COLUMNS + (LB2_COLUMNS if has_lb2(rows) else ())
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(
@@ -376,8 +400,25 @@ def markdown_report(rows: Sequence[LeaderboardRow]) -> str:
             "## Route outcomes (share of routes)",
             "",
             markdown_table(rows, STATUS_COLUMNS),
+            *_lb2_section(rows),
         ]
     )
+
+
+def _lb2_section(rows: Sequence[LeaderboardRow]) -> list[str]:
+    """The leaderboard-2.0 table of the same runs, when every row has its scores."""
+    if not has_lb2(rows):
+        return []
+    return [
+        "## Leaderboard 2.0 scores of the same runs",
+        "",
+        "LB1.0's penalties plus LB2.0's: 0.7 per scenario timeout, 1 − 0.3 × (1 − p/100) per "
+        "route quarter driven at p < 100 % of the surrounding traffic's speed. Success = "
+        'route completed with no infraction of any kind (LB2.0 "Perfect", Bench2Drive\'s '
+        "success rate).",
+        "",
+        markdown_table(rows, LB2_COLUMNS),
+    ]
 
 
 def plot_scores(rows: Sequence[LeaderboardRow], out_png: str | os.PathLike[str]) -> Path:

@@ -3,7 +3,9 @@
 The document written by :func:`write_results` has the LB1.0 top level (``_checkpoint`` with
 ``global_record``, ``progress``, ``records``; ``entry_status``, ``eligible``, ``sensors``,
 ``values``, ``labels``) so existing leaderboard tooling (e.g. TransFuser's
-``tools/result_parser.py``) reads it, plus ``per_seed``, ``aggregated`` and ``meta`` blocks.
+``tools/result_parser.py``) reads it, plus ``per_seed``, ``aggregated`` and ``meta`` blocks, and
+``scores_lb2`` (leaderboard 2.0's scores of the same runs, :mod:`.metrics_lb2`: ``per_seed`` and
+``aggregated`` like LB1.0's) when every record has them.
 Its records are :class:`~pcsg_bench.leaderboard.records.RouteRecord` objects (re-exported here
 with the rest of :mod:`pcsg_bench.leaderboard.records`).
 
@@ -47,6 +49,7 @@ from pcsg_bench.leaderboard.metrics import (
     global_metrics,
     metrics_by_seed,
 )
+from pcsg_bench.leaderboard.metrics_lb2 import aggregate_lb2_seeds, lb2_metrics_by_seed
 
 # Re-exported: the records lived in this module before it was split (importers use either path).
 from pcsg_bench.leaderboard.records import (
@@ -163,11 +166,24 @@ class _Summary(NamedTuple):
     labels: list[str]
     per_seed: dict[str, Any]
     aggregated: dict[str, Any]
+    scores_lb2: dict[str, Any] | None
+
+
+def _lb2_summary(ordered: Sequence[RouteRecord]) -> dict[str, Any] | None:
+    """``scores_lb2``: LB2.0's per-seed and aggregated scores; None unless every record has them."""
+    outcomes = [r.lb2_outcome() for r in ordered]
+    if not outcomes or any(o is None for o in outcomes):
+        return None
+    per_seed = lb2_metrics_by_seed(o for o in outcomes if o is not None)
+    return {
+        "per_seed": {str(seed): g.to_json() for seed, g in per_seed.items()},
+        "aggregated": {k: v.to_json() for k, v in aggregate_lb2_seeds(per_seed).items()},
+    }
 
 
 def _summary(ordered: Sequence[RouteRecord]) -> _Summary:
     if not ordered:
-        return _Summary({}, [], [], {}, {})
+        return _Summary({}, [], [], {}, {}, None)
     global_record = _global_record(ordered)
     s, inf = global_record["scores"], global_record["infractions"]
     values = [f"{v:.3f}" for v in (s["score_composed"], s["score_route"], s["score_penalty"])]
@@ -179,6 +195,7 @@ def _summary(ordered: Sequence[RouteRecord]) -> _Summary:
         labels=list(LB_LABELS),
         per_seed={str(seed): g.to_json() for seed, g in per_seed.items()},
         aggregated={k: v.to_json() for k, v in aggregate_seeds(per_seed).items()},
+        scores_lb2=_lb2_summary(ordered),
     )
 
 
@@ -277,6 +294,7 @@ def build_results(
     meta = _meta(suite, agent, env_id, package_version, ordered, check_label(label), checkpoint)
     if plan is not None:
         meta["plan"] = dict(check_mapping("plan", plan))
+    lb2 = {} if summary.scores_lb2 is None else {"scores_lb2": summary.scores_lb2}
     return {
         "_checkpoint": {
             "global_record": summary.global_record,
@@ -290,6 +308,7 @@ def build_results(
         "labels": summary.labels,
         "per_seed": summary.per_seed,
         "aggregated": summary.aggregated,
+        **lb2,
         "meta": meta,
     }
 

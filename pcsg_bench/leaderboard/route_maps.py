@@ -31,8 +31,11 @@ INFRACTION_STYLE: Mapping[str, tuple[str, str, str]] = {
     "route_dev": ("#9467bd", "D", "Route deviation"),
     "route_timeout": ("#7f7f7f", "*", "Timeout"),
     "vehicle_blocked": ("#000000", "h", "Blocked"),
+    "min_speed_infractions": ("#bcbd22", "<", "Min speed (LB2.0)"),
+    "scenario_timeouts": ("#2ca02c", ">", "Scenario timeout (LB2.0)"),
 }
-"""Per infraction key: (colour, matplotlib marker, legend label) used on the route maps."""
+"""Per event type (:data:`~pcsg_bench.core.events.EVENT_TYPES`): (colour, matplotlib marker,
+legend label) used on the route maps."""
 
 #: The events that end a route: drawn first, larger, so that an infraction at the same place
 #: (a collision where the car then got blocked) stays visible on top of them.

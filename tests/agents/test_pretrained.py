@@ -18,6 +18,7 @@ from pcsg_bench.agents.registry import make_agent
 from pcsg_bench.cli.agent_checks import check_agent
 from pcsg_bench.cli.common import CLIError
 from pcsg_bench.core.content_hash import content_hash
+from pcsg_bench.core.events import LB2_INFRACTION_KEYS
 from pcsg_bench.leaderboard.evaluator import EvalConfig, evaluate
 from pcsg_bench.leaderboard.results import load_results
 from pcsg_bench.snapshots import capture_frame
@@ -101,4 +102,7 @@ def test_the_shipped_pcsg_scores_what_results_records(tmp_path) -> None:
         record["meta"].pop("duration_system")  # wall clock
         record.pop("index")  # the run's place in its plan (here a plan of one)
         record.pop("agent")  # the label: the controller override is named in it
+    if "scores_lb2" not in expected:  # recorded before leaderboard 2.0's scores: LB1.0's only
+        rerun.pop("infractions_lb2"), rerun.pop("scores_lb2")
+        rerun["events"] = [e for e in rerun["events"] if e["type"] not in LB2_INFRACTION_KEYS]
     assert rerun == expected

@@ -324,3 +324,37 @@ def test_an_incomplete_grid_is_shown_and_is_not_the_same_runs(tmp_path):
         leaderboard_table(docs)
     rows = leaderboard_table(docs, allow_mixed=True)
     assert {r.label: r.runs for r in rows} == {"A": "2 × 2", "B": "2 × 2 (3 runs)"}
+
+
+def test_the_report_adds_lb2_scores_when_every_row_has_them(tmp_path):
+    """A's seed-0 r0 drove one quarter at 50 % of the traffic's speed: LB2.0 DS 85 there."""
+    folders = write_agents(tmp_path)
+    doc = json.loads((folders[0] / "results.json").read_text())
+    records = [RouteRecord.from_json(r) for r in doc["_checkpoint"]["records"]]
+    slow = make_event("min_speed_infractions", 30.0, (5.0, 0.0), percentage=50.0)
+    records[0] = rec(0, "A", 0, "r0", 100.0, [slow])
+    write_results(folders[0] / "results.json", records, suite="mini", agent="A", env_id="e")
+    files = make_report(folders, tmp_path / "report", allow_mixed=True)
+    md = files.markdown.read_text()
+    assert "## Leaderboard 2.0 scores of the same runs" in md
+    a_line = [line for line in md.splitlines() if line.startswith("| A |")][-1]
+    # Per seed: LB2.0 DS (85 + 40×0.6)/2, (100 + 30)/2, (100 + 36)/2; success 0, 50, 50 %.
+    ds = [(85 + 24) / 2, 65.0, 68.0]
+    assert a_line.startswith(f"| A | 2 × 3 | {np.mean(ds):.2f} ± {np.std(ds, ddof=1):.2f} |")
+    assert "| 33.3 ± 28.9 |" in a_line
+    rows = list(csv.DictReader(io.StringIO(files.csv.read_text())))
+    assert float(rows[0]["lb2_success_rate_mean"]) == pytest.approx(100 / 3)
+    # A row without LB2.0 scores (an older file) drops the section for the whole report.
+    b = json.loads((folders[2] / "results.json").read_text())
+    for r in b["_checkpoint"]["records"]:
+        del r["scores_lb2"], r["infractions_lb2"]
+    (folders[2] / "results.json").write_text(json.dumps(b))
+    md = make_report(folders, tmp_path / "report2", allow_mixed=True).markdown.read_text()
+    assert "Leaderboard 2.0" not in md
+
+
+def test_every_event_type_has_a_route_map_style():
+    from pcsg_bench.core.events import EVENT_TYPES
+    from pcsg_bench.leaderboard.route_maps import INFRACTION_STYLE
+
+    assert set(INFRACTION_STYLE) == set(EVENT_TYPES)
