@@ -28,9 +28,12 @@ Implements, with LB1.0's constants (``docs/metrics.md``):
 * **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s.
 
 On top of LB1.0's, LB2.0's **minimum speed** (:mod:`pcsg_bench.envs.min_speed`) is measured on
-every route; its events (``min_speed_infractions``) count only in the LB2.0 scores, never in
-LB1.0's (:data:`~pcsg_bench.core.events.LB2_INFRACTION_KEYS`), and ``summary()`` keeps them out
-of ``infractions``.
+every route, and the **scenario timeouts** of LB2.0's route-blocking classes are reported
+(:mod:`pcsg_bench.envs.scenarios.base`; while one runs, the agent-blocked test is off, as
+LB2.0's ``AC_SwitchActorBlockedTest`` turns it off); their events (``min_speed_infractions``,
+``scenario_timeouts``) count only in the LB2.0 scores, never in LB1.0's
+(:data:`~pcsg_bench.core.events.LB2_INFRACTION_KEYS`), and ``summary()`` keeps them out of
+``infractions``.
 
 Events are JSON dicts ``{type, time, position, other, message}`` (LB1.0 messages, built by
 :func:`pcsg_bench.core.events.make_event`), reported in the step they happen.
@@ -271,7 +274,9 @@ class RouteCriteria:
             return []
         new = self._update_lb1()
         progress = float(self.route.dense_s[self.index])
-        lb2 = self.min_speed.update(progress)
+        scenarios = self.world.scenarios
+        lb2 = [] if scenarios is None else scenarios.take_events()
+        lb2 += self.min_speed.update(progress)
         if self.done:
             lb2 += self.min_speed.finish(progress)
         self.events += lb2
@@ -306,6 +311,8 @@ class RouteCriteria:
             self.status = RouteStatus.DEVIATED
             return new
         self.blocked_for = self.blocked_for + world.dt if ego.speed < cfg.blocked_speed else 0.0
+        if world.scenarios is not None and world.scenarios.blocked_test_suspended:
+            self.blocked_for = 0.0  # LB2.0: off while a scenario's timeout runs
         if self.blocked_for > cfg.blocked_time:
             new.append(self._event("vehicle_blocked", (x, y)))
             self.status = RouteStatus.BLOCKED

@@ -17,6 +17,11 @@ Life cycle, as scenario_runner's ``RouteScenario`` runs them:
    ``ScenarioTriggerer``: the ego's route point within 1.5 m of the trigger location), once:
    :meth:`Scenario.start`. Scenarios trigger on the ego's position, never on time.
 4. **Updated** every step after that (:meth:`Scenario.update`) until it ends (``done``).
+5. **Timed out** (leaderboard 2.0's ``ScenarioTimeout``, only classes with a :attr:`Scenario.timeout`):
+   a scenario that blocks the route gives the ego that many seconds from its trigger to get
+   past; then it ends, its actors are removed and a ``scenario_timeouts`` event is reported
+   (:meth:`Scenario.time_out`). While such a scenario runs, the agent-blocked criterion is off
+   (LB2.0's ``AC_SwitchActorBlockedTest``): waiting behind a blocked lane is not being blocked.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from pcsg_bench.core.events import make_event
 from pcsg_bench.envs.actors.contacts import Footprint
 from pcsg_bench.envs.road.routes import Route
 from pcsg_bench.envs.road.town import Town
@@ -114,6 +120,9 @@ class Scenario:
     #: Definition fields besides ``name`` (the required ones first).
     fields: ClassVar[tuple[str, ...]] = ("at", "trigger")
     required: ClassVar[tuple[str, ...]] = ("at",)
+    #: LB2.0's ``_scenario_timeout`` [s] from the trigger for the classes that block the route;
+    #: None: the scenario never times out (every LB1.0 class).
+    timeout: ClassVar[float | None] = None
 
     def __init__(
         self, spec: dict, route: Route, town: Town, others: Sequence[Footprint] = ()
@@ -220,6 +229,39 @@ class Scenario:
     def update(self, progress: RouteProgress) -> None:
         """One step after the trigger (set ``done`` when it ends)."""
         self.done = True
+
+    @property
+    def running_timeout(self) -> bool:
+        """Whether its timeout is running (triggered, not ended, a class with a timeout)."""
+        return self.timeout is not None and self.triggered and not self.done
+
+    def timed_out(self) -> bool:
+        """Whether its timeout has run out."""
+        assert self.world is not None and self.triggered_at is not None
+        return self.running_timeout and self.world.time - self.triggered_at > self.timeout
+
+    def time_out(self) -> dict:
+        """End it by its timeout: remove its actors; returns the ``scenario_timeouts`` event."""
+        world = self.world
+        assert world is not None
+        self.remove_actors()
+        self.done = True
+        x, y = float(world.ego.position[0]), float(world.ego.position[1])
+        return make_event("scenario_timeouts", world.time, (x, y)).to_json()
+
+    def remove_actors(self) -> None:
+        """Remove the actors it created that are still in the world (LB2.0's ``ActorDestroy``)."""
+        world = self.world
+        assert world is not None
+        for actor in self.actors:
+            if actor in world.obstacles:
+                world.remove_obstacle(actor)
+            elif actor in world.traffic.vehicles:
+                world.traffic.remove_vehicle(actor)
+            elif actor in world.pedestrians.peds:
+                world.pedestrians.remove(actor)
+            elif actor in world.flat_props:
+                world.flat_props.remove(actor)
 
 
 def _is_number(value: object) -> bool:

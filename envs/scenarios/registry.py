@@ -15,7 +15,9 @@ from collections.abc import Sequence
 from pcsg_bench.envs.actors.contacts import Footprint
 from pcsg_bench.envs.road.routes import Route
 from pcsg_bench.envs.road.town import Town
+from pcsg_bench.envs.scenarios.accident import Accident
 from pcsg_bench.envs.scenarios.base import Scenario
+from pcsg_bench.envs.scenarios.construction_obstacle import ConstructionObstacle
 from pcsg_bench.envs.scenarios.control_loss import ControlLoss
 from pcsg_bench.envs.scenarios.dynamic_object_crossing import DynamicObjectCrossing
 from pcsg_bench.envs.scenarios.no_signal_junction_crossing_route import (
@@ -54,7 +56,13 @@ NUMBER_CLASS_TRANSLATION: dict[str, type[Scenario]] = {
 LB1_SCENARIOS: tuple[str, ...] = tuple(NUMBER_CLASS_TRANSLATION)
 _OTHERS: dict[str, type[Scenario]] = {
     cls.name: cls
-    for cls in (ParkedObstacle, OppositeVehicleRunningRedLight, OppositeVehicleTakingPriority)
+    for cls in (
+        Accident,
+        ConstructionObstacle,
+        ParkedObstacle,
+        OppositeVehicleRunningRedLight,
+        OppositeVehicleTakingPriority,
+    )
 }
 #: Every name a scenario definition may carry.
 SCENARIO_NAMES: tuple[str, ...] = (*LB1_SCENARIOS, *_OTHERS)

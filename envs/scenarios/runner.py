@@ -32,6 +32,7 @@ class ScenarioRunner:
         self.route = route
         self.progress = RouteProgress(route)
         self.scenarios: list[Scenario] = []
+        self.events: list[dict] = []  # scenario timeouts since the criteria last took them
         placed = []
         for spec in route.scenarios:
             sc = build_scenario(spec, route, world.town, placed)
@@ -54,6 +55,18 @@ class ScenarioRunner:
                 sc.triggered_at = self.world.time
                 sc.start(progress)
             sc.update(progress)
+            if sc.timed_out():
+                self.events.append(sc.time_out())
+
+    @property
+    def blocked_test_suspended(self) -> bool:
+        """Whether a scenario's timeout is running (LB2.0 switches the agent-blocked test off)."""
+        return any(sc.running_timeout for sc in self.scenarios)
+
+    def take_events(self) -> list[dict]:
+        """The scenario-timeout events since the last call (the criteria report them)."""
+        events, self.events = self.events, []
+        return events
 
 
 def attach_scenarios(world: World, route: Route) -> ScenarioRunner:

@@ -51,15 +51,19 @@ def scenario_env(
     two_lane: bool = False,
     sensors: str | None = None,
     seed: int = 0,
+    **env_kwargs,
 ):
-    """An unwrapped env on the approach route with ``scenarios``, reset with ``seed``."""
+    """An unwrapped env on the approach route with ``scenarios``, reset with ``seed``
+    (``env_kwargs``: further ``PCSGUrban-v0`` arguments)."""
     town = tiny_town(control, two_lane=two_lane)
     register_town(town.spec)
     spec = replace(approach_spec(town, turns), scenarios=tuple(scenarios))
     register_suite(
         RouteSuite("scenario-tests", "scenario tests", (spec,), background=QUIET), overwrite=True
     )
-    env = gym.make("PCSGUrban-v0", suite="scenario-tests", route=0, sensors=sensors).unwrapped
+    env = gym.make(
+        "PCSGUrban-v0", suite="scenario-tests", route=0, sensors=sensors, **env_kwargs
+    ).unwrapped
     env.reset(seed=seed)
     return env
 

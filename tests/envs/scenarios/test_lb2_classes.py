@@ -1,5 +1,6 @@
-"""The harder classes kept for leaderboard-2.0-style suites (benchmark v2's S1, S7-S9, S10):
-each fires on position and punishes a driver that ignores it, and its actors are avoidable."""
+"""The junction runners of leaderboard 2.0 (benchmark v2's S7-S9, S10): each fires on position
+and punishes a driver that ignores it, and its actors are avoidable. The lane obstacles are
+``test_lane_obstacles.py``'s."""
 
 from dataclasses import replace
 
@@ -16,23 +17,7 @@ from tests.envs.scenarios.scenario_worlds import (
     approach_route,
     collisions,
     drive,
-    scenario_env,
 )
-
-
-def test_parked_obstacle_closes_the_lane_from_the_start():
-    env = scenario_env([{"name": "ParkedObstacle", "at": 30.0}], two_lane=True)
-    labels = sorted(ob.label for ob in env.world.obstacles)
-    assert labels == ["broken_down_car", "cone", "cone"]
-    events = drive(env, RouteFollower(6.0), steps=400)
-    assert {e["type"] for e in collisions(events)} == {"collisions_layout"}
-
-
-def test_parked_obstacle_needs_a_way_round():
-    town = tiny_town("signal")
-    with pytest.raises(ValueError, match="multi-lane road"):
-        build_scenario({"name": "ParkedObstacle", "at": 30.0}, approach_route(town), town)
-
 
 # Benchmark v2's town05-long-like/00 and where it had its runners: an S10 at junction 2 (a
 # priority junction) and an S7 at junction 3 (signalised).
