@@ -11,8 +11,9 @@ Per route i
       traffic's, p < 100: :mod:`pcsg_bench.envs.min_speed`), ``1 − (1 − 0.70) × (1 − p/100)``
       (``PENALTY_PERC_DICT``, a "decreases" criterion).
     * ``DS2_i = max(RC_i × P2_i, 0)``.
-    * The route is a **success** (LB2.0's status "Perfect", Bench2Drive's success) when it is
-      completed with no infraction of any kind, LB1.0's or LB2.0's.
+    * The route is a **success** (Bench2Drive's success rate, ``tools/merge_route_json.py``) when
+      it is completed and every infraction list but ``min_speed_infractions`` is empty (LB1.0's
+      and ``scenario_timeouts``; off-road driving counts, it has a message).
 
 Over the routes of one evaluation seed and across seeds: as LB1.0's
 (:mod:`pcsg_bench.leaderboard.metrics`): means with N−1 standard deviations, infractions per km
@@ -88,7 +89,7 @@ class Lb2Outcome:
         score_composed: LB2.0 driving score DS2 [%].
         route_length_m: Route length L (dense) [m].
         infraction_counts: Count per LB2.0 key.
-        success: Completed with no infraction of any kind (LB2.0 "Perfect").
+        success: Completed with no infraction but min-speed ones (Bench2Drive's success).
     """
 
     route_id: str
@@ -114,7 +115,7 @@ class Lb2Metrics:
         n_routes: Routes aggregated.
         driving_score: Mean and std over routes of DS2_i [%].
         infraction_score: Mean and std over routes of P2_i.
-        success_rate: Routes completed with no infraction, in % of the routes [%].
+        success_rate: Successful routes (:attr:`Lb2Outcome.success`), in % of the routes [%].
         infraction_counts: Σ_i count_i per LB2.0 key.
         per_km: Pooled Σ_i count_i / max(Σ_i driven km, 1 m) per LB2.0 key [1/km].
     """

@@ -353,7 +353,8 @@ class RouteRecord:
         if self.infractions_lb2 is None or self.scores_lb2 is None:
             return None
         counts = {k: len(v) for k, v in self.infractions_lb2.items()}
-        any_infraction = any(self.infraction_counts.values()) or any(counts.values())
+        # Bench2Drive's success: no infraction message but the min-speed ones.
+        any_infraction = any(self.infraction_counts.values()) or counts["scenario_timeouts"] > 0
         return Lb2Outcome(
             route_id=self.route_id,
             seed=self.seed,

@@ -414,8 +414,7 @@ def _lb2_section(rows: Sequence[LeaderboardRow]) -> list[str]:
         "",
         "LB1.0's penalties plus LB2.0's: 0.7 per scenario timeout, 1 − 0.3 × (1 − p/100) per "
         "route quarter driven at p < 100 % of the surrounding traffic's speed. Success = "
-        'route completed with no infraction of any kind (LB2.0 "Perfect", Bench2Drive\'s '
-        "success rate).",
+        "route completed with no infraction but min-speed ones (Bench2Drive's success rate).",
         "",
         markdown_table(rows, LB2_COLUMNS),
     ]

@@ -72,15 +72,18 @@ def test_a_record_without_lb2_scores_still_loads_and_has_no_lb2_view():
     assert "scores_lb2" not in doc
 
 
-def test_success_is_completed_with_no_infraction_of_any_kind():
+def test_success_is_completed_with_no_infraction_but_min_speed_ones():
+    """Bench2Drive's success: a slow route still succeeds, a timed-out scenario does not."""
     clean = record(0, route_id="a").lb2_outcome()
     slow = record(1, route_id="b", events=[_min_speed(9.0, 99.0)]).lb2_outcome()
     crash = record(2, route_id="c", events=[make_event("collisions_vehicle", 3, (0, 0), VEH)])
     failed = record(3, route_id="d", rc=50.0, completed=False).lb2_outcome()
-    outcomes = [clean, slow, crash.lb2_outcome(), failed]
-    assert [o.success for o in outcomes] == [True, False, False, False]
-    g = lb2_global_metrics(outcomes)
-    assert g.success_rate == 25.0
+    stuck = record(4, route_id="e", events=[make_event("scenario_timeouts", 9.0, (0, 0))])
+    offroad = record(5, route_id="f", offroad_m=5.0, offroad_pct=0.5).lb2_outcome()
+    outcomes = [clean, slow, crash.lb2_outcome(), failed, stuck.lb2_outcome(), offroad]
+    assert [o.success for o in outcomes] == [True, True, False, False, False, False]
+    g = lb2_global_metrics(outcomes[:4])
+    assert g.success_rate == 50.0
     # Pooled per km: 1 min-speed infraction over 3 × 1 km + 0.5 km driven.
     assert g.per_km["min_speed_infractions"] == pytest.approx(1 / 3.5)
     assert g.driving_score.mean == pytest.approx((100 + 100 * 0.997 + 60 + 50) / 4)

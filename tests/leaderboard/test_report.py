@@ -338,12 +338,13 @@ def test_the_report_adds_lb2_scores_when_every_row_has_them(tmp_path):
     md = files.markdown.read_text()
     assert "## Leaderboard 2.0 scores of the same runs" in md
     a_line = [line for line in md.splitlines() if line.startswith("| A |")][-1]
-    # Per seed: LB2.0 DS (85 + 40×0.6)/2, (100 + 30)/2, (100 + 36)/2; success 0, 50, 50 %.
+    # Per seed: LB2.0 DS (85 + 40×0.6)/2, (100 + 30)/2, (100 + 36)/2; success 50 % each (r0
+    # succeeds, slow or not: Bench2Drive's success ignores min-speed infractions).
     ds = [(85 + 24) / 2, 65.0, 68.0]
     assert a_line.startswith(f"| A | 2 × 3 | {np.mean(ds):.2f} ± {np.std(ds, ddof=1):.2f} |")
-    assert "| 33.3 ± 28.9 |" in a_line
+    assert "| 50.0 ± 0.0 |" in a_line
     rows = list(csv.DictReader(io.StringIO(files.csv.read_text())))
-    assert float(rows[0]["lb2_success_rate_mean"]) == pytest.approx(100 / 3)
+    assert float(rows[0]["lb2_success_rate_mean"]) == pytest.approx(50.0)
     # A row without LB2.0 scores (an older file) drops the section for the whole report.
     b = json.loads((folders[2] / "results.json").read_text())
     for r in b["_checkpoint"]["records"]:
