@@ -28,7 +28,9 @@ Implements, with LB1.0's constants (``docs/metrics.md``):
 * **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s.
 
 On top of LB1.0's, LB2.0's **minimum speed** (:mod:`pcsg_bench.envs.min_speed`) is measured on
-every route, and the **scenario timeouts** of LB2.0's route-blocking classes are reported
+every route with Bench2Drive's **efficiency** (the same measure on 20 segments) and its
+**comfort** (:mod:`pcsg_bench.envs.comfort`, computed when the route ends), and the **scenario
+timeouts** of LB2.0's route-blocking classes are reported
 (:mod:`pcsg_bench.envs.scenarios.base`; while one runs, the agent-blocked test is off, as
 LB2.0's ``AC_SwitchActorBlockedTest`` turns it off); their events (``min_speed_infractions``,
 ``scenario_timeouts``) count only in the LB2.0 scores, never in LB1.0's
@@ -49,7 +51,8 @@ import numpy as np
 
 from pcsg_bench.core.events import INFRACTION_KEYS, RouteStatus, make_event
 from pcsg_bench.envs.actors.base import ActorKind
-from pcsg_bench.envs.min_speed import MinSpeedConfig, MinSpeedTest
+from pcsg_bench.envs.comfort import ComfortConfig, ComfortMonitor
+from pcsg_bench.envs.min_speed import MinSpeedConfig, MinSpeedTest, surrounding_traffic_speed
 from pcsg_bench.envs.road.routes import Route
 from pcsg_bench.envs.road.signals import RED
 from pcsg_bench.envs.road.town import ARM_DIRECTIONS
@@ -98,7 +101,8 @@ class CriteriaConfig:
         blocked_time: Blocked for longer than this ends the route [s].
         timeout_per_m: Timeout allowance per metre of route [s/m].
         timeout_extra: Timeout constant [s].
-        min_speed: LB2.0's minimum-speed constants.
+        min_speed: LB2.0's minimum-speed and Bench2Drive's efficiency constants.
+        comfort: Bench2Drive's comfort bounds and chunking.
     """
 
     rc_window: int = 3
@@ -120,6 +124,7 @@ class CriteriaConfig:
     timeout_per_m: float = 0.8
     timeout_extra: float = 5.0
     min_speed: MinSpeedConfig = field(default_factory=MinSpeedConfig)
+    comfort: ComfortConfig = field(default_factory=ComfortConfig)
 
     def __post_init__(self) -> None:
         if self.rc_window < 1 or self.deviation_window < 1:
@@ -237,7 +242,13 @@ class RouteCriteria:
         self._prev_odometer = world.ego.odometer
         self._dense = route.dense
         self._fwd = np.stack([np.cos(route.dense_heading), np.sin(route.dense_heading)], axis=1)
-        self.min_speed = MinSpeedTest(route, world, self.config.min_speed)
+        ms = self.config.min_speed
+        length = float(route.dense_s[-1])
+        self.min_speed = MinSpeedTest(length, ms.checkpoints, ms)  # LB2.0's criterion
+        self.efficiency = MinSpeedTest(length, ms.efficiency_checkpoints, ms)  # Bench2Drive's
+        ego = world.ego
+        self._comfort = ComfortMonitor(world.dt, ego.speed, ego.heading)
+        self.comfort: float | None = None  # Bench2Drive's comfort, once the route has ended
 
     @property
     def done(self) -> bool:
@@ -276,11 +287,24 @@ class RouteCriteria:
         progress = float(self.route.dense_s[self.index])
         scenarios = self.world.scenarios
         lb2 = [] if scenarios is None else scenarios.take_events()
-        lb2 += self.min_speed.update(progress)
+        ego_speed = self.world.ego.speed
+        traffic = surrounding_traffic_speed(self.world, self.config.min_speed)
+        slow = self.min_speed.update(progress, ego_speed, traffic)
+        self.efficiency.update(progress, ego_speed, traffic)
+        self._comfort.update(ego_speed, self.world.ego.heading)
         if self.done:
-            lb2 += self.min_speed.finish(progress)
+            slow += self.min_speed.finish(progress)
+            self.efficiency.finish(progress)
+            self.comfort = self._comfort.fraction(self.config.comfort)
+        lb2 += [self._min_speed_event(pct) for pct in slow if pct < 100.0]
         self.events += lb2
         return new + lb2
+
+    def _min_speed_event(self, pct: float) -> dict:
+        ego = self.world.ego
+        position = (float(ego.position[0]), float(ego.position[1]))
+        event = make_event("min_speed_infractions", self.world.time, position, percentage=pct)
+        return event.to_json()
 
     def _update_lb1(self) -> list[dict]:
         """LB1.0's criteria for the step just simulated; returns their events."""
@@ -504,4 +528,6 @@ class RouteCriteria:
             "infractions": dict(self.counts),
             "timeout": self.timeout,
             "min_speed_pct": list(self.min_speed.values),
+            "efficiency_pct": list(self.efficiency.values),
+            "comfort": self.comfort,
         }

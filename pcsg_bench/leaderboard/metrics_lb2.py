@@ -11,13 +11,19 @@ Per route i
       traffic's, p < 100: :mod:`pcsg_bench.envs.min_speed`), ``1 − (1 − 0.70) × (1 − p/100)``
       (``PENALTY_PERC_DICT``, a "decreases" criterion).
     * ``DS2_i = max(RC_i × P2_i, 0)``.
+    * **Efficiency** (Bench2Drive): the mean of the route's 20 checkpoint values (the ego's mean
+      speed in % of the surrounding traffic's, :mod:`pcsg_bench.envs.min_speed`; values above
+      1000 dropped); a route that never reached its first checkpoint has none.
+    * **Comfort** (Bench2Drive's "smoothness"): the fraction of the route's 2 s stretches inside
+      nuPlan's comfort bounds (:mod:`pcsg_bench.envs.comfort`).
     * The route is a **success** (Bench2Drive's success rate, ``tools/merge_route_json.py``) when
       it is completed and every infraction list but ``min_speed_infractions`` is empty (LB1.0's
       and ``scenario_timeouts``; off-road driving counts, it has a message).
 
 Over the routes of one evaluation seed and across seeds: as LB1.0's
 (:mod:`pcsg_bench.leaderboard.metrics`): means with N−1 standard deviations, infractions per km
-pooled over the driven km.
+pooled over the driven km; efficiency and comfort are means over the routes that have them
+(Bench2Drive skips the others), 0 when none has.
 """
 
 from __future__ import annotations
@@ -37,6 +43,7 @@ from pcsg_bench.leaderboard.metrics import (
 )
 
 __all__ = [
+    "EFFICIENCY_MAX_PCT",
     "LB2_FLAT_METRIC_NAMES",
     "PENALTY_MIN_SPEED",
     "PENALTY_SCENARIO_TIMEOUT",
@@ -46,6 +53,7 @@ __all__ = [
     "lb2_global_metrics",
     "lb2_metrics_by_seed",
     "lb2_penalty_factor",
+    "route_efficiency",
 ]
 
 PENALTY_SCENARIO_TIMEOUT = 0.70
@@ -53,6 +61,17 @@ PENALTY_SCENARIO_TIMEOUT = 0.70
 PENALTY_MIN_SPEED = 0.70
 """LB2.0's min-speed value: a segment at p % of the traffic's speed multiplies the penalty by
 ``1 − (1 − 0.70) × (1 − p/100)``."""
+
+
+EFFICIENCY_MAX_PCT = 1000.0
+"""Bench2Drive drops efficiency checkpoints above this (a crawling background) [%]."""
+
+
+def route_efficiency(checkpoints: Sequence[float] | None) -> float | None:
+    """Bench2Drive's efficiency of one route: the mean of its checkpoint values up to
+    :data:`EFFICIENCY_MAX_PCT` [%]; None without any."""
+    kept = [v for v in checkpoints or () if v <= EFFICIENCY_MAX_PCT]
+    return math.fsum(kept) / len(kept) if kept else None
 
 
 def lb2_penalty_factor(infractions_lb2: Mapping[str, Sequence[str]]) -> float:
@@ -90,6 +109,8 @@ class Lb2Outcome:
         route_length_m: Route length L (dense) [m].
         infraction_counts: Count per LB2.0 key.
         success: Completed with no infraction but min-speed ones (Bench2Drive's success).
+        efficiency: Bench2Drive's efficiency of the route [%], or None.
+        comfort: Bench2Drive's comfort of the route [0, 1], or None.
     """
 
     route_id: str
@@ -100,6 +121,8 @@ class Lb2Outcome:
     route_length_m: float
     infraction_counts: Mapping[str, int]
     success: bool
+    efficiency: float | None = None
+    comfort: float | None = None
 
     @property
     def driven_km(self) -> float:
@@ -116,6 +139,8 @@ class Lb2Metrics:
         driving_score: Mean and std over routes of DS2_i [%].
         infraction_score: Mean and std over routes of P2_i.
         success_rate: Successful routes (:attr:`Lb2Outcome.success`), in % of the routes [%].
+        efficiency: Mean efficiency of the routes that have one (0 when none has) [%].
+        comfort: Mean comfort of the routes that have one, in % (0 when none has) [%].
         infraction_counts: Σ_i count_i per LB2.0 key.
         per_km: Pooled Σ_i count_i / max(Σ_i driven km, 1 m) per LB2.0 key [1/km].
     """
@@ -126,6 +151,8 @@ class Lb2Metrics:
     success_rate: float
     infraction_counts: Mapping[str, int]
     per_km: Mapping[str, float]
+    efficiency: float = 0.0
+    comfort: float = 0.0
 
     def flat(self) -> dict[str, float]:
         """Scalar metrics by name (:data:`LB2_FLAT_METRIC_NAMES`)."""
@@ -133,6 +160,8 @@ class Lb2Metrics:
             "driving_score": self.driving_score.mean,
             "infraction_score": self.infraction_score.mean,
             "success_rate": self.success_rate,
+            "efficiency": self.efficiency,
+            "comfort": self.comfort,
         }
         out.update({f"{k}_per_km": v for k, v in self.per_km.items()})
         return out
@@ -144,6 +173,8 @@ class Lb2Metrics:
             "driving_score": self.driving_score.to_json(),
             "infraction_score": self.infraction_score.to_json(),
             "success_rate": self.success_rate,
+            "efficiency": self.efficiency,
+            "comfort": self.comfort,
             "infraction_counts": dict(self.infraction_counts),
             "per_km": dict(self.per_km),
         }
@@ -153,6 +184,8 @@ LB2_FLAT_METRIC_NAMES: tuple[str, ...] = (
     "driving_score",
     "infraction_score",
     "success_rate",
+    "efficiency",
+    "comfort",
     *(f"{k}_per_km" for k in LB2_INFRACTION_KEYS),
 )
 """Names of :meth:`Lb2Metrics.flat`, in a stable order."""
@@ -168,6 +201,8 @@ def lb2_global_metrics(outcomes: Sequence[Lb2Outcome]) -> Lb2Metrics:
         raise ValueError("global metrics need at least one route outcome")
     pooled_km = max(math.fsum(o.driven_km for o in outcomes), MIN_DRIVEN_KM)
     counts = {k: sum(o.infraction_counts.get(k, 0) for o in outcomes) for k in LB2_INFRACTION_KEYS}
+    efficiency = [o.efficiency for o in outcomes if o.efficiency is not None]
+    comfort = [o.comfort for o in outcomes if o.comfort is not None]
     return Lb2Metrics(
         n_routes=len(outcomes),
         driving_score=mean_std([o.score_composed for o in outcomes]),
@@ -175,6 +210,8 @@ def lb2_global_metrics(outcomes: Sequence[Lb2Outcome]) -> Lb2Metrics:
         success_rate=100.0 * sum(o.success for o in outcomes) / len(outcomes),
         infraction_counts=counts,
         per_km={k: counts[k] / pooled_km for k in LB2_INFRACTION_KEYS},
+        efficiency=math.fsum(efficiency) / len(efficiency) if efficiency else 0.0,
+        comfort=100.0 * math.fsum(comfort) / len(comfort) if comfort else 0.0,
     )
 
 

@@ -46,7 +46,7 @@ from pcsg_bench.core.events import (
 )
 from pcsg_bench.core.json_checks import check_finite, check_int, check_mapping, check_str
 from pcsg_bench.leaderboard.metrics import RouteOutcome, infraction_penalty, route_scores
-from pcsg_bench.leaderboard.metrics_lb2 import Lb2Outcome, lb2_penalty_factor
+from pcsg_bench.leaderboard.metrics_lb2 import Lb2Outcome, lb2_penalty_factor, route_efficiency
 
 if TYPE_CHECKING:
     from pcsg_bench.rollout import EpisodeResult
@@ -196,6 +196,10 @@ class RouteRecord:
         infractions_lb2: the LB2.0 keys → their LB2.0 messages, or None (a record without
             LB2.0 scores: written before they existed, or a plain LB1.0 record).
         scores_lb2: LB2.0 scores (RC as LB1.0's), present exactly with ``infractions_lb2``.
+        efficiency_pct: Bench2Drive's efficiency checkpoints: the ego's mean speed in % of the
+            surrounding traffic's on each twentieth of the route driven, or None (older records).
+        comfort: Bench2Drive's comfort: the fraction of the route's 2 s stretches inside nuPlan's
+            comfort bounds, or None (older records, or a route that ended before a step).
     """
 
     index: int
@@ -213,6 +217,8 @@ class RouteRecord:
     error: str | None = None
     infractions_lb2: Mapping[str, Sequence[str]] | None = None
     scores_lb2: Scores | None = None
+    efficiency_pct: Sequence[float] | None = None
+    comfort: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "index", check_int("index", self.index))
@@ -248,6 +254,20 @@ class RouteRecord:
             check_str("error", self.error)
         self._check_scores()
         self._check_lb2_scores()
+        if self.efficiency_pct is not None:
+            if isinstance(self.efficiency_pct, str) or not isinstance(
+                self.efficiency_pct, Sequence
+            ):
+                raise ValueError("efficiency_pct must be a list of percentages")
+            values = tuple(
+                check_finite("efficiency_pct item", v, minimum=0.0) for v in self.efficiency_pct
+            )
+            object.__setattr__(self, "efficiency_pct", values)
+        if self.comfort is not None:
+            comfort = check_finite("comfort", self.comfort, minimum=0.0)
+            if comfort > 1.0:
+                raise ValueError(f"comfort must be a fraction in [0, 1], got {comfort!r}")
+            object.__setattr__(self, "comfort", comfort)
 
     def _check_lb2_scores(self) -> None:
         """LB2.0's scores against the LB2.0 messages, LB1.0's penalty and RC.
@@ -364,6 +384,8 @@ class RouteRecord:
             route_length_m=self.meta.route_length,
             infraction_counts=counts,
             success=self.status == STATUS_COMPLETED and not any_infraction,
+            efficiency=route_efficiency(self.efficiency_pct),
+            comfort=self.comfort,
         )
 
     def outcome(self) -> RouteOutcome:
@@ -400,13 +422,16 @@ class RouteRecord:
         }
 
     def _lb2_json(self) -> dict[str, Any]:
-        """``infractions_lb2`` and ``scores_lb2`` (nothing for a record without them)."""
-        if self.infractions_lb2 is None or self.scores_lb2 is None:
-            return {}
-        return {
-            "infractions_lb2": {k: list(self.infractions_lb2[k]) for k in LB2_INFRACTION_KEYS},
-            "scores_lb2": self.scores_lb2.to_json(),
-        }
+        """``infractions_lb2``, ``scores_lb2``, ``efficiency_pct``, ``comfort`` (those it has)."""
+        out: dict[str, Any] = {}
+        if self.infractions_lb2 is not None and self.scores_lb2 is not None:
+            out["infractions_lb2"] = {k: list(self.infractions_lb2[k]) for k in LB2_INFRACTION_KEYS}
+            out["scores_lb2"] = self.scores_lb2.to_json()
+        if self.efficiency_pct is not None:
+            out["efficiency_pct"] = list(self.efficiency_pct)
+        if self.comfort is not None:
+            out["comfort"] = self.comfort
+        return out
 
     @classmethod
     def from_json(cls, data: Any) -> RouteRecord:
@@ -478,6 +503,8 @@ class RouteRecord:
             error=data.get("error"),
             infractions_lb2=data.get("infractions_lb2"),
             scores_lb2=scores_lb2,
+            efficiency_pct=data.get("efficiency_pct"),
+            comfort=data.get("comfort"),
         )
 
 
@@ -533,6 +560,8 @@ def make_route_record(
     duration_game: float,
     duration_system: float,
     error: str | None = None,
+    efficiency_pct: Sequence[float] | None = None,
+    comfort: float | None = None,
 ) -> RouteRecord:
     """Build a scored :class:`RouteRecord` from what the environment measured.
 
@@ -560,6 +589,8 @@ def make_route_record(
         duration_game: simulated duration [s].
         duration_system: wall-clock duration [s].
         error: the agent's exception text if it raised, else None.
+        efficiency_pct: Bench2Drive's efficiency checkpoints [%], or None.
+        comfort: Bench2Drive's comfort fraction, or None.
 
     Raises:
         ValueError: on inconsistent or out-of-range inputs.
@@ -597,6 +628,8 @@ def make_route_record(
         error=error,
         infractions_lb2=lb2,
         scores_lb2=scores_lb2,
+        efficiency_pct=efficiency_pct,
+        comfort=comfort,
     )
 
 
@@ -633,4 +666,6 @@ def record_from_episode(
         duration_game=result.duration_game,
         duration_system=result.duration_system,
         error=result.error,
+        efficiency_pct=s.get("efficiency_pct"),
+        comfort=s.get("comfort"),
     )

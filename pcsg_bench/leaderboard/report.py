@@ -99,6 +99,8 @@ LB2_COLUMNS: tuple[Column, ...] = (
     Column("lb2_driving_score", "DS LB2.0 % ↑"),
     Column("lb2_infraction_score", "IS LB2.0 ↑", decimals=3),
     Column("lb2_success_rate", "Success % ↑", decimals=1),
+    Column("lb2_efficiency", "Efficiency % ↑", decimals=1),
+    Column("lb2_comfort", "Comfort % ↑", decimals=1),
     Column("lb2_min_speed_infractions_per_km", "Min speed /km ↓"),
     Column("lb2_scenario_timeouts_per_km", "Scenario timeouts /km ↓"),
 )
@@ -414,7 +416,10 @@ def _lb2_section(rows: Sequence[LeaderboardRow]) -> list[str]:
         "",
         "LB1.0's penalties plus LB2.0's: 0.7 per scenario timeout, 1 − 0.3 × (1 − p/100) per "
         "route quarter driven at p < 100 % of the surrounding traffic's speed. Success = "
-        "route completed with no infraction but min-speed ones (Bench2Drive's success rate).",
+        "route completed with no infraction but min-speed ones (Bench2Drive's success rate). "
+        "Efficiency = the ego's mean speed in % of the surrounding traffic's (Bench2Drive's 20 "
+        "checkpoints per route); Comfort = the share of 2 s stretches inside nuPlan's comfort "
+        "bounds (Bench2Drive's smoothness).",
         "",
         markdown_table(rows, LB2_COLUMNS),
     ]
