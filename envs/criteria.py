@@ -25,7 +25,9 @@ Implements, with LB1.0's constants (``docs/metrics.md``):
 * **Route deviation** (ends the route): the nearest of the next 6 dense points is >= 30 m away, or
   the distance driven while >= 15 m from the route exceeds 30 % of the route length.
 * **Agent blocked** (ends the route): speed < 0.1 m/s for more than 180 s.
-* **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s.
+* **Timeout** (ends the route): simulated time > 0.8 s/m × route length + 5 s; with
+  ``rules="lb2"`` leaderboard 2.0's ``RouteTimeoutBehavior``: 300 s, plus for every route metre
+  the ego advances the time it takes at 10 % of the speed limit.
 
 On top of LB1.0's, LB2.0's **minimum speed** (:mod:`pcsg_bench.envs.min_speed`) is measured on
 every route with Bench2Drive's **efficiency** (the same measure on 20 segments) and its
@@ -71,6 +73,7 @@ APPROACH_MARGIN = 20.0  # [m] arms are looked up this much beyond ``red_light_di
 LIGHT_ID_BASE = 100000
 STOP_ID_BASE = 200000
 ARM_ORDER = "ENWS"
+RULES = ("lb1", "lb2")  # whose route timeout (CriteriaConfig.rules)
 
 
 def _control_id(base: int, junction: int, arm: str) -> int:
@@ -101,6 +104,11 @@ class CriteriaConfig:
         blocked_time: Blocked for longer than this ends the route [s].
         timeout_per_m: Timeout allowance per metre of route [s/m].
         timeout_extra: Timeout constant [s].
+        rules: ``"lb1"``: leaderboard 1.0's route timeout; ``"lb2"``: leaderboard 2.0's
+            (the suites of leaderboard-2.0 routes set it, :attr:`RouteSuite.leaderboard`).
+        lb2_timeout_min: LB2.0's route timeout before the ego advances (``MIN_TIMEOUT``) [s].
+        lb2_timeout_speed_fraction: LB2.0 allows each metre advanced the time it takes at this
+            fraction of the speed limit (``TIMEOUT_ROUTE_PERC`` / 100) [-].
         min_speed: LB2.0's minimum-speed and Bench2Drive's efficiency constants.
         comfort: Bench2Drive's comfort bounds and chunking.
     """
@@ -123,6 +131,9 @@ class CriteriaConfig:
     blocked_time: float = 180.0
     timeout_per_m: float = 0.8
     timeout_extra: float = 5.0
+    rules: str = "lb1"
+    lb2_timeout_min: float = 300.0
+    lb2_timeout_speed_fraction: float = 0.10
     min_speed: MinSpeedConfig = field(default_factory=MinSpeedConfig)
     comfort: ComfortConfig = field(default_factory=ComfortConfig)
 
@@ -135,9 +146,13 @@ class CriteriaConfig:
             "stop_zone",
             "deviation_distance",
             "blocked_time",
+            "lb2_timeout_min",
+            "lb2_timeout_speed_fraction",
         ):
             if getattr(self, name) <= 0:
                 raise ValueError(f"CriteriaConfig.{name} must be positive")
+        if self.rules not in RULES:
+            raise ValueError(f"CriteriaConfig.rules must be one of {RULES}, got {self.rules!r}")
 
 
 @dataclass(frozen=True)
@@ -228,7 +243,14 @@ class RouteCriteria:
         self.outside_m = 0.0
         self.offroute_m = 0.0
         self.blocked_for = 0.0
-        self.timeout = self.config.timeout_per_m * route.length + self.config.timeout_extra
+        cfg = self.config
+        if cfg.rules == "lb2":  # grows as the ego advances (_update_completion)
+            self.timeout = cfg.lb2_timeout_min
+            limit = world.town.spec.speed_limit
+            self._timeout_per_m = 1.0 / (cfg.lb2_timeout_speed_fraction * limit)
+        else:
+            self.timeout = cfg.timeout_per_m * route.length + cfg.timeout_extra
+            self._timeout_per_m = 0.0
         self._collisions: list[tuple[float, float]] = []
         self._last_actor: tuple[int, float] | None = None
         self._last_light: tuple[int, str] | None = None
@@ -359,6 +381,7 @@ class RouteCriteria:
             # off-road metres when the ego is outside its lanes (or in a wrong one) right now.
             advanced = float(self.route.dense_s[self.index] - self.route.dense_s[before])
             self.progress_m += advanced
+            self.timeout += advanced * self._timeout_per_m  # LB2.0's rule only
             if self._outside:
                 self.outside_m += advanced
                 self.counts["outside_route_lanes"] = 1

@@ -279,7 +279,10 @@ class PCSGUrbanEnv(gym.Env):
         self.world.spawn_ego(self.route.lanes[0], self.route.spans[0][0])
         self._setup_scenarios()
         self.world.populate()
-        self.criteria = RouteCriteria(self.route, self.world, self.config.criteria)
+        criteria = self.config.criteria
+        if self.suite.leaderboard == "2.0":  # the suite's rules win over the env's
+            criteria = replace(criteria, rules="lb2")
+        self.criteria = RouteCriteria(self.route, self.world, criteria)
         self._goal = 0
         self._prev_completion_m = 0.0
         obs = self._observation()

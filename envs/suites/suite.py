@@ -7,7 +7,10 @@ from dataclasses import dataclass, field
 
 from pcsg_bench.envs.road.routes import RouteSpec
 
-__all__ = ["LB1_BACKGROUND", "LB1_VEHICLE_DENSITY", "Background", "RouteSuite"]
+__all__ = ["LB1_BACKGROUND", "LB1_VEHICLE_DENSITY", "LEADERBOARDS", "Background", "RouteSuite"]
+
+#: The leaderboards whose rules a suite's routes can run by (:attr:`RouteSuite.leaderboard`).
+LEADERBOARDS = ("1.0", "2.0")
 
 #: LB1.0's background traffic, as a density: ``route_scenario.py`` spawns 120 vehicles in Town05
 #: (``town_amount``), whose driving lanes outside junctions measure 17.36 km (its OpenDRIVE map as
@@ -81,6 +84,9 @@ class RouteSuite:
             them without building every route first.
         background: The background traffic and pedestrians its routes run in (the env's
             ``vehicle_density`` / ``pedestrian_density`` arguments win over it).
+        leaderboard: Whose rules its routes run by: ``"1.0"`` (TransFuser's Town05 routes) or
+            ``"2.0"`` (leaderboard 2.0's route timeout, ``CriteriaConfig.rules = "lb2"``; the
+            suite's rules win over the env's ``criteria``).
     """
 
     name: str
@@ -88,8 +94,14 @@ class RouteSuite:
     routes: tuple[RouteSpec, ...]
     with_scenarios: bool = False
     background: Background = field(default_factory=Background)
+    leaderboard: str = "1.0"
 
     def __post_init__(self) -> None:
+        if self.leaderboard not in LEADERBOARDS:
+            raise ValueError(
+                f"route suite {self.name!r}: leaderboard must be one of {LEADERBOARDS}, "
+                f"got {self.leaderboard!r}"
+            )
         if not self.routes:
             raise ValueError(f"route suite {self.name!r} has no routes")
         ids = [r.route_id for r in self.routes]

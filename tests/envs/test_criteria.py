@@ -1,6 +1,7 @@
 """Leaderboard criteria: scripted egos commit each infraction exactly once; routes end right."""
 
 import math
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -10,9 +11,10 @@ import pcsg_bench  # noqa: F401
 from pcsg_bench.agents.route_follower import RouteFollower
 from pcsg_bench.envs.actors.pedestrians import PedestrianConfig
 from pcsg_bench.envs.actors.traffic_config import TrafficConfig
-from pcsg_bench.envs.criteria import RouteCriteria, RouteStatus
+from pcsg_bench.envs.criteria import CriteriaConfig, RouteCriteria, RouteStatus
 from pcsg_bench.envs.road.routes import RouteSpec, build_route
 from pcsg_bench.envs.road.signals import GREEN, RED
+from pcsg_bench.envs.suites import RouteSuite, get_suite, register_suite
 from pcsg_bench.envs.world import World, WorldConfig
 from tests.conftest import center_junction, force_signal, tiny_town
 
@@ -306,3 +308,36 @@ def test_off_road_percentage_is_route_progress_outside_the_lanes():
     for _ in range(20):
         crit.update()
     assert crit.outside_m == pytest.approx(float(route.dense_s[70] - route.dense_s[40]))
+
+
+def test_lb2_route_timeout_starts_at_300_s_and_grows_with_progress():
+    """LB2.0's RouteTimeoutBehavior: 300 s, plus per metre advanced 1 / (10 % of 11 m/s)."""
+    smoke = get_suite("smoke")
+    register_suite(replace(smoke, name="smoke-lb2", leaderboard="2.0"), overwrite=True)
+    env = gym.make(
+        "PCSGUrban-v0",
+        suite="smoke-lb2",
+        route="smoke/stop-right",
+        vehicle_density=0.0,
+        pedestrian_density=0.0,
+        criteria=CriteriaConfig(blocked_time=1e5),  # never blocked: the timeout ends it
+    ).unwrapped
+    obs, _ = env.reset(seed=0)
+    crit = env.criteria
+    assert crit.config.rules == "lb2" and crit.timeout == 300.0
+    agent = follower(env)
+    for _ in range(100):
+        obs = env.step(agent.act(obs))[0]
+    per_m = 1.0 / (0.1 * env.world.town.spec.speed_limit)
+    assert crit.progress_m > 20.0
+    assert crit.timeout == pytest.approx(300.0 + per_m * crit.progress_m)
+    # Standing, it times out at what it has earned, far beyond LB1.0's 0.8 s/m × L + 5 s.
+    drive(env, action=[0.0, 0.0, 1.0], max_steps=6000)  # it still rolls a few metres
+    assert crit.status == RouteStatus.TIMEOUT
+    assert env.world.time == pytest.approx(crit.timeout, abs=0.15)
+    assert crit.timeout == pytest.approx(300.0 + per_m * crit.progress_m)
+    assert crit.timeout > 0.8 * env.route.length + 5.0
+    with pytest.raises(ValueError, match="rules"):
+        CriteriaConfig(rules="lb3")
+    with pytest.raises(ValueError, match="leaderboard"):
+        RouteSuite("x", "x", smoke.routes, leaderboard="3.0")
