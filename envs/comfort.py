@@ -19,6 +19,7 @@ check tests the smoothed yaw rate, as Bench2Drive's code does.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -78,25 +79,27 @@ def savgol(
     n = len(y)
     if window % 2 == 0 or window > n or window <= polyorder:
         raise ValueError(f"savgol needs an odd window <= len(y) and > polyorder, got {window}")
-    positions = np.arange(window, dtype=float)
-    vander = positions[:, None] ** np.arange(polyorder + 1)[None, :]
-    solve = np.linalg.pinv(vander)  # (polyorder + 1, window): samples -> coefficients
-
-    def weights(t: float) -> np.ndarray:
-        """Sample weights giving the fitted polynomial's ``deriv``-th derivative at ``t``."""
-        basis = np.zeros(polyorder + 1)
-        for j in range(deriv, polyorder + 1):
-            basis[j] = math.perm(j, deriv) * t ** (j - deriv)
-        return basis @ solve / delta**deriv
-
+    weights = _savgol_weights(window, polyorder, deriv) / delta**deriv
     half = window // 2
     out = np.empty(n)
-    windows = np.lib.stride_tricks.sliding_window_view(y, window)
-    out[half : n - half] = windows @ weights(float(half))
-    for t in range(half):
-        out[t] = y[:window] @ weights(float(t))
-        out[n - half + t] = y[n - window :] @ weights(float(window - half + t))
+    out[half : n - half] = np.lib.stride_tricks.sliding_window_view(y, window) @ weights[half]
+    out[:half] = weights[:half] @ y[:window]
+    out[n - half :] = weights[window - half :] @ y[n - window :]
     return out
+
+
+@functools.lru_cache(maxsize=32)
+def _savgol_weights(window: int, polyorder: int, deriv: int) -> np.ndarray:
+    """(window, window): row t gives the sample weights of the fitted polynomial's
+    ``deriv``-th derivative at sample t of the window (unit sample spacing)."""
+    positions = np.arange(window, dtype=float)
+    solve = np.linalg.pinv(positions[:, None] ** np.arange(polyorder + 1)[None, :])
+    basis = np.zeros((window, polyorder + 1))
+    for j in range(deriv, polyorder + 1):
+        basis[:, j] = math.perm(j, deriv) * positions ** (j - deriv)
+    weights = basis @ solve
+    weights.flags.writeable = False  # shared by every call (cached)
+    return weights
 
 
 def _chunk_comfortable(
