@@ -54,6 +54,7 @@ TRIGGER_DISTANCE = 1.5
 # The ego's progress is searched among the dense route points this far behind / ahead of the last.
 PROGRESS_BACK = 3
 PROGRESS_AHEAD = 40
+CLEAR_HALF_WIDTH = 1.75  # [m] background vehicles this close to the route are cleared off it
 
 
 class ScenarioSetupError(ValueError):
@@ -248,6 +249,21 @@ class Scenario:
         self.done = True
         x, y = float(world.ego.position[0]), float(world.ego.position[1])
         return make_event("scenario_timeouts", world.time, (x, y)).to_json()
+
+    def clear_route(self, s_from: float, s_to: float, lanes: frozenset[int] = frozenset()) -> None:
+        """Remove the background vehicles on the route between two route metres (within
+        :data:`CLEAR_HALF_WIDTH` of it) and on ``lanes``: LB2.0's background clearing the ego's
+        way (``LeaveSpaceInFront``, ``RemoveRoadLane``, ``HandleJunctionScenario``)."""
+        world, route = self.world, self.route
+        assert world is not None
+        i_lo, i_hi = np.searchsorted(route.dense_s, [s_from, s_to])
+        seg = route.dense[i_lo : i_hi + 1]
+        for v in list(world.traffic.vehicles):
+            if v in self.actors:
+                continue
+            near = len(seg) > 0 and float(np.hypot(*(seg - v.position).T).min()) < CLEAR_HALF_WIDTH
+            if near or v.lane_uid in lanes:
+                world.traffic.remove_vehicle(v)
 
     def remove_actors(self) -> None:
         """Remove the actors it created that are still in the world (LB2.0's ``ActorDestroy``)."""

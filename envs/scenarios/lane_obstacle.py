@@ -39,7 +39,6 @@ SPACE_MARGIN = 20.0  # [m] ``LeaveSpaceInFront(distance + 20)``: the cleared lan
 #: ``static.prop.warningaccident`` / ``warningconstruction``: an A-frame sign (size assumed).
 WARNING_SIGN = Dimensions(0.9, 0.4, 1.1)
 SIGN_BEYOND_EDGE = 0.3  # [m] the warning sign stands this far beyond the road's edge
-CLEAR_HALF_WIDTH = 1.75  # [m] background vehicles this close to the route lane's centre are cleared
 
 
 @dataclass(frozen=True)
@@ -161,16 +160,7 @@ class LaneObstacle(Scenario):
 
     def start(self, progress) -> None:
         """Clear the route lane between the ego and the props of background vehicles."""
-        world, route = self.world, self.route
-        lo, hi = progress.s, self.last_s + SPACE_MARGIN
-        i_lo, i_hi = np.searchsorted(route.dense_s, [lo, hi])
-        seg = route.dense[i_lo : i_hi + 1]
-        if len(seg) == 0:
-            return
-        for v in list(world.traffic.vehicles):
-            d = np.hypot(seg[:, 0] - v.position[0], seg[:, 1] - v.position[1])
-            if float(d.min()) < CLEAR_HALF_WIDTH:
-                world.traffic.remove_vehicle(v)
+        self.clear_route(progress.s, self.last_s + SPACE_MARGIN)
 
     def update(self, progress) -> None:
         """Ends once the ego is :data:`END_DISTANCE` past the props (its props are removed)."""

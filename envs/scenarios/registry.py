@@ -17,6 +17,7 @@ from pcsg_bench.envs.road.routes import Route
 from pcsg_bench.envs.road.town import Town
 from pcsg_bench.envs.scenarios.accident import Accident
 from pcsg_bench.envs.scenarios.base import Scenario
+from pcsg_bench.envs.scenarios.blocked_intersection import BlockedIntersection
 from pcsg_bench.envs.scenarios.construction_obstacle import ConstructionObstacle
 from pcsg_bench.envs.scenarios.control_loss import ControlLoss
 from pcsg_bench.envs.scenarios.dynamic_object_crossing import DynamicObjectCrossing
@@ -30,6 +31,7 @@ from pcsg_bench.envs.scenarios.opposite_vehicle_taking_priority import (
     OppositeVehicleTakingPriority,
 )
 from pcsg_bench.envs.scenarios.parked_obstacle import ParkedObstacle
+from pcsg_bench.envs.scenarios.pedestrian_crossing import PedestrianCrossing
 from pcsg_bench.envs.scenarios.signal_junction_crossing_route import SignalJunctionCrossingRoute
 from pcsg_bench.envs.scenarios.vehicle_turning_route import VehicleTurningRoute
 
@@ -60,6 +62,8 @@ _OTHERS: dict[str, type[Scenario]] = {
         Accident,
         ConstructionObstacle,
         ParkedObstacle,
+        BlockedIntersection,
+        PedestrianCrossing,
         OppositeVehicleRunningRedLight,
         OppositeVehicleTakingPriority,
     )

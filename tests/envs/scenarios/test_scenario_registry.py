@@ -36,8 +36,10 @@ def test_lb1_ids_map_to_scenario_runner_classes():
     assert all(k in cls.ids for k, cls in NUMBER_CLASS_TRANSLATION.items())
     assert set(SCENARIO_NAMES) - set(LB1_SCENARIOS) == {
         "Accident",
+        "BlockedIntersection",
         "ConstructionObstacle",
         "ParkedObstacle",
+        "PedestrianCrossing",
         "OppositeVehicleRunningRedLight",
         "OppositeVehicleTakingPriority",
     }

@@ -1,0 +1,78 @@
+"""Leaderboard 2.0's ``BlockedIntersection`` and ``PedestrianCrossing`` on the tiny town's centre
+junction: where their actors stand and when they act, an expert that waits for them and a blind
+driver that hits them."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from pcsg_bench.agents.route_follower import RouteFollower
+from pcsg_bench.envs.scenarios import ScenarioSetupError, build_scenario
+from pcsg_bench.expert.autopilot import Expert
+from tests.conftest import tiny_town
+from tests.envs.scenarios.scenario_worlds import approach_route, collisions, drive, scenario_env
+
+# The approach runs north on x = 101.75 to the centre junction's stop line.
+LANE_X = 101.75
+
+
+def test_the_blocker_appears_at_the_trigger_5_m_past_the_junction():
+    env = scenario_env([{"name": "BlockedIntersection", "at": 20.0}])
+    sc = env.world.scenarios.scenarios[0]
+    exit_s = float(env.route.dense_s[env.route.junction_spans()[0][1] + 1])
+    assert sc.blocker_s == pytest.approx(exit_s + 5.0)
+    assert env.world.obstacles == []  # hidden until the trigger
+    drive(env, Expert(), until=lambda e: sc.triggered)
+    assert [ob.label for ob in env.world.obstacles] == ["blocking_car"]
+
+
+def test_the_expert_waits_behind_the_blocker_until_it_goes():
+    env = scenario_env([{"name": "BlockedIntersection", "at": 5.0}])
+    sc = env.world.scenarios.scenarios[0]
+    stood = []
+    events = drive(env, Expert(), on_step=lambda e: stood.append(e.world.ego.speed < 0.1))
+    assert collisions(events) == [] and env.criteria.status == "Completed"
+    assert sc.done and env.world.obstacles == []
+    assert sum(stood) * env.world.dt > 5.0  # it stood behind it for most of its 10 s
+    assert "scenario_timeouts" not in {e["type"] for e in events}
+
+
+def test_a_blind_driver_hits_the_blocker():
+    env = scenario_env([{"name": "BlockedIntersection", "at": 5.0}])
+    events = drive(env, RouteFollower(6.0))
+    assert "collisions_layout" in {e["type"] for e in collisions(events)}
+
+
+def test_three_walkers_appear_on_the_kerb_and_cross_when_the_ego_is_near():
+    env = scenario_env([{"name": "PedestrianCrossing", "at": 5.0}])
+    sc = env.world.scenarios.scenarios[0]
+    kerb = LANE_X + 1.75  # one lane, no parking strip
+    assert sorted(round(x - kerb, 2) for x, _y, _h in sc.places) == [0.5, 1.5, 2.5]
+    drive(env, RouteFollower(4.0), until=lambda e: sc.triggered)
+    assert len(env.world.pedestrians.peds) == 3 and sc.released_at is None
+    ego = env.world.ego
+    drive(env, RouteFollower(4.0), until=lambda e: sc.released_at is not None)
+    d = math.hypot(ego.position[0] - sc.collision[0], ego.position[1] - sc.collision[1])
+    assert d < 12.0 + 0.5 or d / ego.speed < 3.5 + 0.15  # released on LB2.0's condition
+
+
+def test_the_expert_yields_to_the_walkers_and_a_blind_driver_hits_one():
+    env = scenario_env([{"name": "PedestrianCrossing", "at": 5.0}])
+    sc = env.world.scenarios.scenarios[0]
+    events = drive(env, Expert())
+    assert collisions(events) == [] and env.criteria.status == "Completed"
+    assert sc.done and env.world.pedestrians.peds == []  # gone once they have crossed
+    env = scenario_env([{"name": "PedestrianCrossing", "at": 5.0}])
+    events = drive(env, RouteFollower(6.0))
+    assert "collisions_pedestrian" in {e["type"] for e in collisions(events)}
+
+
+@pytest.mark.parametrize("name", ["BlockedIntersection", "PedestrianCrossing"])
+def test_they_need_a_junction_ahead(name):
+    town = tiny_town("signal")
+    route = approach_route(town)
+    past = float(route.dense_s[route.junction_spans()[-1][1]]) + 1.0
+    with pytest.raises(ScenarioSetupError, match="no junction ahead"):
+        build_scenario({"name": name, "at": past}, route, town)
