@@ -1,143 +1,180 @@
-"""A crossing vehicle that ignores its light or its duty to give way, timed to meet the ego:
-what :class:`~.opposite_vehicle_running_red_light.OppositeVehicleRunningRedLight` and
-:class:`~.opposite_vehicle_taking_priority.OppositeVehicleTakingPriority` share.
+"""A crossing vehicle that ignores its light or its duty to give way, timed to meet the ego: what
+leaderboard 2.0's :class:`~.opposite_vehicle_running_red_light.OppositeVehicleRunningRedLight`
+and :class:`~.opposite_vehicle_taking_priority.OppositeVehicleTakingPriority` share
+(scenario_runner ``opposite_vehicle_taking_priority.py``).
 
-Benchmark v2's ``S7``-``S10`` (kept for leaderboard-2.0-style suites; LB1.0 scripts no actor at
-junctions). At junction ``junction`` (route order) a vehicle is released ``lead`` route metres
-before the ego enters it, placed on an approach whose movement crosses the ego's so that, both
-keeping their speeds, their centres meet in the middle of the conflict zone: a collision course
-only for an ego that does not react.
+Geometry and timing, as scenario_runner builds them, at the first junction after the trigger
+(``at`` route metres): the adversary waits on the entry from the ego's ``direction`` (default
+right) whose straight movement crosses the ego's, 30 m before the junction (``_source_dist``, less
+if its lane is shorter); the collision point is where the two movements meet. When the ego is
+less than 2.2 s (``_sync_time``, ``InTimeToArrivalToLocation``) or 12 m (``_min_trigger_dist``)
+from it, the adversary drives straight through at 60 km/h (``ConstantVelocityAgentBehavior``,
+ignoring lights, signs and vehicles) for as long as the way to 10 m past its exit takes at that
+speed, then it is removed; the scenario ends once the ego has left the junction
+(``WaitEndIntersection``). At the trigger the junction, the ego's entry, the adversary's entry
+and its exit are cleared of background vehicles (``HandleJunctionScenario``); the red-light
+runner also freezes the junction's lights, the ego's green and every other red, until the end
+(``TrafficLightFreezer``).
+
+Not simulated: ``stop_entries`` of the priority violation (the background's drivers on the other
+entries keep their own rules); the adversary is a car of the background's sizes, not an
+emergency vehicle's.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import numpy as np
+import math
+from typing import ClassVar
 
 from pcsg_bench.envs.actors.contacts import Footprint, footprint, penetration
+from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE, Conflict
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
+from pcsg_bench.envs.scenarios.geometry import route_pose
 
-__all__ = ["JunctionRunner", "RunnerConfig", "runner_candidates"]
+__all__ = ["DIRECTIONS", "JunctionRunner", "runner_candidates"]
 
-RUNNER_MIN_S = 5.0  # [m] a runner starts at least this far into its approach lane...
-RUNNER_LINE_GAP = 3.0  # [m] ... and at least this far before its stop line
-# Background vehicles within these margins of a runner's footprint are removed when it appears.
-RUNNER_CLEAR_LENGTH = 1.0
-RUNNER_CLEAR_WIDTH = 0.5
-
-
-@dataclass(frozen=True)
-class RunnerConfig:
-    """Speed and timing of a junction runner (a definition's ``speed`` or ``lead`` wins).
-
-    Attributes:
-        speed: The crossing vehicle's speed [m/s].
-        lead: It is released this many route metres before the ego enters the junction [m].
-        min_ego_speed: It is timed for an ego at least this fast [m/s].
-    """
-
-    speed: float = 8.0
-    lead: float = 30.0
-    min_ego_speed: float = 4.0
+DIRECTIONS = ("right", "left")
+SOURCE_DISTANCE = 30.0  # [m] the adversary waits this far before the junction (``_source_dist``)
+SINK_DISTANCE = 10.0  # [m] it drives to this far past its exit (``_sink_dist``)
+ADVERSARY_SPEED = 60.0 / 3.6  # [m/s] ``_adversary_speed``
+SYNC_TIME = 2.2  # [s] released when the ego is this close in time to the collision point...
+MIN_TRIGGER_DISTANCE = 12.0  # [m] ... or this close (``_min_trigger_dist``)
+# Background vehicles within these margins of the adversary's footprint are removed when it
+# appears (solids never overlap).
+CLEAR_LENGTH = 1.0
+CLEAR_WIDTH = 0.5
 
 
 class JunctionRunner(Scenario):
-    """A rule-breaking crossing vehicle at junction ``junction`` of the route."""
+    """A rule-breaking crossing vehicle at the first junction after the trigger."""
 
-    fields = ("junction", "speed", "lead")
-    required = ("junction",)
-    move: str | None = None  # the runner's movement (None: any from a side arm)
-    control: str = ""  # "signal" or "unsignalised"
-    config = RunnerConfig()
-
-    @property
-    def at(self) -> float:
-        return self._junction_start() - float(self.spec.get("lead", self.config.lead))
-
-    def _junction_start(self) -> float:
-        return float(self.route.dense_s[self.route.junction_spans()[self.spec["junction"]][0]])
+    fields = ("at", "direction")
+    required = ("at",)
+    #: The junction control it needs: ``"signal"`` or ``"unsignalised"``.
+    control: ClassVar[str] = ""
+    #: Whether it freezes the junction's lights (the ego's green, the others red).
+    freeze_lights: ClassVar[bool] = False
 
     def plan(self) -> None:
-        k = self.spec.get("junction")
+        direction = self.spec.get("direction", "right")
+        if direction not in DIRECTIONS:
+            raise ValueError(
+                f"{self.name}: 'direction' must be one of {DIRECTIONS}, got {direction!r}"
+            )
+        self.direction = direction
         route, town = self.route, self.town
-        if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k < len(route.junctions):
-            raise ValueError(
-                f"{self.name} needs 'junction' (0..{len(route.junctions) - 1}), got {k!r}"
+        _x, _y, _h, i0 = route_pose(route, self.at)
+        spans = route.junction_spans()
+        k = next((n for n, (first, _last) in enumerate(spans) if first > i0), None)
+        if k is None:
+            raise ScenarioSetupError(f"{self.name} at {self.at} m: no junction ahead")
+        self.k = k
+        junction = town.junctions[route.junctions[k][0]]
+        if (junction.control == "signal") != (self.control == "signal"):
+            raise ScenarioSetupError(
+                f"{self.name} needs a {self.control} junction, the next one is {junction.control}"
             )
-        control = town.junctions[route.junctions[k][0]].control
-        if (control == "signal") != (self.control == "signal"):
-            raise ValueError(
-                f"{self.name} needs a {self.control} junction, junction {k} is {control}"
+        candidates = runner_candidates(town, route, k, direction)
+        if not candidates:
+            raise ScenarioSetupError(
+                f"{self.name}: no straight movement from the ego's {direction} crosses its path"
             )
-        if not runner_candidates(town, route, k, self.move, self.control == "signal"):
-            raise ScenarioSetupError(f"{self.name}: no movement at junction {k} crosses the ego's")
+        self.zone, self.runner_conn = candidates[0]
+        info = town.lane_info
+        self.entry = info[self.runner_conn].predecessors[0]
+        self.exit = info[self.runner_conn].successors[0]
+        length = float(town.table.length[self.entry])
+        self.spawn_s = max(0.0, length - SOURCE_DISTANCE)
+        ego_conn = route.junctions[k][2]
+        s_mid = 0.5 * (self.zone.start + self.zone.end)
+        cx, cy, _ch = town.table.pose(ego_conn, s_mid)
+        self.collision = (float(cx), float(cy))
+        self.junction_end = float(route.dense_s[spans[k][1]])
+        # The way to 10 m past its exit, driven at 60 km/h: how long it drives before removal.
+        way = (length - self.spawn_s) + float(town.table.length[self.runner_conn]) + SINK_DISTANCE
+        self.drive_time = way / ADVERSARY_SPEED
+        self.released_at: float | None = None  # when the adversary set off [s]
 
+    def describe(self) -> dict:
+        return {**super().describe(), "direction": self.direction, "junction": self.k}
+
+    def subtype(self) -> str:
+        return self.direction
+
+    # ---------------------------------------------------------------- life cycle
     def start(self, progress) -> None:
-        """Release the runner, timed to meet the ego in the middle of the conflict zone."""
+        """The adversary appears standing on its entry; the junction is cleared (and frozen)."""
         world, town = self.world, self.town
-        k = self.spec["junction"]
-        zone, runner_conn = runner_candidates(
-            town, self.route, k, self.move, self.control == "signal"
-        )[0]
-        cfg = self.config
-        speed = float(self.spec.get("speed", cfg.speed))
-        ego_dist = self._junction_start() - progress.s
-        v_ego = max(world.ego.speed, cfg.min_ego_speed)
-        t_meet = (ego_dist + 0.5 * (zone.start + zone.end)) / v_ego
-        lane = town.lane_info[runner_conn].predecessors[0]
-        length = town.table.length[lane]
-        back = speed * t_meet - 0.5 * (zone.other_start + zone.other_end)  # before its stop line
-        s = float(np.clip(length - back, RUNNER_MIN_S, length - RUNNER_LINE_GAP))
         v = world.traffic.new_vehicle(
-            lane, s, speed=speed, desired_speed=speed, next_connector=runner_conn
+            self.entry,
+            self.spawn_s,
+            speed=0.0,
+            desired_speed=ADVERSARY_SPEED,
+            next_connector=self.runner_conn,
         )
-        v.ignores_rules = True
-        self._clear_spawn_area(v)
+        v.target_speed = 0.0  # standing until it is released
+        self.adversary = v
         self.actors = [v]
+        junction_id = self.route.junctions[self.k][0]
+        junction = town.junctions[junction_id]
+        lanes = frozenset([*junction.connectors, self.entry, self.exit])
+        self.clear_route(progress.s, self.junction_end, lanes)
+        self._clear_spawn_area(v)
+        if self.freeze_lights:
+            ego_arm = self.route.junctions[self.k][1]
+            states = {arm: GREEN if arm == ego_arm else RED for arm in junction.arms}
+            world.signals.override(junction_id, states, world.time)
+
+    def update(self, progress) -> None:
+        world = self.world
+        ego = world.ego
+        if self.released_at is None:
+            d = math.hypot(ego.position[0] - self.collision[0], ego.position[1] - self.collision[1])
+            if d < MIN_TRIGGER_DISTANCE or (ego.speed > 0 and d / ego.speed < SYNC_TIME):
+                self.released_at = world.time
+                v = self.adversary
+                v.speed = v.target_speed = ADVERSARY_SPEED  # a constant-velocity agent
+                v.ignores_rules = True
+        elif world.time - self.released_at >= self.drive_time and self.actors:
+            self.remove_actors()
+            self.actors = []
+        if self.released_at is not None and not self.actors and progress.s > self.junction_end:
+            if self.freeze_lights:
+                world.signals.release(self.route.junctions[self.k][0], world.time)
+            self.done = True
 
     def _clear_spawn_area(self, runner) -> None:
-        """Remove background vehicles the runner would appear inside (solids never overlap)."""
+        """Remove background vehicles the adversary would appear inside (solids never overlap)."""
         traffic = self.world.traffic
         area = footprint(runner)
         area = Footprint(
-            area.x,
-            area.y,
-            area.yaw,
-            area.half_length + RUNNER_CLEAR_LENGTH,
-            area.half_width + RUNNER_CLEAR_WIDTH,
+            area.x, area.y, area.yaw, area.half_length + CLEAR_LENGTH, area.half_width + CLEAR_WIDTH
         )
         for other in list(traffic.vehicles):
             if other is not runner and penetration(area, footprint(other)).depth > 0.0:
                 traffic.remove_vehicle(other)
 
 
-def runner_candidates(
-    town, route, k: int, move: str | None, signalised: bool
-) -> list[tuple[Conflict, int]]:
-    """Connectors a runner can take to cut across the ego's movement at junction ``k``.
+def runner_candidates(town, route, k: int, direction: str) -> list[tuple[Conflict, int]]:
+    """Straight movements from the ego's ``direction`` side at junction ``k`` that cross its path.
 
-    ``(conflict zone on the ego's connector, runner connector)``, preferring traffic from the
-    ego's right, then its left, as CARLA's junction scenarios do. ``move`` restricts the
-    runner's movement; without it (priority violations) any movement from a side arm.
+    ``(conflict zone on the ego's connector, runner connector)`` in connector order (LB2.0 takes
+    the first entry lane of that side).
     """
     info = town.lane_info
     _j, arm, conn = route.junctions[k]
     junction = town.junctions[route.junctions[k][0]]
+    side = CCW_NEXT[arm] if direction == "right" else OPPOSITE[CCW_NEXT[arm]]
     out = []
-    for c in junction.connectors:
+    for c in sorted(junction.connectors):
         ci = info[c]
-        if ci.from_arm == arm or (move is not None and ci.movement != move):
+        if ci.from_arm != side or ci.movement != "straight":
             continue
-        if not signalised and ci.from_arm == OPPOSITE[arm]:
-            continue  # crossing traffic comes from the side
         zone = next(
             (z for z in junction.conflicts.get(conn, ()) if z.other == c and z.kind != "diverge"),
             None,
         )
         if zone is not None:
             out.append((zone, c))
-    right = CCW_NEXT[arm]  # the arm on the right of a driver approaching from ``arm``
-    out.sort(key=lambda zc: (info[zc[1]].from_arm != right, zc[1]))
     return out

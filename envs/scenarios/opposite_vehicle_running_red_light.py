@@ -1,35 +1,22 @@
-"""``OppositeVehicleRunningRedLight``: cross traffic runs its red light into the ego's path.
+"""``OppositeVehicleRunningRedLight``: at a signalised junction a crossing vehicle runs its red
+light into the ego's path (leaderboard 2.0).
 
-Benchmark v2's ``S7``/``S8``/``S9`` (``movement`` straight / left / right), kept for
-leaderboard-2.0-style suites (LB2.0's ``OppositeVehicleRunningRedLight``); not an LB1.0
-scenario: LB1.0's ``Scenario7``-``9`` is
-:class:`~pcsg_bench.envs.scenarios.signal_junction_crossing_route.SignalJunctionCrossingRoute`.
-See :mod:`~pcsg_bench.envs.scenarios.junction_runner` for the timing.
+scenario_runner ``opposite_vehicle_taking_priority.py`` ``OppositeVehicleRunningRedLight``: the
+junction's lights are frozen, the ego's green and every other red, and an adversary from the
+ego's ``direction`` crosses straight at 60 km/h, released 2.2 s before the ego reaches the
+collision point. Geometry and timing: :mod:`~pcsg_bench.envs.scenarios.junction_runner`.
 """
 
 from __future__ import annotations
 
 from pcsg_bench.envs.scenarios.junction_runner import JunctionRunner
 
-__all__ = ["MOVEMENTS", "OppositeVehicleRunningRedLight"]
-
-MOVEMENTS = ("straight", "left", "right")
+__all__ = ["OppositeVehicleRunningRedLight"]
 
 
 class OppositeVehicleRunningRedLight(JunctionRunner):
-    """A red-light runner at a signalised junction of the route."""
+    """A red-light runner at the next (signalised) junction."""
 
     name = "OppositeVehicleRunningRedLight"
-    fields = ("junction", "movement", "speed", "lead")
-    required = ("junction", "movement")
     control = "signal"
-
-    def plan(self) -> None:
-        move = self.spec.get("movement")
-        if move not in MOVEMENTS:
-            raise ValueError(f"{self.name}: 'movement' must be one of {MOVEMENTS}, got {move!r}")
-        self.move = move
-        super().plan()
-
-    def subtype(self) -> str:
-        return str(self.spec["movement"])
+    freeze_lights = True

@@ -1,10 +1,11 @@
-"""``OppositeVehicleTakingPriority``: at an unsignalised junction a crossing vehicle does not give
-way to the ego.
+"""``OppositeVehicleTakingPriority``: at a junction without lights a crossing vehicle does not
+give way to the ego (leaderboard 2.0).
 
-Benchmark v2's ``S10``, kept for leaderboard-2.0-style suites (LB2.0's
-``OppositeVehicleTakingPriority``); not an LB1.0 scenario: LB1.0's ``Scenario10`` is
-:class:`~pcsg_bench.envs.scenarios.no_signal_junction_crossing_route.NoSignalJunctionCrossingRoute`,
-which scripts nothing. See :mod:`~pcsg_bench.envs.scenarios.junction_runner` for the timing.
+scenario_runner ``opposite_vehicle_taking_priority.py`` ``OppositeVehicleTakingPriority``: an
+adversary from the ego's ``direction`` crosses straight at 60 km/h, released 2.2 s before the ego
+reaches the collision point. Not LB1.0's ``Scenario10``
+(:class:`~pcsg_bench.envs.scenarios.no_signal_junction_crossing_route.NoSignalJunctionCrossingRoute`,
+which scripts nothing). Geometry and timing: :mod:`~pcsg_bench.envs.scenarios.junction_runner`.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ __all__ = ["OppositeVehicleTakingPriority"]
 
 
 class OppositeVehicleTakingPriority(JunctionRunner):
-    """A priority violator from a side arm at an unsignalised junction of the route."""
+    """A priority violator at the next junction without lights."""
 
     name = "OppositeVehicleTakingPriority"
     control = "unsignalised"

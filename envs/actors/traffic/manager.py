@@ -437,6 +437,8 @@ class TrafficManager(Spawning, JunctionRules, LaneChanges):
         """
         best = (INF, 0.0)
         length = self.table.length
+        # A scenario's rule breaker is blind to the ego here too, as on its own path.
+        ignored = (v, self.world.ego) if v.ignores_rules else (v,)
         for lane, off in zip(lanes, offsets, strict=True):
             info = self.info[lane]
             if info.kind != "connector":
@@ -445,7 +447,7 @@ class TrafficManager(Spawning, JunctionRules, LaneChanges):
             for z in junction.conflicts.get(lane, ()):
                 if z.kind == "diverge":
                     for e in self.buckets.get(z.other, ()):
-                        if e.actor is v or e.rear > z.other_end:
+                        if any(e.actor is a for a in ignored) or e.rear > z.other_end:
                             continue
                         gap = off + e.rear - front
                         if -AHEAD_TOLERANCE < gap < best[0]:
@@ -453,7 +455,10 @@ class TrafficManager(Spawning, JunctionRules, LaneChanges):
                 elif z.kind == "merge":
                     shift = length[lane] - length[z.other]  # other-connector s -> this path's s
                     for e in self.buckets.get(z.other, ()):
-                        if e.actor is v or e.front < z.other_start - self.config.merge_reach:
+                        if (
+                            any(e.actor is a for a in ignored)
+                            or e.front < z.other_start - self.config.merge_reach
+                        ):
                             continue
                         gap = off + shift + e.rear - front
                         if -AHEAD_TOLERANCE < gap < best[0]:
