@@ -43,6 +43,7 @@ class BlockedIntersection(Scenario):
         if span is None or span[1] + 1 >= len(route.dense):
             raise ScenarioSetupError(f"BlockedIntersection at {self.at} m: no junction ahead")
         self.junction_s = (float(route.dense_s[span[0]]), float(route.dense_s[span[1]]))
+        self.junction_start = self.junction_s[0]
         self.blocker_s = float(route.dense_s[span[1] + 1]) + BLOCKER_DISTANCE
         if self.blocker_s + 0.5 * BROKEN_DOWN_CAR.length > float(route.dense_s[-1]):
             raise ScenarioSetupError(f"BlockedIntersection at {self.at} m: no road after it")

@@ -90,6 +90,7 @@ class JunctionRunner(Scenario):
         s_mid = 0.5 * (self.zone.start + self.zone.end)
         cx, cy, _ch = town.table.pose(ego_conn, s_mid)
         self.collision = (float(cx), float(cy))
+        self.junction_start = float(route.dense_s[spans[k][0]])
         self.junction_end = float(route.dense_s[spans[k][1]])
         # The way to 10 m past its exit, driven at 60 km/h: how long it drives before removal.
         way = (length - self.spawn_s) + float(town.table.length[self.runner_conn]) + SINK_DISTANCE

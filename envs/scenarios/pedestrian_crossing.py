@@ -49,6 +49,7 @@ class PedestrianCrossing(Scenario):
             raise ScenarioSetupError(f"PedestrianCrossing at {self.at} m: no junction ahead")
         k = entry - 1
         self.collision_s = float(route.dense_s[k])
+        self.junction_start = float(route.dense_s[entry])
         cx, cy = route.dense[k]
         point = lane_point(town, route, float(cx), float(cy), self.collision_s)
         kerb = 0.5 * point.width  # from the route lane's centre to the kerb, lane by lane
