@@ -6,7 +6,7 @@ here gets, per class that pcsg-bench simulates, a Poisson number of scenarios wi
 per km of that class (:data:`LB2_RATES`), each at a trigger drawn along the route where the class
 can be built (:func:`~.registry.build_scenario` accepts it; a junction's scenario at most 60 m
 before its junction) and its stretch does not overlap an earlier one's, with the parameter values LB2.0's routes use most (:data:`LB2_PARAMETERS`). The
-classes not simulated yet are missing, not replaced: a route carries 2.4 scenarios per km, not
+classes not simulated yet are missing, not replaced: a route carries 2.7 scenarios per km, not
 6.5 (``docs/metrics.md`` lists them). ``ControlLoss``, ``DynamicObjectCrossing`` and
 ``VehicleTurningRoute`` are LB1.0's versions (``Scenario1``, ``3``, ``4``).
 
@@ -30,6 +30,7 @@ _KM = 716.6  # routes_training.xml: km along its routes' trigger points
 LB2_RATES: dict[str, float] = {
     "Scenario1": 429 / _KM,  # ControlLoss
     "Scenario3": 351 / _KM,  # DynamicObjectCrossing
+    "PriorityAtJunction": 237 / _KM,
     "OppositeVehicleRunningRedLight": 156 / _KM,
     "BlockedIntersection": 153 / _KM,
     "ConstructionObstacle": 123 / _KM,

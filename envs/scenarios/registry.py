@@ -32,6 +32,7 @@ from pcsg_bench.envs.scenarios.opposite_vehicle_taking_priority import (
 )
 from pcsg_bench.envs.scenarios.parked_obstacle import ParkedObstacle
 from pcsg_bench.envs.scenarios.pedestrian_crossing import PedestrianCrossing
+from pcsg_bench.envs.scenarios.priority_at_junction import PriorityAtJunction
 from pcsg_bench.envs.scenarios.signal_junction_crossing_route import SignalJunctionCrossingRoute
 from pcsg_bench.envs.scenarios.vehicle_turning_route import VehicleTurningRoute
 
@@ -64,6 +65,7 @@ _OTHERS: dict[str, type[Scenario]] = {
         ParkedObstacle,
         BlockedIntersection,
         PedestrianCrossing,
+        PriorityAtJunction,
         OppositeVehicleRunningRedLight,
         OppositeVehicleTakingPriority,
     )

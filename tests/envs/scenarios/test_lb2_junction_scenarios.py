@@ -9,6 +9,7 @@ import math
 import pytest
 
 from pcsg_bench.agents.route_follower import RouteFollower
+from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.scenarios import ScenarioSetupError, build_scenario
 from pcsg_bench.expert.autopilot import Expert
 from tests.conftest import tiny_town
@@ -76,3 +77,26 @@ def test_they_need_a_junction_ahead(name):
     past = float(route.dense_s[route.junction_spans()[-1][1]]) + 1.0
     with pytest.raises(ScenarioSetupError, match="no junction ahead"):
         build_scenario({"name": name, "at": past}, route, town)
+
+
+def test_priority_at_junction_holds_the_ego_green_until_it_has_left_the_junction():
+    env = scenario_env([{"name": "PriorityAtJunction", "at": 5.0}])
+    sc = env.world.scenarios.scenarios[0]
+    signals, j, arm = env.world.signals, sc.junction, sc.arm
+    drive(env, RouteFollower(6.0), until=lambda e: sc.triggered)
+    seen = []
+
+    def states(e):
+        t = e.world.time
+        seen.append({a: signals.state(j, a, t) for a in e.world.town.junctions[j].arms})
+
+    events = drive(env, RouteFollower(6.0), until=lambda e: sc.done, on_step=states)
+    assert all(s.pop(arm) == GREEN and set(s.values()) == {RED} for s in seen[:-1])
+    assert "red_light" not in {e["type"] for e in events}  # a rule-blind driver gets through
+    assert not signals.overridden(j)  # its cycle again once the ego is out
+
+
+def test_priority_at_junction_needs_traffic_lights():
+    town = tiny_town("all_way_stop")
+    with pytest.raises(ScenarioSetupError, match="no traffic lights"):
+        build_scenario({"name": "PriorityAtJunction", "at": 5.0}, approach_route(town), town)

@@ -40,6 +40,7 @@ def test_lb1_ids_map_to_scenario_runner_classes():
         "ConstructionObstacle",
         "ParkedObstacle",
         "PedestrianCrossing",
+        "PriorityAtJunction",
         "OppositeVehicleRunningRedLight",
         "OppositeVehicleTakingPriority",
     }
