@@ -174,6 +174,8 @@ class BackgroundVehicle(IDMVehicle):
         self.ignores_rules = (
             False  # scenario vehicles: no lights, signs or yielding, blind to the ego
         )
+        # A scenario's flow car (LB2.0's ActorFlow): it keeps its speed, seeing no one.
+        self.constant_speed = False
 
     @property
     def half_length(self) -> float:

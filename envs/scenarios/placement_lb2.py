@@ -6,7 +6,7 @@ here gets, per class that pcsg-bench simulates, a Poisson number of scenarios wi
 per km of that class (:data:`LB2_RATES`), each at a trigger drawn along the route where the class
 can be built (:func:`~.registry.build_scenario` accepts it; a junction's scenario at most 60 m
 before its junction) and its stretch does not overlap an earlier one's, with the parameter values LB2.0's routes use most (:data:`LB2_PARAMETERS`). The
-classes not simulated yet are missing, not replaced: a route carries 2.7 scenarios per km, not
+classes not simulated yet are missing, not replaced: 3.3 scenarios per km are asked for, not
 6.5 (``docs/metrics.md`` lists them). ``ControlLoss``, ``DynamicObjectCrossing`` and
 ``VehicleTurningRoute`` are LB1.0's versions (``Scenario1``, ``3``, ``4``).
 
@@ -39,13 +39,23 @@ LB2_RATES: dict[str, float] = {
     "PedestrianCrossing": 93 / _KM,
     "ParkedObstacle": 81 / _KM,
     "OppositeVehicleTakingPriority": 75 / _KM,
+    "NonSignalizedJunctionRightTurn": 126 / _KM,
+    "SignalizedJunctionLeftTurn": 123 / _KM,
+    "SignalizedJunctionRightTurn": 120 / _KM,
+    "NonSignalizedJunctionLeftTurn": 72 / _KM,
 }
-#: The most common parameter values of LB2.0's routes (``distance`` [m]); a class with a
-#: ``direction`` gets the first of right, left that can be built.
+_FLOW = {"flow_speed": 10.0, "source_dist_interval": [15.0, 55.0]}
+#: The most common parameter values of LB2.0's routes (``distance`` [m]; the junction turns'
+#: flows run at 8-15 m/s with intervals of [10-20, 40-70] m there: 10 m/s, [15, 55] m here); a
+#: class with a ``direction`` gets the first of right, left that can be built.
 LB2_PARAMETERS: dict[str, dict] = {
     "Accident": {"distance": 100.0},
     "ConstructionObstacle": {"distance": 80.0},
     "ParkedObstacle": {"distance": 70.0},
+    "SignalizedJunctionLeftTurn": _FLOW,
+    "SignalizedJunctionRightTurn": _FLOW,
+    "NonSignalizedJunctionLeftTurn": _FLOW,
+    "NonSignalizedJunctionRightTurn": _FLOW,
 }
 _DIRECTED = (
     "Accident",

@@ -21,6 +21,14 @@ from pcsg_bench.envs.scenarios.blocked_intersection import BlockedIntersection
 from pcsg_bench.envs.scenarios.construction_obstacle import ConstructionObstacle
 from pcsg_bench.envs.scenarios.control_loss import ControlLoss
 from pcsg_bench.envs.scenarios.dynamic_object_crossing import DynamicObjectCrossing
+from pcsg_bench.envs.scenarios.junction_left_turn import (
+    NonSignalizedJunctionLeftTurn,
+    SignalizedJunctionLeftTurn,
+)
+from pcsg_bench.envs.scenarios.junction_right_turn import (
+    NonSignalizedJunctionRightTurn,
+    SignalizedJunctionRightTurn,
+)
 from pcsg_bench.envs.scenarios.no_signal_junction_crossing_route import (
     NoSignalJunctionCrossingRoute,
 )
@@ -66,6 +74,10 @@ _OTHERS: dict[str, type[Scenario]] = {
         BlockedIntersection,
         PedestrianCrossing,
         PriorityAtJunction,
+        SignalizedJunctionLeftTurn,
+        SignalizedJunctionRightTurn,
+        NonSignalizedJunctionLeftTurn,
+        NonSignalizedJunctionRightTurn,
         OppositeVehicleRunningRedLight,
         OppositeVehicleTakingPriority,
     )

@@ -211,6 +211,9 @@ class TrafficManager(Spawning, JunctionRules, LaneChanges):
             if v.crashed_until > t:
                 v.act({"acceleration": -BackgroundVehicle.MAX_DECEL})
                 continue
+            if v.constant_speed:
+                v.act({"acceleration": 0.0})
+                continue
             v.act({"acceleration": self._decide(v, t, dt)})
         self._before = {
             v.actor_id: (v.lane_uid, v.s, v.lateral, v.prev_lane, v.lane_change_undo, v.pose())

@@ -4,6 +4,7 @@ driver that hits them."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -100,3 +101,80 @@ def test_priority_at_junction_needs_traffic_lights():
     town = tiny_town("all_way_stop")
     with pytest.raises(ScenarioSetupError, match="no traffic lights"):
         build_scenario({"name": "PriorityAtJunction", "at": 5.0}, approach_route(town), town)
+
+
+FLOW = {"flow_speed": 10.0, "source_dist_interval": [30.0, 60.0]}
+
+
+def test_a_flow_runs_from_its_source_to_its_sink_at_its_speed_and_spacing():
+    env = scenario_env([{"name": "SignalizedJunctionLeftTurn", "at": 5.0, **FLOW}], turns="L")
+    sc = env.world.scenarios.scenarios[0]
+    drive(env, RouteFollower(4.0, stop_at=40.0), until=lambda e: sc.triggered)
+    assert sc.source_s == pytest.approx(max(0.0, env.world.town.table.length[sc.entry] - 40.0))
+    traffic = env.world.traffic
+    spacing = []
+
+    def watch(e):
+        on = sorted(v.s for v in traffic.vehicles if v.lane_uid == sc.entry)
+        spacing.extend(b - a for a, b in itertools.pairwise(on))
+        for v in traffic.vehicles:
+            assert v.speed == pytest.approx(10.0)  # exactly the flow's speed
+            assert not (v.lane_uid == sc.exit and v.s > sc.sink_s + 1.1)  # removed at the sink
+
+    drive(env, RouteFollower(4.0, stop_at=40.0), steps=400, on_step=watch)
+    cars = [v for v in sc.actors]
+    assert len(cars) >= 5 and all(v not in traffic.vehicles or v.ignores_rules for v in cars)
+    assert spacing and 30.0 - 1.1 <= min(spacing) and max(spacing) <= 60.0 + 1.1
+
+
+def test_the_lights_hold_the_ego_red_for_5_s_with_the_flow_green_then_both_green():
+    env = scenario_env([{"name": "SignalizedJunctionLeftTurn", "at": 5.0, **FLOW}], turns="L")
+    sc = env.world.scenarios.scenarios[0]
+    signals = env.world.signals
+    drive(env, RouteFollower(4.0, stop_at=40.0), until=lambda e: sc.triggered)
+    t0 = sc.triggered_at
+
+    def states():
+        t = env.world.time
+        return signals.state(sc.junction, sc.arm, t), signals.state(sc.junction, sc.source_arm, t)
+
+    assert states() == (RED, GREEN)
+    drive(env, RouteFollower(4.0, stop_at=40.0), until=lambda e: e.world.time > t0 + 4.7)
+    assert states() == (RED, GREEN)
+    drive(env, RouteFollower(4.0, stop_at=40.0), until=lambda e: e.world.time > t0 + 5.3)
+    assert states() == (GREEN, GREEN)
+
+
+@pytest.mark.parametrize("signalized", [True, False])
+def test_the_expert_merges_into_the_flow_turning_right_and_a_blind_driver_is_hit(signalized):
+    name = "SignalizedJunctionRightTurn" if signalized else "NonSignalizedJunctionRightTurn"
+    control = "signal" if signalized else "priority"
+    spec = [{"name": name, "at": 5.0, **FLOW}]
+    env = scenario_env(spec, turns="R", control=control)
+    sc = env.world.scenarios.scenarios[0]
+    events = drive(env, Expert())
+    assert collisions(events) == [] and env.criteria.status == "Completed" and sc.done
+    assert env.world.traffic.vehicles == []  # the flow removed with the scenario
+    hit = False
+    for seed in range(3):  # a gap can let a blind driver through: one hit in three tries
+        env = scenario_env(spec, turns="R", control=control, seed=seed)
+        hit |= bool(collisions(drive(env, RouteFollower(6.0), steps=600)))
+    assert hit
+
+
+def test_a_turn_scenario_needs_the_route_to_turn_that_way_at_the_right_junction():
+    town = tiny_town("signal")
+    with pytest.raises(ScenarioSetupError, match="does not turn left"):
+        build_scenario(
+            {"name": "SignalizedJunctionLeftTurn", "at": 5.0}, approach_route(town, "S"), town
+        )
+    with pytest.raises(ScenarioSetupError, match="unsignalised junction"):
+        build_scenario(
+            {"name": "NonSignalizedJunctionLeftTurn", "at": 5.0}, approach_route(town, "L"), town
+        )
+    with pytest.raises(ValueError, match="source_dist_interval"):
+        build_scenario(
+            {"name": "SignalizedJunctionLeftTurn", "at": 5.0, "source_dist_interval": [5, 1]},
+            approach_route(town, "L"),
+            town,
+        )

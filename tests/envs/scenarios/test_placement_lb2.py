@@ -35,5 +35,5 @@ def test_every_definition_builds_and_their_stretches_do_not_overlap():
         assert [s["at"] for s in specs] == sorted(s["at"] for s in specs)
         count += len(specs)
         km += route.length / 1000.0
-    # LB2.0's rate of these classes is 2.68 / km; some draws find no place to be built.
+    # LB2.0's rate of these classes is 3.3 / km; some draws find no place to be built.
     assert 0.5 * sum(LB2_RATES.values()) < count / km <= 1.3 * sum(LB2_RATES.values())

@@ -41,6 +41,10 @@ def test_lb1_ids_map_to_scenario_runner_classes():
         "ParkedObstacle",
         "PedestrianCrossing",
         "PriorityAtJunction",
+        "SignalizedJunctionLeftTurn",
+        "SignalizedJunctionRightTurn",
+        "NonSignalizedJunctionLeftTurn",
+        "NonSignalizedJunctionRightTurn",
         "OppositeVehicleRunningRedLight",
         "OppositeVehicleTakingPriority",
     }
