@@ -203,6 +203,19 @@ class Scenario:
         """This scenario's variant (:meth:`subtype_at` of its trigger)."""
         return self.subtype_at(self.route, self.at, self.spec["name"])
 
+    def next_junction(self) -> int:
+        """Route-order index of the first junction after the trigger (``route.junctions``,
+        ``route.junction_spans()``), where LB2.0's junction scenarios play.
+
+        Raises:
+            ScenarioSetupError: No junction after the trigger.
+        """
+        _x, _y, _h, i0 = route_pose(self.route, self.at)
+        for k, (first, _last) in enumerate(self.route.junction_spans()):
+            if first > i0:
+                return k
+        raise ScenarioSetupError(f"{self.name} at {self.at} m: no junction ahead")
+
     def footprints(self) -> list[Footprint]:
         """Props it leaves standing from reset on, for the spawn checks of the scenarios built
         after it (a later scenario cannot spawn into them)."""

@@ -38,10 +38,9 @@ class BlockedIntersection(Scenario):
 
     def plan(self) -> None:
         route = self.route
-        _x, _y, _h, i0 = route_pose(route, self.at)
-        span = next(((a, b) for a, b in route.junction_spans() if a > i0), None)
-        if span is None or span[1] + 1 >= len(route.dense):
-            raise ScenarioSetupError(f"BlockedIntersection at {self.at} m: no junction ahead")
+        span = route.junction_spans()[self.next_junction()]
+        if span[1] + 1 >= len(route.dense):
+            raise ScenarioSetupError(f"BlockedIntersection at {self.at} m: no road after it")
         self.junction_s = (float(route.dense_s[span[0]]), float(route.dense_s[span[1]]))
         self.junction_start = self.junction_s[0]
         self.blocker_s = float(route.dense_s[span[1] + 1]) + BLOCKER_DISTANCE

@@ -30,7 +30,6 @@ from pcsg_bench.envs.actors.contacts import Footprint, footprint, penetration
 from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE, Conflict
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
-from pcsg_bench.envs.scenarios.geometry import route_pose
 
 __all__ = ["DIRECTIONS", "JunctionRunner", "runner_candidates"]
 
@@ -64,12 +63,8 @@ class JunctionRunner(Scenario):
             )
         self.direction = direction
         route, town = self.route, self.town
-        _x, _y, _h, i0 = route_pose(route, self.at)
         spans = route.junction_spans()
-        k = next((n for n, (first, _last) in enumerate(spans) if first > i0), None)
-        if k is None:
-            raise ScenarioSetupError(f"{self.name} at {self.at} m: no junction ahead")
-        self.k = k
+        self.k = k = self.next_junction()
         junction = town.junctions[route.junctions[k][0]]
         if (junction.control == "signal") != (self.control == "signal"):
             raise ScenarioSetupError(

@@ -25,7 +25,6 @@ from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE
 from pcsg_bench.envs.scenarios.actor_flow import ActorFlow
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
-from pcsg_bench.envs.scenarios.geometry import route_pose
 from pcsg_bench.envs.scenarios.lane_obstacle import SCENARIO_TIMEOUT
 
 __all__ = ["JunctionTurn", "left_of"]
@@ -73,11 +72,8 @@ class JunctionTurn(Scenario):
             )
         self.flow_speed, self.interval = float(speed), (float(interval[0]), float(interval[1]))
         route, town = self.route, self.town
-        _x, _y, _h, i0 = route_pose(route, self.at)
         spans = route.junction_spans()
-        k = next((n for n, (first, _last) in enumerate(spans) if first > i0), None)
-        if k is None:
-            raise ScenarioSetupError(f"{self.name} at {self.at} m: no junction ahead")
+        k = self.next_junction()
         self.junction, self.arm, conn = route.junctions[k]
         junction = town.junctions[self.junction]
         info = town.lane_info

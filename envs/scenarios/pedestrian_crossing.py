@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import math
 
-from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
-from pcsg_bench.envs.scenarios.geometry import lane_point, right_of, route_pose
+from pcsg_bench.envs.scenarios.base import Scenario
+from pcsg_bench.envs.scenarios.geometry import lane_point, right_of
 
 __all__ = ["WALKER_PLACES", "PedestrianCrossing"]
 
@@ -43,10 +43,7 @@ class PedestrianCrossing(Scenario):
 
     def plan(self) -> None:
         route, town = self.route, self.town
-        _x, _y, _h, i0 = route_pose(route, self.at)
-        entry = next((first for first, _last in route.junction_spans() if first > i0), None)
-        if entry is None:
-            raise ScenarioSetupError(f"PedestrianCrossing at {self.at} m: no junction ahead")
+        entry = route.junction_spans()[self.next_junction()][0]
         k = entry - 1
         self.collision_s = float(route.dense_s[k])
         self.junction_start = float(route.dense_s[entry])

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
-from pcsg_bench.envs.scenarios.geometry import route_pose
 
 __all__ = ["PriorityAtJunction"]
 
@@ -24,11 +23,8 @@ class PriorityAtJunction(Scenario):
 
     def plan(self) -> None:
         route = self.route
-        _x, _y, _h, i0 = route_pose(route, self.at)
         spans = route.junction_spans()
-        k = next((n for n, (first, _last) in enumerate(spans) if first > i0), None)
-        if k is None:
-            raise ScenarioSetupError(f"PriorityAtJunction at {self.at} m: no junction ahead")
+        k = self.next_junction()
         self.junction, self.arm, _conn = route.junctions[k]
         if self.town.junctions[self.junction].control != "signal":
             raise ScenarioSetupError(
