@@ -103,6 +103,7 @@ def test_the_shipped_pcsg_scores_what_results_records(tmp_path) -> None:
         record.pop("index")  # the run's place in its plan (here a plan of one)
         record.pop("agent")  # the label: the controller override is named in it
     if "scores_lb2" not in expected:  # recorded before leaderboard 2.0's scores: LB1.0's only
-        rerun.pop("infractions_lb2"), rerun.pop("scores_lb2")
+        for key in ("infractions_lb2", "scores_lb2", "efficiency_pct", "comfort"):
+            rerun.pop(key)
         rerun["events"] = [e for e in rerun["events"] if e["type"] not in LB2_INFRACTION_KEYS]
     assert rerun == expected
