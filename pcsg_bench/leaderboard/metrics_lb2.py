@@ -45,6 +45,7 @@ from pcsg_bench.leaderboard.metrics import (
 __all__ = [
     "EFFICIENCY_MAX_PCT",
     "LB2_FLAT_METRIC_NAMES",
+    "LB2_METRICS_VERSION",
     "PENALTY_MIN_SPEED",
     "PENALTY_SCENARIO_TIMEOUT",
     "Lb2Metrics",
@@ -55,6 +56,9 @@ __all__ = [
     "lb2_penalty_factor",
     "route_efficiency",
 ]
+
+LB2_METRICS_VERSION = "lb2.0-b2d/1"
+"""Identifier of these definitions (``meta.metrics_version_lb2``); bump it whenever one changes."""
 
 PENALTY_SCENARIO_TIMEOUT = 0.70
 """LB2.0's factor per scenario timeout."""

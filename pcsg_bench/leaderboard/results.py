@@ -49,7 +49,11 @@ from pcsg_bench.leaderboard.metrics import (
     global_metrics,
     metrics_by_seed,
 )
-from pcsg_bench.leaderboard.metrics_lb2 import aggregate_lb2_seeds, lb2_metrics_by_seed
+from pcsg_bench.leaderboard.metrics_lb2 import (
+    LB2_METRICS_VERSION,
+    aggregate_lb2_seeds,
+    lb2_metrics_by_seed,
+)
 
 # Re-exported: the records lived in this module before it was split (importers use either path).
 from pcsg_bench.leaderboard.records import (
@@ -232,6 +236,7 @@ def _meta(
         "env_id": env_id,
         "package_version": package_version,
         "metrics_version": METRICS_VERSION,
+        "metrics_version_lb2": LB2_METRICS_VERSION,
         "benchmark_version": BENCHMARK_VERSION,
         "seeds": sorted({r.seed for r in ordered}),
         "route_length": "dense route length [m]",

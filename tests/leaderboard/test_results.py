@@ -13,6 +13,7 @@ from pcsg_bench.core.benchmark_version import BENCHMARK_VERSION
 from pcsg_bench.core.events import make_event
 from pcsg_bench.leaderboard import metrics as m
 from pcsg_bench.leaderboard.labels import CheckpointRef
+from pcsg_bench.leaderboard.metrics_lb2 import LB2_METRICS_VERSION
 from pcsg_bench.leaderboard.results import (
     LB_LABELS,
     InconsistentScoresError,
@@ -119,6 +120,7 @@ def test_per_seed_and_aggregated_blocks():
         "env_id": "PCSGUrban-v0",
         "package_version": "9.9.9",
         "metrics_version": m.METRICS_VERSION,
+        "metrics_version_lb2": LB2_METRICS_VERSION,
         "benchmark_version": BENCHMARK_VERSION,
         "seeds": [0, 1],
         "route_length": "dense route length [m]",
