@@ -35,6 +35,7 @@ import numpy as np
 from pcsg_bench.core.events import make_event
 from pcsg_bench.envs.actors.contacts import Footprint
 from pcsg_bench.envs.road.routes import Route
+from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.road.town import Town
 from pcsg_bench.envs.scenarios.geometry import LanePoint, lane_point, route_pose
 
@@ -262,6 +263,21 @@ class Scenario:
         self.done = True
         x, y = float(world.ego.position[0]), float(world.ego.position[1])
         return make_event("scenario_timeouts", world.time, (x, y)).to_json()
+
+    def ego_arriving(self, point: tuple[float, float], seconds: float, distance: float) -> bool:
+        """Whether the ego is less than ``seconds`` (at its speed) or ``distance`` from a point:
+        scenario_runner's ``InTimeToArrivalToLocation`` or ``InTriggerDistanceToLocation``."""
+        ego = self.world.ego
+        d = math.hypot(ego.position[0] - point[0], ego.position[1] - point[1])
+        return d < distance or (ego.speed > 0 and d / ego.speed < seconds)
+
+    def freeze_lights(self, junction: int, green: tuple[str, ...]) -> None:
+        """Hold a junction's lights green on the arms ``green``, red on every other
+        (scenario_runner's ``TrafficLightFreezer``), until ``signals.release``."""
+        world = self.world
+        arms = self.town.junctions[junction].arms
+        states = {arm: GREEN if arm in green else RED for arm in arms}
+        world.signals.override(junction, states, world.time)
 
     def clear_route(self, s_from: float, s_to: float, lanes: frozenset[int] = frozenset()) -> None:
         """Remove the background vehicles on the route between two route metres (within

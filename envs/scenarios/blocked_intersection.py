@@ -38,7 +38,9 @@ class BlockedIntersection(Scenario):
 
     def plan(self) -> None:
         route = self.route
-        span = route.junction_spans()[self.next_junction()]
+        k = self.next_junction()
+        self.connectors = frozenset(self.town.junctions[route.junctions[k][0]].connectors)
+        span = route.junction_spans()[k]
         if span[1] + 1 >= len(route.dense):
             raise ScenarioSetupError(f"BlockedIntersection at {self.at} m: no road after it")
         self.junction_s = (float(route.dense_s[span[0]]), float(route.dense_s[span[1]]))
@@ -54,13 +56,7 @@ class BlockedIntersection(Scenario):
         self.blocker = world.add_obstacle(x, y, h, *BROKEN_DOWN_CAR, "blocking_car")
         self.actors = [self.blocker]
         self.close_since: float | None = None
-        self.clear_route(progress.s, self.junction_s[1], frozenset(self._junction_connectors()))
-
-    def _junction_connectors(self) -> list[int]:
-        route, town = self.route, self.town
-        _x, _y, _h, i = route_pose(route, 0.5 * sum(self.junction_s))
-        lane = int(route.dense_lane[i])
-        return [c for j in town.junctions if lane in j.connectors for c in j.connectors]
+        self.clear_route(progress.s, self.junction_s[1], self.connectors)
 
     def update(self, progress) -> None:
         world = self.world

@@ -23,11 +23,9 @@ emergency vehicle's.
 
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
 from pcsg_bench.envs.actors.contacts import Footprint, footprint, penetration
-from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE, Conflict
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
 
@@ -53,7 +51,7 @@ class JunctionRunner(Scenario):
     #: The junction control it needs: ``"signal"`` or ``"unsignalised"``.
     control: ClassVar[str] = ""
     #: Whether it freezes the junction's lights (the ego's green, the others red).
-    freeze_lights: ClassVar[bool] = False
+    freezes_lights: ClassVar[bool] = False
 
     def plan(self) -> None:
         direction = self.spec.get("direction", "right")
@@ -117,17 +115,13 @@ class JunctionRunner(Scenario):
         lanes = frozenset([*junction.connectors, self.entry, self.exit])
         self.clear_route(progress.s, self.junction_end, lanes)
         self._clear_spawn_area(v)
-        if self.freeze_lights:
-            ego_arm = self.route.junctions[self.k][1]
-            states = {arm: GREEN if arm == ego_arm else RED for arm in junction.arms}
-            world.signals.override(junction_id, states, world.time)
+        if self.freezes_lights:
+            self.freeze_lights(junction_id, green=(self.route.junctions[self.k][1],))
 
     def update(self, progress) -> None:
         world = self.world
-        ego = world.ego
         if self.released_at is None:
-            d = math.hypot(ego.position[0] - self.collision[0], ego.position[1] - self.collision[1])
-            if d < MIN_TRIGGER_DISTANCE or (ego.speed > 0 and d / ego.speed < SYNC_TIME):
+            if self.ego_arriving(self.collision, SYNC_TIME, MIN_TRIGGER_DISTANCE):
                 self.released_at = world.time
                 v = self.adversary
                 v.speed = v.target_speed = ADVERSARY_SPEED  # a constant-velocity agent
@@ -136,7 +130,7 @@ class JunctionRunner(Scenario):
             self.remove_actors()
             self.actors = []
         if self.released_at is not None and not self.actors and progress.s > self.junction_end:
-            if self.freeze_lights:
+            if self.freezes_lights:
                 world.signals.release(self.route.junctions[self.k][0], world.time)
             self.done = True
 

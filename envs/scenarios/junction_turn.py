@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.road.town import CCW_NEXT, OPPOSITE
 from pcsg_bench.envs.scenarios.actor_flow import ActorFlow
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
@@ -137,10 +136,8 @@ class JunctionTurn(Scenario):
             self._lights(ego_green=False)
 
     def _lights(self, ego_green: bool) -> None:
-        arms = self.town.junctions[self.junction].arms
-        states = {a: GREEN if a == self.source_arm else RED for a in arms}
-        states[self.arm] = GREEN if ego_green else RED
-        self.world.signals.override(self.junction, states, self.world.time)
+        green = (self.source_arm, self.arm) if ego_green else (self.source_arm,)
+        self.freeze_lights(self.junction, green)
 
     def update(self, progress) -> None:
         world = self.world

@@ -19,4 +19,4 @@ class OppositeVehicleRunningRedLight(JunctionRunner):
 
     name = "OppositeVehicleRunningRedLight"
     control = "signal"
-    freeze_lights = True
+    freezes_lights = True

@@ -82,8 +82,7 @@ class PedestrianCrossing(Scenario):
         world = self.world
         ego = world.ego
         if self.released_at is None:
-            d = math.hypot(ego.position[0] - self.collision[0], ego.position[1] - self.collision[1])
-            if d < MIN_TRIGGER_DISTANCE or (ego.speed > 0 and d / ego.speed < REACTION_TIME):
+            if self.ego_arriving(self.collision, REACTION_TIME, MIN_TRIGGER_DISTANCE):
                 self.released_at = world.time
                 self.released_odometer = ego.odometer
             return

@@ -9,7 +9,6 @@ found", the scenario is skipped).
 
 from __future__ import annotations
 
-from pcsg_bench.envs.road.signals import GREEN, RED
 from pcsg_bench.envs.scenarios.base import Scenario, ScenarioSetupError
 
 __all__ = ["PriorityAtJunction"]
@@ -34,10 +33,7 @@ class PriorityAtJunction(Scenario):
         self.junction_end = float(route.dense_s[spans[k][1]])
 
     def start(self, progress) -> None:
-        world = self.world
-        arms = self.town.junctions[self.junction].arms
-        states = {arm: GREEN if arm == self.arm else RED for arm in arms}
-        world.signals.override(self.junction, states, world.time)
+        self.freeze_lights(self.junction, green=(self.arm,))
 
     def update(self, progress) -> None:
         if progress.s > self.junction_end:
