@@ -21,6 +21,8 @@ def record(
     offroad_pct: float = 0.0,
     error: str | None = None,
     agent: str = "agent_a",
+    efficiency_pct: list[float] | None = None,
+    comfort: float | None = None,
 ) -> RouteRecord:
     return make_route_record(
         index=index,
@@ -38,6 +40,8 @@ def record(
         duration_game=42.5,
         duration_system=1.25,
         error=error,
+        efficiency_pct=efficiency_pct,
+        comfort=comfort,
     )
 
 

@@ -105,37 +105,15 @@ def test_results_hold_lb2_scores_per_seed_and_aggregated():
 def test_efficiency_and_comfort_known_answers_and_round_trip():
     """Bench2Drive's efficiency drops checkpoints above 1000 %; both are means over the routes
     that have them."""
-    a = make_route_record_with(efficiency_pct=[50.0, 150.0, 2000.0], comfort=0.5)
-    b = make_route_record_with(efficiency_pct=[80.0], comfort=1.0, index=1, route_id="b")
-    c = make_route_record_with(efficiency_pct=[], comfort=None, index=2, route_id="c")
+    a = record(0, efficiency_pct=[50.0, 150.0, 2000.0], comfort=0.5)
+    b = record(1, route_id="b", efficiency_pct=[80.0], comfort=1.0)
+    c = record(2, route_id="c", efficiency_pct=[], comfort=None)
     assert RouteRecord.from_json(json.loads(json.dumps(a.to_json()))) == a
     outcomes = [r.lb2_outcome() for r in (a, b, c)]
     assert [o.efficiency for o in outcomes] == [100.0, 80.0, None]
     g = lb2_global_metrics(outcomes)
     assert g.efficiency == pytest.approx(90.0) and g.comfort == pytest.approx(75.0)
     with pytest.raises(ValueError, match="comfort"):
-        make_route_record_with(comfort=1.5)
+        record(0, comfort=1.5)
     with pytest.raises(ValueError, match="efficiency_pct"):
-        make_route_record_with(efficiency_pct=[-1.0])
-
-
-def make_route_record_with(index: int = 0, route_id: str = "a", **measured) -> RouteRecord:
-    from pcsg_bench.leaderboard.records import make_route_record
-
-    return make_route_record(
-        index=index,
-        route_id=route_id,
-        seed=0,
-        suite="mini",
-        agent="agent_a",
-        route_length_m=1000.0,
-        route_completion_pct=100.0,
-        route_completion_m=1000.0,
-        completed=True,
-        outside_route_lanes_pct=0.0,
-        outside_route_lanes_m=0.0,
-        events=[],
-        duration_game=10.0,
-        duration_system=1.0,
-        **measured,
-    )
+        record(0, efficiency_pct=[-1.0])
